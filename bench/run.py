@@ -24,7 +24,8 @@ from scipy.integrate import solve_ivp
 
 from fullcar_sim._jit import COMPILED
 from fullcar_sim.files import atomic_write_json
-from fullcar_sim.integrator import simulate, simulate_batch
+from fullcar_sim.batch import simulate_batch, sweep_metrics
+from fullcar_sim.integrator import simulate
 from fullcar_sim.model import N_XH, N_XV
 from fullcar_sim.reference import ContinuousModel, reference_states
 from fullcar_sim.schema import defaults
@@ -105,16 +106,34 @@ def core_speed(duration: float) -> dict:
 
 
 def batch_sweep(duration: float, sizes: list[int]) -> dict:
-    """Car-seconds per wall-second of the vectorised batch, for N variants."""
-    results = {}
-    for size in sizes:
-        classes = 'ABCDE'
+    """Car-seconds per wall-second of batches of N variants.
+
+    The issue's sweep (motor mass crossed with ISO classes A-E on a straight
+    run) is timed through :func:`sweep_metrics`, which returns each variant's
+    metrics; the rows after it show what changes the rate: keeping every
+    output (:func:`simulate_batch`), roads on which no wheel lifts off (all
+    of it on the linear path), and a sine steer (all of it in the kernel).
+    """
+    def variants(size: int, classes: str = 'ABCDE', **changes) -> list[dict]:
         masses = np.linspace(0.0, 60.0, max(1, size // len(classes)))
-        variants = [case(duration=duration, motor_mass=float(m), road_class=c)
-                    for m in masses for c in classes][:size]
-        elapsed = best_time(lambda: simulate_batch(variants), repeats=1)
-        results[str(size)] = {'variants': len(variants), 'seconds': elapsed,
-                              'car_seconds_per_second': len(variants) * duration / elapsed}
+        return [case(duration=duration, manoeuvre='straight', motor_mass=float(m),
+                     road_class=c, **changes) for m in masses for c in classes][:size]
+
+    def rate(function: Callable[[list], object], chosen: list[dict]) -> dict:
+        function(chosen[:2])  # compiles and warms up
+        elapsed = best_time(lambda: function(chosen), repeats=1)
+        return {'variants': len(chosen), 'seconds': elapsed,
+                'car_seconds_per_second': len(chosen) * duration / elapsed}
+
+    results = {f'sweep_metrics, A-E, N = {n}': rate(sweep_metrics, variants(n)) for n in sizes}
+    results[f'sweep_metrics, A-E, N = {sizes[-1]}']['goal'] = '>= 100000'
+    middle = sizes[len(sizes) // 2]
+    results[f'simulate_batch (every output), A-E, N = {middle}'] = rate(simulate_batch,
+                                                                      variants(middle))
+    results[f'sweep_metrics, A-B (no lift-off), N = {sizes[-1]}'] = rate(
+        sweep_metrics, variants(sizes[-1], classes='AB'))
+    results[f'sweep_metrics, sine steer (kernel only), A-E, N = {middle}'] = rate(
+        sweep_metrics, [{**v, 'manoeuvre': 'sine_steer'} for v in variants(middle)])
     return results
 
 
@@ -244,9 +263,9 @@ def print_table(results: dict) -> None:
     for name, row in results['core_speed'].items():
         print(f"   {name:42s} {row['real_time_factor']:12.0f} "
               f"{row['slowdown_vs_fullcar_sim']:15.1f} {row['max_heave_error_m']:18.2e}")
-    print('2. Batch sweep (motor mass x road classes A-E)')
-    for size, row in results['batch'].items():
-        print(f"   N = {size:>5s}: {row['car_seconds_per_second']:12.0f} car-s per s")
+    print('2. Batch sweep (motor mass x road classes, straight, 20 m/s)')
+    for name, row in results['batch'].items():
+        print(f"   {name:58s} {row['car_seconds_per_second']:10.0f} car-s per s")
     for key, title in (('pipeline_fast', '3. Pipeline as fast as possible'),
                        ('pipeline_realtime_events', '4. Pipeline in real time, EventsExecutor'),
                        ('pipeline_realtime_single', '4. Pipeline in real time, default '
@@ -280,10 +299,9 @@ def markdown(results: dict) -> str:
                      f"{row['real_time_factor']:.0f}x, {row['slowdown_vs_fullcar_sim']:.1f}x, "
                      f"{row['max_heave_error_m']:.1e} m | "
                      + ('>= 400x' if row is ours else '') + ' |')
-    for size, row in results['batch'].items():
-        lines.append(f"| 2 | batch of N = {size}: car-seconds per second | "
-                     f"{row['car_seconds_per_second']:.0f} | "
-                     + ('>= 100000' if size == '1000' else '') + ' |')
+    for name, row in results['batch'].items():
+        lines.append(f"| 2 | {name}: car-seconds per second | "
+                     f"{row['car_seconds_per_second']:.0f} | {row.get('goal', '')} |")
     fast = results['pipeline_fast']
     lines.append(f"| 3 | pipeline as fast as possible, 60 s: real-time factor; samples lost | "
                  f"{fast['real_time_factor']:.2f}x; {fast['lost']} of "

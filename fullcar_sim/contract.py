@@ -8,13 +8,13 @@ roll-pitch-yaw (ZYX) convention of ``tf2``.
 
 from __future__ import annotations
 
-from typing import Mapping
+from typing import Mapping, Sequence
 
 import numpy as np
 
 from .integrator import Record
 from .metrics import Samples
-from .model import GRAVITY, vehicle_from_params
+from .model import CORNERS, GRAVITY, OUTPUT_FIELDS, vehicle_from_params
 
 
 def _roll_pitch(roll: np.ndarray, pitch: np.ndarray) -> np.ndarray:
@@ -54,12 +54,36 @@ def quaternion(roll: float, pitch: float, yaw: float) -> tuple[float, float, flo
             float(cr * cp * sy - sr * sp * cy), float(cr * cp * cy + sr * sp * sy))
 
 
+#: The output columns (:data:`fullcar_sim.model.OUTPUT_FIELDS`) the metrics read.
+METRIC_COLUMNS: tuple[str, ...] = (
+    ('heave', 'heave_rate', 'heave_acc', 'pitch', 'pitch_rate')
+    + tuple(f'{kind}_{corner}' for kind in ('susp_travel', 'tire_defl', 'tire_load')
+            for corner in CORNERS))
+
+
+def samples_from_rows(time: np.ndarray, rows: np.ndarray, columns: Sequence[str],
+                      static_tire_load: np.ndarray) -> Samples:
+    """The metric inputs of output rows (..., n, columns) whose columns are named.
+
+    A leading axis of runs is kept: the metrics are then computed for all of them at once.
+    """
+    index = {name: k for k, name in enumerate(columns)}
+
+    def column(name: str) -> np.ndarray:
+        return rows[..., index[name]]
+
+    def corners(kind: str) -> np.ndarray:
+        start = index[f'{kind}_{CORNERS[0]}']
+        return rows[..., start:start + 4]
+
+    return Samples(
+        time=time, heave=column('heave'), heave_rate=column('heave_rate'),
+        body_accel=column('heave_acc'), pitch=column('pitch'), pitch_rate=column('pitch_rate'),
+        susp_travel=corners('susp_travel'), tire_defl=corners('tire_defl'),
+        tire_load=corners('tire_load'), static_tire_load=static_tire_load)
+
+
 def samples_from_record(record: Record, params: Mapping[str, object]) -> Samples:
     """The metric inputs of an in-process run."""
-    return Samples(
-        time=record.time, heave=record['heave'], heave_rate=record['heave_rate'],
-        body_accel=record['heave_acc'],
-        pitch=record['pitch'], pitch_rate=record['pitch_rate'],
-        susp_travel=record.corners('susp_travel'), tire_defl=record.corners('tire_defl'),
-        tire_load=record.corners('tire_load'),
-        static_tire_load=vehicle_from_params(params).static_tire_load)
+    return samples_from_rows(record.time, record.rows, OUTPUT_FIELDS,
+                             vehicle_from_params(params).static_tire_load)

@@ -4,7 +4,7 @@
 fed road samples interval by interval and returns output samples.
 :func:`simulate` runs a whole configuration through the very same object, so
 the in-process core and the ROS pipeline produce identical samples.
-:func:`simulate_batch` runs many parameter variants in one vectorised call.
+:mod:`fullcar_sim.batch` runs many parameter variants at once.
 """
 
 from __future__ import annotations
@@ -291,50 +291,3 @@ def simulate(params: Mapping[str, Value], profile: Optional[RoadProfile] = None,
     return Record(np.concatenate([p.stamps_ns for p in parts]),
                   np.vstack([p.rows for p in parts]), sim.off_time.copy())
 
-
-def simulate_batch(variants: Sequence[Mapping[str, Value]],
-                   profiles: Optional[Sequence[RoadProfile]] = None) -> list[Record]:
-    """Run every variant in one vectorised call, spread over the cores.
-
-    Variants may differ in any vehicle or road parameter, but share
-    ``physics_rate``, ``road_rate``, ``publish_rate``, ``duration``, the
-    manoeuvre and the constant road speed source.
-    """
-    sims = [Simulation(v) for v in variants]
-    first = sims[0].params
-    shared = ('physics_rate', 'road_rate', 'publish_rate', 'duration', 'manoeuvre',
-              'road_speed_source', 'drive_torque', 'driven_axles', 'steer_amplitude',
-              'steer_start', 'steer_frequency', 'speed')
-    for sim in sims[1:]:
-        differing = [n for n in shared if sim.params[n] != first[n]]
-        if differing:
-            raise ParameterError([f'batch variants must share {n} (first variant: '
-                                  f'{first[n]!r}, another: {sim.params[n]!r})'
-                                  for n in differing])
-    if first['road_speed_source'] != 'constant':
-        raise ParameterError(["simulate_batch needs road_speed_source='constant'"])
-    intervals = int(round(float(first['duration']) * int(first['road_rate'])))
-    roads = []
-    for index, sim in enumerate(sims):
-        profile = (profiles[index] if profiles is not None
-                   else build_profile(sim.params, road_length(sim.params)))
-        samples = road_samples(profile, sim.params, 0, intervals + 1, sim.vehicle.wheelbase)
-        roads.append(interpolate_road(samples, sims[0].road_ratio))
-    steps = roads[0].shape[0] - 1
-    steer, torque = sims[0].inputs(steps)
-
-    def stack(name: str) -> np.ndarray:
-        return np.ascontiguousarray(np.stack([getattr(s.discretization, name) for s in sims]))
-
-    xv = np.stack([s.xv for s in sims])
-    xh = np.stack([s.xh for s in sims])
-    off = np.zeros((len(sims), 4))
-    out_every = sims[0].out_every
-    out = np.empty((len(sims), steps // out_every + 1, N_OUT))
-    kernel.integrate_batch(xv, xh, off, np.stack(roads), steer, torque, stack('phi'),
-                           stack('g_road0'), stack('g_road1'), stack('g_force0'),
-                           stack('g_force1'), stack('a_body'), stack('b_body'),
-                           stack('packed'), sims[0].discretization.step, out_every, out)
-    stamps = np.array([stamp_ns(i, sims[0].physics_rate)
-                       for i in range(0, steps + 1, out_every)], dtype=np.int64)
-    return [Record(stamps, out[j], off[j]) for j in range(len(sims))]

@@ -19,7 +19,7 @@ import math
 import numpy as np
 
 from ._jit import njit, parallel_njit, prange
-from .model import (N_NL, N_Q, N_XH, N_XV, O_ACC, O_AXY, O_LOAD, O_ROAD, O_ROAD_RATE,
+from .model import (N_NL, N_OUT, N_Q, N_XH, N_XV, O_ACC, O_AXY, O_LOAD, O_ROAD, O_ROAD_RATE,
                     O_SFORCE, O_TDEFL, O_TRAVEL, O_TRAVEL_RATE, P_C, P_C1, P_C2, P_CT,
                     P_FS0, P_FT0, P_HCG, P_IZ, P_K, P_KT, P_MASS, P_MU, P_RW, P_SHAPE,
                     P_X, P_Y)
@@ -70,8 +70,12 @@ def nonlinear_forces(xv, xh, road, road_rate, steer, torque, p, forces, rates, l
             f_long = -limit
         peak_lat = math.sqrt(max(limit * limit - f_long * f_long, 0.0))
         f_lat = 0.0
-        if peak_lat > 0.0:
-            stiffness = p[P_C1] * math.sin(2.0 * math.atan(load / p[P_C2]))
+        # Without lateral slip there is no lateral force: skipping it saves
+        # the transcendental calls on every straight run.
+        if peak_lat > 0.0 and v_lat != 0.0:
+            # c1 sin(2 atan(load / c2)), written without the two calls.
+            ratio = load / p[P_C2]
+            stiffness = p[P_C1] * 2.0 * ratio / (1.0 + ratio * ratio)
             slip = math.atan2(v_lat, max(abs(v_long), SLOW_SPEED))
             b = stiffness / (shape * peak_lat)
             f_lat = -peak_lat * math.sin(shape * math.atan(b * slip))
@@ -183,20 +187,24 @@ def integrate(xv, xh, off_time, first_step, road, steer, torque, phi, g_road0, g
             if loads[i] == 0.0:
                 off_time[i] += step
         _affine(phi, xv, g_road0, road[k], g_road1, road_change, predicted)
-        for r in range(N_XV):
-            for j in range(N_NL):
-                predicted[r] += g_force0[r, j] * forces0[j]
+        # Most forces are zero most of the time (no lift-off, no load transfer
+        # on a straight run): their columns are skipped, in the same order.
+        for j in range(N_NL):
+            if forces0[j] != 0.0:
+                for r in range(N_XV):
+                    predicted[r] += g_force0[r, j] * forces0[j]
         for r in range(N_XH):
             predicted_h[r] = xh[r] + step * rates0[r]
         nonlinear_forces(predicted, predicted_h, road[k + 1], road_rate, steer[k], torque[k],
                          p, forces1, rates1, loads, accel)
         for j in range(N_NL):
             force_change[j] = forces1[j] - forces0[j]
+        for j in range(N_NL):
+            if force_change[j] != 0.0:
+                for r in range(N_XV):
+                    predicted[r] += g_force1[r, j] * force_change[j]
         for r in range(N_XV):
-            total = predicted[r]
-            for j in range(N_NL):
-                total += g_force1[r, j] * force_change[j]
-            xv[r] = total
+            xv[r] = predicted[r]
         for r in range(N_XH):
             xh[r] = xh[r] + 0.5 * step * (rates0[r] + rates1[r])
         if (first_step + k + 1) % out_every == 0:
@@ -214,3 +222,152 @@ def integrate_batch(xv, xh, off_time, road, steer, torque, phi, g_road0, g_road1
         integrate(xv[j], xh[j], off_time[j], 0, road[j], steer, torque, phi[j], g_road0[j],
                   g_road1[j], g_force0[j], g_force1[j], a_body[j], b_body[j], p[j], step,
                   out_every, True, out[j])
+
+
+
+
+@njit
+def _matvec(matrix, args, out):
+    """``out = matrix @ args`` for one car's small dense map."""
+    for r in range(out.shape[0]):
+        total = 0.0
+        for k in range(args.shape[0]):
+            total += matrix[r, k] * args[k]
+        out[r] = total
+
+
+@njit
+def _sparse(values, indptr, indices, constant, args, out):
+    """``out = constant + M @ args`` for a map M stored by rows (CSR)."""
+    for q in range(out.shape[0]):
+        total = constant[q]
+        for p in range(indptr[q], indptr[q + 1]):
+            total += values[p] * args[indices[p]]
+        out[q] = total
+
+
+@parallel_njit
+def linear_batch(step_map, state_maps, load_maps, load_slack, load_values, load_indptr,
+                 load_indices, static_load, out_values, out_indptr, out_indices,
+                 out_constant, columns, phi, g_road0, g_road1, g_force0, g_force1, a_body,
+                 b_body, p, speed, step, out_every, road_of, roads, out_interval,
+                 out_substep, rows, off_time):
+    """Run :mod:`fullcar_sim.linear`'s recursion for each car (first axis).
+
+    Per road interval ``m`` the argument is ``z = [x_m, road_m, road_m+1]``
+    with car ``c``'s road ``roads[road_of[c]]``: ``step_map[c]`` (N_XV, N_ARG)
+    gives ``x_m+1``, ``state_maps[c, j]`` the state ``j`` physics steps in and
+    ``load_maps[c, j]`` (4, N_ARG) the change of the tire loads from static
+    there.  The tire loads (``load_*``, ``static_load``) and the output rows
+    (``out_*``, the kernel's ``columns``) due at ``(out_interval,
+    out_substep)`` come from sparse maps of ``[x, road, road rate]``.
+
+    An interval is certified when every tire stays loaded at every physics
+    step: both ends are checked exactly, and inside, the loads cannot fall
+    more than ``load_slack[c] @ |z|`` below the chord between the ends (only
+    where that bound is not enough are they computed).  An interval that is
+    not certified is run by :func:`integrate` with the car's discretisation
+    (``phi`` ... ``p``), which also counts ``off_time``.
+    """
+    n_x = step_map.shape[1]
+    n_arg = step_map.shape[2]
+    ratio = load_maps.shape[1] - 1
+    intervals = roads.shape[1] - 1
+    n_due = out_interval.shape[0]
+    interval_time = step * ratio
+    for c in prange(step_map.shape[0]):
+        z = np.zeros(n_arg)
+        size = np.empty(n_arg)
+        new = np.empty(n_x)
+        args = np.empty(n_x + 8)
+        loads = np.empty(4)
+        low = np.empty(4)
+        slack = np.empty(4)
+        inside = np.empty(4)
+        xv = np.empty(n_x)
+        xh = np.zeros(N_XH)
+        road_block = np.empty((ratio + 1, 4))
+        no_steer = np.zeros(ratio)
+        no_torque = np.zeros((ratio, 4))
+        full_rows = np.empty((ratio + 1, N_OUT))
+        # This car's maps, taken once: views made in the loop would cost more
+        # than the arithmetic.
+        step_c, states_c, loads_c, slack_c = step_map[c], state_maps[c], load_maps[c], \
+            load_slack[c]
+        load_values_c, static_c = load_values[c], static_load[c]
+        out_values_c, out_constant_c, rows_c = out_values[c], out_constant[c], rows[c]
+        # A margin, so that rounding never certifies a grazing wheel.
+        margin = 1e-9 * static_c
+        road_c = roads[road_of[c]]
+        off_c = off_time[c]
+        due = 0
+        for m in range(intervals):
+            for i in range(4):
+                z[n_x + i] = road_c[m, i]
+                z[n_x + 4 + i] = road_c[m + 1, i]
+                args[n_x + i] = z[n_x + i]
+                args[n_x + 4 + i] = (z[n_x + 4 + i] - z[n_x + i]) / interval_time
+            for r in range(n_x):
+                args[r] = z[r]
+            _sparse(load_values_c, load_indptr, load_indices, static_c, args, low)
+            _matvec(step_c, z, new)
+            for r in range(n_x):
+                args[r] = new[r]
+            for i in range(4):
+                args[n_x + i] = z[n_x + 4 + i]
+            _sparse(load_values_c, load_indptr, load_indices, static_c, args, loads)
+            for k in range(n_arg):
+                size[k] = abs(z[k])
+            _matvec(slack_c, size, slack)
+            certified = True
+            for i in range(4):
+                lowest = min(low[i], loads[i])
+                if lowest <= margin[i]:
+                    certified = False
+                elif lowest - slack[i] <= margin[i]:
+                    for j in range(1, ratio):
+                        _matvec(loads_c[j], z, inside)
+                        if static_c[i] + inside[i] <= margin[i]:
+                            certified = False
+            if not certified:
+                for j in range(ratio + 1):
+                    for i in range(4):
+                        road_block[j, i] = z[n_x + i] + (z[n_x + 4 + i] - z[n_x + i]) * (j / ratio)
+                for i in range(4):
+                    road_block[ratio, i] = z[n_x + 4 + i]
+                for r in range(n_x):
+                    xv[r] = z[r]
+                xh[0] = speed * step * (m * ratio)
+                xh[3] = speed
+                xh[6] = xh[0]
+                written = integrate(xv, xh, off_c, m * ratio, road_block, no_steer, no_torque,
+                                    phi[c], g_road0[c], g_road1[c], g_force0[c], g_force1[c],
+                                    a_body[c], b_body[c], p[c], step, out_every, m == 0,
+                                    full_rows)
+                for q in range(written):
+                    for k in range(columns.shape[0]):
+                        rows_c[due + q, k] = full_rows[q, columns[k]]
+                due += written
+                for r in range(n_x):
+                    z[r] = xv[r]
+                continue
+            while due < n_due and out_interval[due] == m and out_substep[due] < ratio:
+                j = out_substep[due]
+                _matvec(states_c[j], z, xv)
+                for r in range(n_x):
+                    args[r] = xv[r]
+                for i in range(4):
+                    args[n_x + i] = z[n_x + i] + (z[n_x + 4 + i] - z[n_x + i]) * (j / ratio)
+                _sparse(out_values_c, out_indptr, out_indices, out_constant_c, args,
+                        rows_c[due])
+                due += 1
+            if due < n_due and out_interval[due] == m:
+                for r in range(n_x):
+                    args[r] = new[r]
+                for i in range(4):
+                    args[n_x + i] = z[n_x + 4 + i]
+                _sparse(out_values_c, out_indptr, out_indices, out_constant_c, args,
+                        rows_c[due])
+                due += 1
+            for r in range(n_x):
+                z[r] = new[r]

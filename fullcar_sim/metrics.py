@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Mapping, Optional
+from typing import Any, Mapping, Optional, Sequence, Union
 
 import numpy as np
 from scipy import signal
@@ -55,6 +55,7 @@ class Samples:
     and ``body_accel`` the vertical acceleration of the body at the CG (m/s^2,
     from static); corner arrays are (n, 4) in the order front_left,
     front_right, rear_left, rear_right; ``static_tire_load`` (4) is in N.
+    Every array but ``time`` may carry a leading axis of runs.
     """
 
     time: np.ndarray
@@ -110,8 +111,8 @@ def wk_filter(acceleration: np.ndarray, sample_rate: float) -> np.ndarray:
     return signal.lfilter(bz, az, acceleration)
 
 
-def _rms(values: np.ndarray) -> float:
-    return float(np.sqrt(np.mean(np.square(values)))) if values.size else 0.0
+def _rms(values: np.ndarray, axes: tuple[int, ...]) -> np.ndarray:
+    return np.sqrt(np.mean(np.square(values), axis=axes)) if values.size else np.zeros(())
 
 
 def step_response(time: np.ndarray, heave: np.ndarray, step_height: float,
@@ -136,41 +137,57 @@ def step_response(time: np.ndarray, heave: np.ndarray, step_height: float,
     return settling, max(0.0, (peak - 1.0) * 100.0)
 
 
-def compute_metrics(samples: Samples, step: Optional[Mapping[str, float]] = None
-                    ) -> dict[str, float]:
+def compute_metrics(samples: Samples,
+                    step: Union[None, Mapping[str, float], Sequence[Mapping[str, float]]] = None
+                    ) -> dict[str, Any]:
     """Every metric of :data:`METRIC_UNITS` for ``samples``.
 
     ``step`` gives ``height`` (m) and ``time`` (s, when the front wheels reach
-    it) for a step road; without it the step metrics are omitted.
+    it) for a step road; without it the step metrics are omitted.  Samples of
+    many runs at once (a leading axis on every array but ``time``) give an
+    array per metric, one value per run, and ``step`` may then be one per run;
+    a single run gives floats.
     """
     time = samples.time
+    batched = samples.heave.ndim == 2
+    series, corners = (-1,), (-2, -1)
     rate = 1.0 / float(np.median(np.diff(time))) if time.size > 1 else 1.0
     weighted = wk_filter(samples.body_accel, rate)
-    dynamic_load = samples.tire_load - samples.static_tire_load
+    dynamic_load = samples.tire_load - samples.static_tire_load[..., None, :]
     front, rear = slice(0, 2), slice(2, 4)
+
+    def peak(values: np.ndarray, axes: tuple[int, ...]) -> np.ndarray:
+        return np.max(np.abs(values), axis=axes)
+
     values = {
-        'rms_body_accel': _rms(samples.body_accel),
-        'rms_body_accel_wk': _rms(weighted),
-        'vdv': float(np.sum(weighted ** 4) / rate) ** 0.25,
-        'peak_body_accel': float(np.max(np.abs(samples.body_accel))),
-        'rms_pitch': _rms(samples.pitch),
-        'peak_pitch': float(np.max(np.abs(samples.pitch))),
-        'rms_pitch_rate': _rms(samples.pitch_rate),
-        'peak_susp_travel_front': float(np.max(np.abs(samples.susp_travel[:, front]))),
-        'peak_susp_travel_rear': float(np.max(np.abs(samples.susp_travel[:, rear]))),
-        'rms_susp_travel_front': _rms(samples.susp_travel[:, front]),
-        'rms_susp_travel_rear': _rms(samples.susp_travel[:, rear]),
-        'rms_tire_defl_front': _rms(samples.tire_defl[:, front]),
-        'rms_tire_defl_rear': _rms(samples.tire_defl[:, rear]),
-        'rms_dyn_tire_load_front': _rms(dynamic_load[:, front]),
-        'rms_dyn_tire_load_rear': _rms(dynamic_load[:, rear]),
-        'min_tire_load_ratio': float(np.min(samples.tire_load / samples.static_tire_load)),
-        'wheel_off_ground_fraction': float(np.mean(samples.tire_load <= 0.0)),
+        'rms_body_accel': _rms(samples.body_accel, series),
+        'rms_body_accel_wk': _rms(weighted, series),
+        'vdv': (np.sum(weighted ** 4, axis=-1) / rate) ** 0.25,
+        'peak_body_accel': peak(samples.body_accel, series),
+        'rms_pitch': _rms(samples.pitch, series),
+        'peak_pitch': peak(samples.pitch, series),
+        'rms_pitch_rate': _rms(samples.pitch_rate, series),
+        'peak_susp_travel_front': peak(samples.susp_travel[..., front], corners),
+        'peak_susp_travel_rear': peak(samples.susp_travel[..., rear], corners),
+        'rms_susp_travel_front': _rms(samples.susp_travel[..., front], corners),
+        'rms_susp_travel_rear': _rms(samples.susp_travel[..., rear], corners),
+        'rms_tire_defl_front': _rms(samples.tire_defl[..., front], corners),
+        'rms_tire_defl_rear': _rms(samples.tire_defl[..., rear], corners),
+        'rms_dyn_tire_load_front': _rms(dynamic_load[..., front], corners),
+        'rms_dyn_tire_load_rear': _rms(dynamic_load[..., rear], corners),
+        'min_tire_load_ratio': np.min(samples.tire_load
+                                      / samples.static_tire_load[..., None, :], axis=corners),
+        'wheel_off_ground_fraction': np.mean(samples.tire_load <= 0.0, axis=corners),
     }
     if step is not None:
-        values['settling_time'], values['overshoot'] = step_response(
-            time, samples.heave, float(step['height']), float(step['time']))
-    return values
+        heave = samples.heave if batched else samples.heave[None]
+        steps = [step] * len(heave) if isinstance(step, Mapping) else list(step)
+        responses = np.array([step_response(time, h, float(s['height']), float(s['time']))
+                              for h, s in zip(heave, steps)])
+        values['settling_time'], values['overshoot'] = responses[:, 0], responses[:, 1]
+    if batched:
+        return {name: np.asarray(value, dtype=float) for name, value in values.items()}
+    return {name: float(np.ravel(value)[0]) for name, value in values.items()}
 
 
 def step_info(params: Mapping[str, object]) -> Optional[dict[str, float]]:

@@ -16,7 +16,8 @@ import numpy as np
 
 from .contract import samples_from_record
 from .files import ProgressBar, atomic_save_figure, atomic_write_json, atomic_write_text
-from .integrator import simulate, simulate_batch
+from .batch import sweep_metrics
+from .integrator import simulate
 from .metrics import METRIC_UNITS, Samples, compute_metrics, step_info
 from .resources import config_file
 from .schema import Value, resolve
@@ -144,10 +145,9 @@ def motor_mass_sweep(base: Mapping[str, Value], masses: Sequence[float] = SWEEP_
                      ) -> dict[str, list[float]]:
     """Metrics of the ISO 8608 scenario against ``motor_mass``, one batch run."""
     variants = [{**base, **SCENARIOS['iso8608'], 'motor_mass': m} for m in masses]
-    records = simulate_batch(variants)
     table: dict[str, list[float]] = {'motor_mass': list(masses)}
-    for params, record in zip(variants, records):
-        for name, value in compute_metrics(samples_from_record(record, params)).items():
+    for metrics in sweep_metrics(variants):
+        for name, value in metrics.items():
             table.setdefault(name, []).append(value)
     return table
 

@@ -1,10 +1,10 @@
-"""The integrator: convergence against a tight reference, streaming = batch."""
+"""The integrator: convergence against a tight reference, streaming = whole run."""
 
 import numpy as np
 import pytest
 
 from fullcar_sim.integrator import (Simulation, interpolate_road, road_length, road_samples,
-                                    simulate, simulate_batch)
+                                    simulate)
 from fullcar_sim.model import N_XH, N_XV
 from fullcar_sim.reference import reference_states
 from fullcar_sim.road import build_profile
@@ -64,18 +64,6 @@ def test_interpolation_keeps_the_samples_exactly():
     np.testing.assert_array_equal(grid[::7], samples)
     np.testing.assert_allclose(grid[3], samples[0] + (samples[1] - samples[0]) * 3 / 7)
 
-
-def test_batch_equals_single_runs():
-    variants = [params(profile='iso8608', motor_mass=m, duration=1.0) for m in (0.0, 40.0)]
-    batch = simulate_batch(variants)
-    for variant, record in zip(variants, batch):
-        np.testing.assert_allclose(record.rows, simulate(variant).rows, rtol=0, atol=1e-12)
-    assert not np.allclose(batch[0].rows, batch[1].rows)
-
-
-def test_batch_refuses_variants_that_cannot_share_a_run():
-    with pytest.raises(ParameterError, match='duration'):
-        simulate_batch([params(duration=1.0), params(duration=2.0)])
 
 
 def test_too_low_physics_rate_is_refused_with_the_rate_needed():

@@ -1,0 +1,110 @@
+"""Batches: the linear path equals the kernel, lift-off falls back, sweeps keep only metrics."""
+
+import numpy as np
+import pytest
+
+from fullcar_sim import linear
+from fullcar_sim.batch import prepare, simulate_batch, sweep_metrics
+from fullcar_sim.contract import samples_from_record
+from fullcar_sim.integrator import Simulation, simulate
+from fullcar_sim.metrics import compute_metrics, step_info
+from fullcar_sim.schema import ParameterError, defaults
+
+
+def params(**changes):
+    return {**defaults(), 'duration': 2.0, **changes}
+
+
+def assert_same_run(batch_record, single_record):
+    """Equal to rounding: 1e-9 of each output's own scale."""
+    scale = np.maximum(np.max(np.abs(single_record.rows), axis=0), 1e-9)
+    np.testing.assert_array_less(np.abs(batch_record.rows - single_record.rows) / scale, 1e-9)
+    np.testing.assert_array_equal(batch_record.stamps_ns, single_record.stamps_ns)
+    np.testing.assert_array_equal(batch_record.off_time, single_record.off_time)
+
+
+# Class A stays on the road; class E with heavy motors lifts the wheels off.
+ON_ROAD = params(profile='iso8608', road_class='A', motor_mass=0.0)
+LIFT_OFF = params(profile='iso8608', road_class='E', motor_mass=60.0)
+
+
+def test_the_linear_path_is_the_kernel_while_the_tires_stay_on_the_road():
+    variants = [ON_ROAD, {**ON_ROAD, 'motor_mass': 45.0}, {**ON_ROAD, 'seed': 3}]
+    batch = prepare(variants)
+    assert batch.linear_applies
+    records = simulate_batch(variants)
+    for variant, record in zip(variants, records):
+        assert_same_run(record, simulate(variant))
+    assert not np.allclose(records[0].rows, records[2].rows)  # the seed was not shared
+
+
+def test_lift_off_is_handed_to_the_kernel_interval_by_interval():
+    variants = [params(profile='iso8608', road_class=c, motor_mass=m, duration=4.0)
+                for c in 'BCDE' for m in (0.0, 60.0)]
+    lifted = []
+    for variant, record in zip(variants, simulate_batch(variants)):
+        single = simulate(variant)
+        assert_same_run(record, single)
+        lifted.append(single.off_time.max() > 0.0)
+    assert any(lifted) and not all(lifted)
+
+
+def test_inside_a_road_interval_the_loads_keep_to_the_slack_bound():
+    sim = Simulation(ON_ROAD)
+    maps = linear.interval_maps(sim.discretization, sim.road_ratio, 20.0)
+    rng = np.random.default_rng(4)
+    for z in rng.normal(size=(200, linear.N_ARG)) * rng.uniform(0.0, 1.0, (200, 1)):
+        loads = maps.loads @ z  # (substeps, 4)
+        lowest_end = np.minimum(loads[0], loads[-1])
+        assert np.all(loads[1:-1] >= lowest_end - maps.slack @ np.abs(z) - 1e-9)
+
+
+def test_outputs_between_road_samples_are_the_kernels_too():
+    variant = {**ON_ROAD, 'publish_rate': 250}  # every 4th step; road intervals are 5
+    assert_same_run(simulate_batch([variant])[0], simulate(variant))
+
+
+def test_other_manoeuvres_are_run_by_the_kernel():
+    variants = [params(profile='iso8608', manoeuvre='sine_steer', motor_mass=m)
+                for m in (0.0, 40.0)]
+    assert not prepare(variants).linear_applies
+    for variant, record in zip(variants, simulate_batch(variants)):
+        assert_same_run(record, simulate(variant))
+
+
+def test_a_sweep_gives_each_variants_metrics():
+    variants = [ON_ROAD, LIFT_OFF, params(profile='step', motor_mass=30.0),
+                params(profile='step', step_height=0.05)]
+    for group in (variants[:2], variants[2:]):
+        for variant, metrics in zip(group, sweep_metrics(group)):
+            expected = compute_metrics(samples_from_record(simulate(variant), variant),
+                                       step_info(variant))
+            assert metrics.keys() == expected.keys()
+            for name, value in expected.items():
+                assert metrics[name] == pytest.approx(value, rel=1e-7, abs=1e-12), name
+
+
+def test_a_sweep_larger_than_a_chunk_reports_progress_up_to_one():
+    variants = [{**ON_ROAD, 'duration': 0.5, 'motor_mass': float(m)} for m in range(70)]
+    done = []
+    metrics = sweep_metrics(variants, progress=done.append)
+    assert len(metrics) == 70 and done[-1] == 1.0 and done == sorted(done)
+    rms = [m['rms_dyn_tire_load_front'] for m in metrics]
+    assert rms[-1] > rms[0]  # heavier wheels, larger dynamic loads
+
+
+def test_batch_refuses_variants_that_cannot_share_a_run():
+    with pytest.raises(ParameterError, match='duration'):
+        simulate_batch([params(duration=1.0), params(duration=2.0)])
+    with pytest.raises(ParameterError, match='at least one'):
+        sweep_metrics([])
+    with pytest.raises(ParameterError, match='all step roads or none'):
+        sweep_metrics([ON_ROAD, params(profile='step')])
+
+
+def test_the_studys_motor_mass_sweep_is_one_metrics_table():
+    from fullcar_sim.study import motor_mass_sweep
+    table = motor_mass_sweep(params(duration=3.0), masses=(0.0, 30.0, 60.0))
+    assert table['motor_mass'] == [0.0, 30.0, 60.0]
+    assert all(len(values) == 3 for values in table.values())
+    assert table['rms_dyn_tire_load_front'][2] > table['rms_dyn_tire_load_front'][0]
