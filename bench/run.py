@@ -142,28 +142,54 @@ class CpuWatch:
 
     def __init__(self, children: dict) -> None:
         self.children = children
-        self.cpu = {name: 0.0 for name in children}
+        self.series: list[tuple[float, dict[str, float]]] = []
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._poll, daemon=True)
-        self.start = time.monotonic()
         self._thread.start()
 
     def _poll(self) -> None:
         ticks = os.sysconf('SC_CLK_TCK')
         while not self._stop.wait(0.2):
+            cpu = {}
             for name, process in self.children.items():
                 try:
                     fields = Path(f'/proc/{process.pid}/stat').read_text().rsplit(')', 1)[1]
                     utime, stime = (int(v) for v in fields.split()[11:13])
-                    self.cpu[name] = (utime + stime) / ticks
+                    cpu[name] = (utime + stime) / ticks
                 except (FileNotFoundError, ValueError):
                     pass
+            self.series.append((time.monotonic(), cpu))
 
-    def stop(self) -> dict:
+    def stop(self) -> None:
+        """Stop polling."""
         self._stop.set()
         self._thread.join()
-        wall = time.monotonic() - self.start
-        return {name: cpu / wall for name, cpu in self.cpu.items()}
+
+    def share(self, start: float, end: float) -> dict[str, float]:
+        """Each child's CPU share of one core between two monotonic instants.
+
+        Only the run's steady part is measured: the seconds spent importing
+        and starting up are a one-off cost, not a node's load.
+        """
+        inside = [(t, cpu) for t, cpu in self.series if start <= t <= end]
+        if len(inside) < 2:
+            return {}
+        (t0, first), (t1, last) = inside[0], inside[-1]
+        return {name: (last[name] - first[name]) / (t1 - t0)
+                for name in last if name in first}
+
+
+def sleep_floor(seconds: float, period: float = 0.01) -> dict[str, float]:
+    """How late a bare ``time.sleep(period)`` loop wakes up (ms): the machine's
+    own scheduling jitter, the floor under any real-time period error."""
+    late = []
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        before = time.monotonic()
+        time.sleep(period)
+        late.append((time.monotonic() - before - period) * 1e3)
+    return {'p50': float(np.percentile(late, 50)), 'p99': float(np.percentile(late, 99)),
+            'max': float(np.max(late))}
 
 
 def pipeline_run(duration: float, rtf: float, executor: str) -> dict:
@@ -175,11 +201,11 @@ def pipeline_run(duration: float, rtf: float, executor: str) -> dict:
         with Pipeline(overrides, output_dir=Path(directory)) as pipeline:
             watch = CpuWatch(pipeline.children)
             result = pipeline.wait(timeout=duration / max(rtf, 0.05) + 300)
-            cpu = watch.stop()
-        return pipeline_summary(result, duration, rtf, cpu)
+            watch.stop()
+        return pipeline_summary(result, duration, rtf, watch)
 
 
-def pipeline_summary(result, duration: float, rtf: float, cpu: dict) -> dict:
+def pipeline_summary(result, duration: float, rtf: float, watch: CpuWatch) -> dict:
     """Timing, counts and period errors of one pipeline run."""
     expected = int(round(duration * 100)) + 1
     # Timing skips the first 10 % of the samples: discovery and start-up.
@@ -196,7 +222,7 @@ def pipeline_summary(result, duration: float, rtf: float, cpu: dict) -> dict:
                'messages_per_second': {'road/heights': 2.0 * (sim_time.size - 1) / wall,
                                        'each output topic': (sim_time.size - 1) / wall},
                'counts': counts, 'lost': expected - received,
-               'cpu_share_of_one_core': cpu}
+               'cpu_share_of_one_core': watch.share(arrival[0], arrival[-1])}
     if rtf > 0:
         summary['arrival_period_error_ms'] = {
             'p50': float(np.percentile(period_error, 50)),
@@ -280,6 +306,7 @@ def print_table(results: dict) -> None:
                   f"{row.get('publish_period_error_ms')}")
             print(f"   arrival period error ms (at the collector) "
                   f"{row['arrival_period_error_ms']}, end lag {row['end_lag_ms']:.2f} ms")
+    print(f"   machine floor: a bare 10 ms sleep loop wakes late by (ms) {results['sleep_floor']}")
     print('5. Scaling with the physics rate (core):',
           {k: round(v['relative_to_1kHz'], 2) for k, v in results['scaling_rate'].items()})
     print('   Scaling with cars (pipeline, wall s per car sim s):',
@@ -316,6 +343,9 @@ def markdown(results: dict) -> str:
                      f" / {period.get('max', float('nan')):.1f} ms | p99 < 2 ms |")
         lines.append(f"| 4 | real time, {label}: end lag; CPU per node (share of one core) | "
                      f"{row['end_lag_ms']:.1f} ms; {cpu} | < 10 ms; each < 25 % |")
+    floor = results['sleep_floor']
+    lines.append(f"| 4 | machine floor: a bare 10 ms `time.sleep` loop wakes late by p50 / p99 / "
+                 f"max | {floor['p50']:.2f} / {floor['p99']:.2f} / {floor['max']:.1f} ms | |")
     rates = ', '.join(f"{k} Hz {v['relative_to_1kHz']:.2f}"
                       for k, v in results['scaling_rate'].items())
     lines.append(f'| 5 | core cost per sim second vs physics rate (1 kHz = 1) | {rates} | |')
@@ -336,6 +366,7 @@ def main() -> int:
              ('batch', lambda: batch_sweep(1.0 if quick else 20.0,
                                            [1, 10] if quick else [1, 100, 1000])),
              ('pipeline_fast', lambda: pipeline_run(2.0 if quick else 60.0, 0.0, 'events')),
+             ('sleep_floor', lambda: sleep_floor(3.0 if quick else 30.0)),
              ('pipeline_realtime_events', lambda: pipeline_run(2.0 if quick else 60.0, 1.0,
                                                                'events')),
              ('pipeline_realtime_single', lambda: pipeline_run(2.0 if quick else 60.0, 1.0,

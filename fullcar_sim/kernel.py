@@ -224,8 +224,6 @@ def integrate_batch(xv, xh, off_time, road, steer, torque, phi, g_road0, g_road1
                   out_every, True, out[j])
 
 
-
-
 @njit
 def _matvec(matrix, args, out):
     """``out = matrix @ args`` for one car's small dense map."""
@@ -302,6 +300,7 @@ def linear_batch(step_map, state_maps, load_maps, load_slack, load_values, load_
         off_c = off_time[c]
         due = 0
         for m in range(intervals):
+            # The interval's ends: loads at its start, then the linear step.
             for i in range(4):
                 z[n_x + i] = road_c[m, i]
                 z[n_x + 4 + i] = road_c[m + 1, i]
@@ -319,6 +318,7 @@ def linear_batch(step_map, state_maps, load_maps, load_slack, load_values, load_
             for k in range(n_arg):
                 size[k] = abs(z[k])
             _matvec(slack_c, size, slack)
+            # Certify the interval (see the docstring) ...
             certified = True
             for i in range(4):
                 lowest = min(low[i], loads[i])
@@ -329,10 +329,13 @@ def linear_batch(step_map, state_maps, load_maps, load_slack, load_values, load_
                         _matvec(loads_c[j], z, inside)
                         if static_c[i] + inside[i] <= margin[i]:
                             certified = False
+            # ... or run it through the kernel, the road joined as in
+            # integrator.interpolate_road.
             if not certified:
                 for j in range(ratio + 1):
                     for i in range(4):
-                        road_block[j, i] = z[n_x + i] + (z[n_x + 4 + i] - z[n_x + i]) * (j / ratio)
+                        change = z[n_x + 4 + i] - z[n_x + i]
+                        road_block[j, i] = z[n_x + i] + change * (j / ratio)
                 for i in range(4):
                     road_block[ratio, i] = z[n_x + 4 + i]
                 for r in range(n_x):
@@ -351,6 +354,7 @@ def linear_batch(step_map, state_maps, load_maps, load_slack, load_values, load_
                 for r in range(n_x):
                     z[r] = xv[r]
                 continue
+            # Outputs due inside the interval, then at its end.
             while due < n_due and out_interval[due] == m and out_substep[due] < ratio:
                 j = out_substep[due]
                 _matvec(states_c[j], z, xv)

@@ -75,16 +75,22 @@ class RoadInput:
                 return f'physically absurd height: a jump of {jump:.3g} m in one sample'
         return None
 
-    def take(self, index: int) -> Optional[np.ndarray]:
-        """Samples ``index`` and ``index + 1`` (2, 4) when both are here, else None.
+    def covers(self, index: int, intervals: int = 1) -> bool:
+        """Whether samples ``index`` .. ``index + intervals`` are all here."""
+        return all(k in self.samples for k in range(index, index + intervals + 1))
 
-        Samples before ``index`` are dropped: they are consumed.
+    def take(self, index: int, intervals: int = 1) -> Optional[np.ndarray]:
+        """Samples ``index`` .. ``index + intervals`` (intervals + 1, 4), or None
+        unless all of them are here.
+
+        Samples before ``index + intervals`` are dropped: they are consumed.
         """
-        if index not in self.samples or index + 1 not in self.samples:
+        if not self.covers(index, intervals):
             return None
-        for old in [k for k in self.samples if k < index]:
+        taken = np.vstack([self.samples[k] for k in range(index, index + intervals + 1)])
+        for old in [k for k in self.samples if k < index + intervals]:
             del self.samples[old]
-        return np.vstack((self.samples[index], self.samples[index + 1]))
+        return taken
 
     @property
     def rejected(self) -> int:

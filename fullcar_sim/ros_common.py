@@ -6,6 +6,7 @@ here and in the credit rules of the nodes; ``doc/flow_control.md`` explains it.
 
 from __future__ import annotations
 
+import gc
 import signal
 import sys
 import time
@@ -202,6 +203,10 @@ def run_node(factory: Callable[[], Node], args: Optional[list[str]] = None) -> i
         node = factory()
         executor = make_executor(str(node.get_parameter('executor').value))
         executor.add_node(node)
+        # Everything built so far (rclpy, numpy, numba, the node) lives until
+        # the end: frozen, the garbage collector no longer walks it, and its
+        # full collections stop costing tens of ms in the middle of a run.
+        gc.freeze()
         # Short slices: the EventsExecutor does not return from an unbounded
         # spin_until_future_complete when the future completes, and a signal
         # is only acted on between slices.

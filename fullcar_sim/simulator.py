@@ -65,7 +65,6 @@ class SimulatorNode(Node):
         self.create_subscription(JointState, COMMAND_TOPIC, self._on_command, 10)
         parameter_guard(self, apply=self._apply)
         self._tick = None
-        self._start_ticking()
         self.create_timer(1.0, self._publish_diagnostics)
         self._publish_clock()
 
@@ -100,19 +99,17 @@ class SimulatorNode(Node):
         if 'real_time_factor' in changes:
             self._rtf = float(changes['real_time_factor'])
             self._wall_start = None
-            self._start_ticking()
+            self._stop_ticking()
             self._pump()
 
-    def _start_ticking(self) -> None:
-        # Real time: wake every publish period (wall), when outputs fall due.
-        # As fast as possible: arriving road samples and acknowledgements
-        # drive the stepping.
+    def _stop_ticking(self) -> None:
+        # Real time: a timer wakes the node every publish period (wall), when
+        # an output falls due; it starts with the wall clock (_may_advance),
+        # so its ticks come just after the outputs fall due.  As fast as
+        # possible, arriving road samples and acknowledgements drive it.
         if self._tick is not None:
             self.destroy_timer(self._tick)
             self._tick = None
-        if self._rtf > 0.0:
-            period = 1.0 / int(self.sim.params['publish_rate']) / self._rtf
-            self._tick = self.create_timer(period, self._pump)
 
     # --- stepping ---------------------------------------------------------------
     def _may_advance(self, end_step: int) -> bool:
@@ -125,6 +122,8 @@ class SimulatorNode(Node):
             now = time.monotonic()
             if self._wall_start is None:
                 self._wall_start = now - self.sim.stamp_ns * 1e-9 / self._rtf
+                period = 1.0 / int(self.sim.params['publish_rate']) / self._rtf
+                self._tick = self.create_timer(period, self._pump)
             return end_ns * 1e-9 <= (now - self._wall_start) * self._rtf + 1e-9
         return True
 
@@ -140,27 +139,34 @@ class SimulatorNode(Node):
                 self.done.set_result(0)
 
     def _advance_while_allowed(self) -> None:
+        # Every road interval that may be run now goes into one call: the
+        # fixed cost of a call is much larger than that of a physics step.
         ratio = self.sim.road_ratio
-        while not self.done.done() and self.sim.step_index < self.final_step:
-            index = self.sim.step_index // ratio
-            road = self.road.take(index)
-            if road is None or not self._may_advance(self.sim.step_index + ratio):
-                return
-            steer = torque = None
-            if self.command is not None:
-                steer = np.full(ratio, self.command[0])
-                torque = np.tile(self.command[1], (ratio, 1))
-            try:
-                record = self.sim.advance(road, steer, torque)
-            except DivergenceError as error:
-                self.get_logger().error(f'stopping: {error}')
-                self.done.set_result(DIVERGED)
-                return
-            for stamp, row in zip(record.stamps_ns, record.rows):
-                for topic, message in output_messages(int(stamp), row).items():
-                    self.outputs[topic].publish(message)
-                self.published += 1
-                self.publish_times.append(time.monotonic())
+        index = self.sim.step_index // ratio
+        intervals = 0
+        while (not self.done.done()
+               and self.sim.step_index + intervals * ratio < self.final_step
+               and self.road.covers(index, intervals + 1)
+               and self._may_advance(self.sim.step_index + (intervals + 1) * ratio)):
+            intervals += 1
+        if intervals == 0:
+            return
+        road = self.road.take(index, intervals)
+        steer = torque = None
+        if self.command is not None:
+            steer = np.full(intervals * ratio, self.command[0])
+            torque = np.tile(self.command[1], (intervals * ratio, 1))
+        try:
+            record = self.sim.advance(road, steer, torque)
+        except DivergenceError as error:
+            self.get_logger().error(f'stopping: {error}')
+            self.done.set_result(DIVERGED)
+            return
+        for stamp, row in zip(record.stamps_ns, record.rows):
+            for topic, message in output_messages(int(stamp), row).items():
+                self.outputs[topic].publish(message)
+            self.published += 1
+            self.publish_times.append(time.monotonic())
 
     def _publish_clock(self) -> None:
         message = Clock(clock=to_time(self.sim.stamp_ns))

@@ -42,3 +42,14 @@ def test_rejects_each_kind_of_bad_sample_and_counts_it():
     assert road.take(0) is None            # still waiting for a valid sample 1
     assert road.offer(stamp(1), NAMES, [0.01] * 4) is None
     assert road.take(0) is not None
+
+
+def test_several_intervals_are_taken_at_once_and_only_when_all_are_here():
+    road = RoadInput(200)
+    for k in range(4):
+        assert road.offer(stamp(k), NAMES, [k * 1e-3] * 4) is None
+    assert road.covers(0, 3) and not road.covers(0, 4)
+    assert road.take(0, 4) is None
+    span = road.take(1, 2)
+    np.testing.assert_array_equal(span[:, 0], [1e-3, 2e-3, 3e-3])
+    assert road.covers(3, 0) and not road.covers(2, 1)  # consumed up to the span's end
