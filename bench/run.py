@@ -180,16 +180,22 @@ class CpuWatch:
 
 
 def sleep_floor(seconds: float, period: float = 0.01) -> dict[str, float]:
-    """How late a bare ``time.sleep(period)`` loop wakes up (ms): the machine's
-    own scheduling jitter, the floor under any real-time period error."""
-    late = []
-    deadline = time.monotonic() + seconds
-    while time.monotonic() < deadline:
-        before = time.monotonic()
-        time.sleep(period)
-        late.append((time.monotonic() - before - period) * 1e3)
-    return {'p50': float(np.percentile(late, 50)), 'p99': float(np.percentile(late, 99)),
-            'max': float(np.max(late))}
+    """The machine's own floor under a real-time period error (ms).
+
+    A bare loop sleeps until deadlines ``period`` apart, as the simulator's
+    timer does, and its wake-ups are scored like the simulator's publishes:
+    ``|wake-up interval - period|``, p50, p99 and max.
+    """
+    wakes = []
+    deadline = time.monotonic()
+    end = deadline + seconds
+    while deadline < end:
+        deadline += period
+        time.sleep(max(0.0, deadline - time.monotonic()))
+        wakes.append(time.monotonic())
+    errors = np.abs(np.diff(wakes) - period) * 1e3
+    return {'p50': float(np.percentile(errors, 50)), 'p99': float(np.percentile(errors, 99)),
+            'max': float(np.max(errors))}
 
 
 def pipeline_run(duration: float, rtf: float, executor: str) -> dict:
@@ -306,7 +312,8 @@ def print_table(results: dict) -> None:
                   f"{row.get('publish_period_error_ms')}")
             print(f"   arrival period error ms (at the collector) "
                   f"{row['arrival_period_error_ms']}, end lag {row['end_lag_ms']:.2f} ms")
-    print(f"   machine floor: a bare 10 ms sleep loop wakes late by (ms) {results['sleep_floor']}")
+    print(f"   machine floor: period error of a bare 10 ms sleep loop (ms) "
+          f"{results['sleep_floor']}")
     print('5. Scaling with the physics rate (core):',
           {k: round(v['relative_to_1kHz'], 2) for k, v in results['scaling_rate'].items()})
     print('   Scaling with cars (pipeline, wall s per car sim s):',
@@ -344,8 +351,8 @@ def markdown(results: dict) -> str:
         lines.append(f"| 4 | real time, {label}: end lag; CPU per node (share of one core) | "
                      f"{row['end_lag_ms']:.1f} ms; {cpu} | < 10 ms; each < 25 % |")
     floor = results['sleep_floor']
-    lines.append(f"| 4 | machine floor: a bare 10 ms `time.sleep` loop wakes late by p50 / p99 / "
-                 f"max | {floor['p50']:.2f} / {floor['p99']:.2f} / {floor['max']:.1f} ms | |")
+    lines.append(f"| 4 | machine floor: period error of a bare 10 ms `time.sleep` loop, p50 / p99 "
+                 f"/ max | {floor['p50']:.2f} / {floor['p99']:.2f} / {floor['max']:.1f} ms | |")
     rates = ', '.join(f"{k} Hz {v['relative_to_1kHz']:.2f}"
                       for k, v in results['scaling_rate'].items())
     lines.append(f'| 5 | core cost per sim second vs physics rate (1 kHz = 1) | {rates} | |')

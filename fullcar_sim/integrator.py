@@ -10,7 +10,7 @@ the in-process core and the ROS pipeline produce identical samples.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable, Mapping, Optional, Sequence
+from typing import Callable, Mapping, Optional
 
 import numpy as np
 from scipy.linalg import expm

@@ -25,8 +25,9 @@ from typing import Mapping, Optional, Sequence
 import numpy as np
 
 from . import kernel
+from .integrator import Discretization
 from .manoeuvre import wheel_torques
-from .model import N_OUT, N_XH, N_XV, O_LOAD, COL
+from .model import COL, N_OUT, N_XH, N_XV, O_LOAD
 
 #: Width of the interval maps' argument: the state, then the road heights at
 #: the interval's start and at its end.
@@ -47,7 +48,7 @@ def applies(params: Mapping[str, object]) -> bool:
             and not np.any(wheel_torques(params)))
 
 
-def output_map(discretization, speed: float) -> tuple[np.ndarray, np.ndarray]:
+def output_map(discretization: Discretization, speed: float) -> tuple[np.ndarray, np.ndarray]:
     """The kernel's output row as an affine function of ``[xv, road, road_rate]``.
 
     Returns ``(coefficients (N_OUT, N_XV + 8), constant (N_OUT,))`` at zero
@@ -98,7 +99,7 @@ class IntervalMaps:
         return self.state.shape[0] - 1
 
 
-def interval_maps(discretization, ratio: int, speed: float) -> IntervalMaps:
+def interval_maps(discretization: Discretization, ratio: int, speed: float) -> IntervalMaps:
     """Compose the kernel's linear step ``ratio`` times over one road interval."""
     d = discretization
     identity = np.eye(4)
@@ -123,8 +124,8 @@ def interval_maps(discretization, ratio: int, speed: float) -> IntervalMaps:
                         coefficients, constant)
 
 
-def run_linear(maps: Sequence[IntervalMaps], discretizations: Sequence, roads: np.ndarray,
-               road_of: np.ndarray, out_every: int, speed: float,
+def run_linear(maps: Sequence[IntervalMaps], discretizations: Sequence[Discretization],
+               roads: np.ndarray, road_of: np.ndarray, out_every: int, speed: float,
                columns: Optional[np.ndarray] = None) -> tuple[np.ndarray, np.ndarray]:
     """Outputs of variants that start at rest on the static equilibrium.
 

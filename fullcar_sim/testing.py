@@ -22,6 +22,7 @@ from typing import Any, Mapping, Optional, Sequence
 
 import numpy as np
 import rclpy
+from rclpy.node import Node
 
 from .consumer import ConsumerNode
 from .metrics import Samples
@@ -95,6 +96,7 @@ class Pipeline:
                                        'output_dir': str(self.output_dir.resolve())})
         self._children: dict = {}
         self._nodes: list = []
+        self._restarts = 0
         self._stop = threading.Event()
         self._thread: Optional[threading.Thread] = None
         self.context: Optional[rclpy.Context] = None
@@ -128,6 +130,30 @@ class Pipeline:
     def children(self) -> dict:
         """The node processes by name (empty with ``processes=False``)."""
         return dict(self._children)
+
+    def node(self, name: str) -> Node:
+        """The in-process node called ``name``: the collector, or with
+        ``processes=False`` also ``simulator``, ``road_profile`` and ``analysis``."""
+        for node in self._nodes:
+            if node.get_name() == name:
+                return node
+        raise KeyError(f'no node {name!r} in this process; there are: '
+                       + ', '.join(n.get_name() for n in self._nodes))
+
+    def restart(self, name: str) -> None:
+        """Kill the node process ``name`` and start a new one with the same parameters.
+
+        The new process logs to ``logs/restart<k>/<name>.log``.
+        """
+        if name not in self._children:
+            raise KeyError(f'no node process {name!r}; there are: {", ".join(self._children)}')
+        process = self._children[name]
+        process.kill()
+        process.wait()
+        self._restarts += 1
+        log_dir = self.output_dir / 'logs' / f'restart{self._restarts}'
+        self._children[name] = start_nodes(self.output_dir / 'params.yaml', log_dir,
+                                           names=(name,))[name]
 
     def _spin(self) -> None:
         executor = make_executor(str(self.params['executor']), context=self.context)

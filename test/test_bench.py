@@ -32,3 +32,10 @@ def test_quick_bench_writes_valid_json(tmp_path):
     for key in ('pipeline_fast', 'pipeline_realtime_events', 'pipeline_realtime_single'):
         assert results[key]['lost'] == 0
     assert 'real time' in completed.stdout
+    assert all(row['car_seconds_per_second'] > 0 for row in results['batch'].values())
+    assert any('goal' in row for row in results['batch'].values())
+    for key in ('pipeline_realtime_events', 'pipeline_realtime_single'):
+        assert set(results[key]['cpu_share_of_one_core']) == {'simulator', 'road_profile',
+                                                              'analysis'}
+    floor = results['sleep_floor']
+    assert 0 <= floor['p50'] <= floor['p99'] <= floor['max']

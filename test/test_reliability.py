@@ -178,7 +178,7 @@ class TestNodes:
         from fullcar_sim.testing import Pipeline
         overrides = {'duration': 2.0, 'real_time_factor': 0.0, 'profile': 'iso8608'}
         with Pipeline(overrides, processes=False) as pipeline:
-            simulator = pipeline._nodes[1]
+            simulator = pipeline.node('simulator')
             assert pipeline.collector.wait_for_samples(50, timeout=60)
             results = simulator.set_parameters([Parameter('motor_mass', value=-5.0),
                                                 Parameter('motor_mass', value=35.0),
@@ -190,17 +190,11 @@ class TestNodes:
         np.testing.assert_array_equal(result.samples.heave, core.heave)
 
     def test_killing_and_restarting_the_road_node_changes_nothing(self, tmp_path):
-        from fullcar_sim.runner import start_nodes
         from fullcar_sim.testing import Pipeline
         overrides = {'duration': 6.0, 'real_time_factor': 0.0, 'profile': 'iso8608'}
         with Pipeline(overrides, output_dir=tmp_path) as pipeline:
             assert pipeline.collector.wait_for_samples(150, timeout=120)
-            road = pipeline._children['road_profile']
-            road.kill()
-            road.wait()
-            pipeline._children['road_profile'] = start_nodes(
-                tmp_path / 'params.yaml', tmp_path / 'logs2', names=('road_profile',))[
-                'road_profile']
+            pipeline.restart('road_profile')
             result = pipeline.wait(timeout=180)
         assert result.metrics['complete']
         core = samples_from_record(simulate(result.params), result.params)
