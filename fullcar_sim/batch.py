@@ -145,9 +145,10 @@ def _kernel_rows(batch: Batch, which: np.ndarray) -> tuple[np.ndarray, np.ndarra
 
 
 def _linear_rows(batch: Batch, which: np.ndarray, columns: np.ndarray,
-                 maps: dict[int, linear.IntervalMaps]) -> tuple[np.ndarray, np.ndarray]:
+                 maps: dict[int, linear.IntervalMaps], out: Optional[np.ndarray] = None
+                 ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`fullcar_sim.linear.run_linear` for the variants ``which``; ``maps``
-    caches each vehicle's interval maps."""
+    caches each vehicle's interval maps, ``out`` is a buffer for the rows."""
     first = batch.first
     ratio = int(first['physics_rate']) // int(first['road_rate'])
     for v in set(batch.vehicle_of[which].tolist()) - set(maps):
@@ -157,7 +158,7 @@ def _linear_rows(batch: Batch, which: np.ndarray, columns: np.ndarray,
         [maps[v] for v in vehicles], [batch.discretizations[v] for v in vehicles],
         batch.roads, batch.road_of[which],
         int(first['physics_rate']) // int(first['publish_rate']), float(first['speed']),
-        columns)
+        columns, out)
 
 
 def simulate_batch(variants: Sequence[Mapping[str, Value]],
@@ -197,10 +198,11 @@ def sweep_metrics(variants: Sequence[Mapping[str, Value]],
     maps: dict[int, linear.IntervalMaps] = {}
     results: list[dict[str, float]] = [{} for _ in batch.params]
     count = len(batch.params)
+    buffer = np.empty((min(CHUNK, count), batch.instants.size, columns.size))
     for begin in range(0, count, CHUNK):
         which = np.arange(begin, min(begin + CHUNK, count))
         if batch.linear_applies:
-            rows = _linear_rows(batch, which, columns, maps)[0]
+            rows = _linear_rows(batch, which, columns, maps, buffer)[0]
         else:
             rows = _kernel_rows(batch, which)[0][:, :, columns]
         metrics = compute_metrics(

@@ -126,7 +126,8 @@ def interval_maps(discretization: Discretization, ratio: int, speed: float) -> I
 
 def run_linear(maps: Sequence[IntervalMaps], discretizations: Sequence[Discretization],
                roads: np.ndarray, road_of: np.ndarray, out_every: int, speed: float,
-               columns: Optional[np.ndarray] = None) -> tuple[np.ndarray, np.ndarray]:
+               columns: Optional[np.ndarray] = None, out: Optional[np.ndarray] = None
+               ) -> tuple[np.ndarray, np.ndarray]:
     """Outputs of variants that start at rest on the static equilibrium.
 
     Variant ``c`` has the :class:`IntervalMaps` ``maps[c]`` of the
@@ -134,7 +135,8 @@ def run_linear(maps: Sequence[IntervalMaps], discretizations: Sequence[Discretiz
     ``roads[road_of[c]]`` (M+1, 4).  Returns ``rows`` (C, n, columns) at the
     physics steps ``0, out_every, ...`` and each wheel's time off the road
     ``off_time`` (C, 4), both the kernel's to rounding: the road intervals in
-    which a tire may unload are run by the kernel itself.
+    which a tire may unload are run by the kernel itself.  ``out``, if given,
+    receives the rows: a buffer used again saves the cost of fresh memory.
     """
     columns = np.arange(N_OUT) if columns is None else np.asarray(columns)
     ratio = maps[0].ratio
@@ -143,7 +145,8 @@ def run_linear(maps: Sequence[IntervalMaps], discretizations: Sequence[Discretiz
     instants = np.arange(0, intervals * ratio + 1, out_every)
     interval = np.maximum(instants - 1, 0) // ratio
     substep = instants - interval * ratio
-    rows = np.empty((len(maps), instants.size, columns.size))
+    shape = (len(maps), instants.size, columns.size)
+    rows = np.empty(shape) if out is None or out.shape != shape else out
     off_time = np.zeros((len(maps), 4))
     load_values, load_indptr, load_indices = _by_rows(
         [m.coefficients[O_LOAD:O_LOAD + 4] for m in maps])
