@@ -257,10 +257,9 @@ def scaling_rates(duration: float) -> dict:
 
 
 def scaling_cars(duration: float, counts: list[int]) -> dict:
-    """Pipeline wall time for several cars at once, each in its own ROS domain."""
+    """Pipeline wall time for several cars at once, each in its own namespace of one graph."""
     from fullcar_sim.runner import run_pipeline
     results = {}
-    base_domain = int(os.environ.get('ROS_DOMAIN_ID', '0'))
     for count in counts:
         errors = []
 
@@ -268,7 +267,7 @@ def scaling_cars(duration: float, counts: list[int]) -> dict:
             try:
                 run_pipeline({**defaults(), **CORE_CASE, 'duration': duration,
                               'real_time_factor': 0.0}, Path(directory) / f'car{index}',
-                             env={'ROS_DOMAIN_ID': str((base_domain + 10 * (index + 1)) % 100)})
+                             namespace=f'/car{index}')
             except Exception as error:  # reported in the row, the others still count
                 errors.append(repr(error))
 

@@ -26,6 +26,18 @@ def njit(function: Callable[..., Any]) -> Callable[..., Any]:
     return _numba.njit(cache=True, fastmath=False)(function)
 
 
+def dot_njit(function: Callable[..., Any]) -> Callable[..., Any]:
+    """Like :func:`njit`, for small dot products that may be summed in any order.
+
+    Only reassociation and fused multiply-adds are allowed, so that the
+    sums vectorise; NaN and infinity keep their meaning, which the divergence
+    check relies on.
+    """
+    if _numba is None:  # pragma: no cover
+        return function
+    return _numba.njit(cache=True, fastmath={'reassoc', 'contract'})(function)
+
+
 def parallel_njit(function: Callable[..., Any]) -> Callable[..., Any]:
     """Like :func:`njit`, with ``numba.prange`` loops run on all cores."""
     if _numba is None:  # pragma: no cover

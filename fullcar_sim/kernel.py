@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from ._jit import njit, parallel_njit, prange
+from ._jit import dot_njit, njit, parallel_njit, prange
 from .model import (N_NL, N_OUT, N_Q, N_XH, N_XV, O_ACC, O_AXY, O_LOAD, O_ROAD, O_ROAD_RATE,
                     O_SFORCE, O_TDEFL, O_TRAVEL, O_TRAVEL_RATE, P_C, P_C1, P_C2, P_CT,
                     P_FS0, P_FT0, P_HCG, P_IZ, P_K, P_KT, P_MASS, P_MU, P_RW, P_SHAPE,
@@ -134,7 +134,7 @@ def write_output(row, xv, xh, road, road_rate, steer, torque, a_body, b_body, p)
         row[O_TDEFL + i] = road[i] - xv[3 + i]
 
 
-@njit
+@dot_njit
 def _affine(phi, x, g0, u0, g1, du, out):
     """out = phi @ x + g0 @ u0 + g1 @ du, written out for small dense arrays."""
     for r in range(phi.shape[0]):
@@ -224,7 +224,7 @@ def integrate_batch(xv, xh, off_time, road, steer, torque, phi, g_road0, g_road1
                   out_every, True, out[j])
 
 
-@njit
+@dot_njit
 def _matvec(matrix, args, out):
     """``out = matrix @ args`` for one car's small dense map."""
     for r in range(out.shape[0]):
