@@ -239,7 +239,8 @@ def pipeline_summary(result, duration: float, rtf: float, watch: CpuWatch) -> di
         if found:
             p50, p99, worst = (float(v) for v in found[-1])
             summary['publish_period_error_ms'] = {'p50': p50, 'p99': p99, 'max': worst}
-        summary['end_lag_ms'] = float((wall - (sim_time[-1] - sim_time[0]) / rtf) * 1e3)
+        lag = re.findall(r'end lag ms: ([-\d.]+)', log)
+        summary['end_lag_ms'] = float(lag[-1]) if lag else float('nan')
     return summary
 
 
@@ -310,7 +311,8 @@ def print_table(results: dict) -> None:
             print(f"   publish period error ms (at the simulator) "
                   f"{row.get('publish_period_error_ms')}")
             print(f"   arrival period error ms (at the collector) "
-                  f"{row['arrival_period_error_ms']}, end lag {row['end_lag_ms']:.2f} ms")
+                  f"{row['arrival_period_error_ms']}, end lag (at the simulator) "
+                  f"{row['end_lag_ms']:.2f} ms")
     print(f"   machine floor: period error of a bare 10 ms sleep loop (ms) "
           f"{results['sleep_floor']}")
     print('5. Scaling with the physics rate (core):',

@@ -53,6 +53,9 @@ class SimulatorNode(Node):
         self.command: Optional[tuple[float, np.ndarray]] = None
         self.published = 0
         self.publish_times: deque[float] = deque(maxlen=PERIOD_WINDOW)
+        #: In real time: how far (ms) the wall clock was past the sim time when
+        #: the last output went out (None until then).
+        self.end_lag_ms: Optional[float] = None
         self._wall_start: Optional[float] = None
         self._rtf = float(params['real_time_factor'])
         self.outputs = {topic: self.create_publisher(kind, topic, DATA_QOS)
@@ -167,6 +170,9 @@ class SimulatorNode(Node):
                 self.outputs[topic].publish(message)
             self.published += 1
             self.publish_times.append(time.monotonic())
+        if self._rtf > 0.0 and self.sim.step_index >= self.final_step:
+            self.end_lag_ms = ((time.monotonic() - self._wall_start)
+                               - self.sim.stamp_ns * 1e-9 / self._rtf) * 1e3
 
     def _publish_clock(self) -> None:
         message = Clock(clock=to_time(self.sim.stamp_ns))
@@ -203,6 +209,8 @@ class SimulatorNode(Node):
         if errors is not None:
             self.get_logger().info('publish period error ms: ' + ' '.join(
                 f'{k} {v:.3f}' for k, v in errors.items()))
+        if self.end_lag_ms is not None:
+            self.get_logger().info(f'end lag ms: {self.end_lag_ms:.3f}')
         self._publish_diagnostics()
         flush((*self.outputs.values(), self.clock, self.credit, self.diagnostics))
 

@@ -59,8 +59,14 @@ def test_inside_a_road_interval_the_loads_keep_to_the_slack_bound():
         assert np.all(loads[1:-1] >= lowest_end - maps.slack @ np.abs(z) - 1e-9)
 
 
-def test_outputs_between_road_samples_are_the_kernels_too():
-    variant = {**ON_ROAD, 'publish_rate': 250}  # every 4th step; road intervals are 5
+@pytest.mark.parametrize('rates', [
+    {'publish_rate': 250},                       # outputs inside the road intervals
+    {'road_rate': 1000, 'publish_rate': 1000},   # one physics step per road interval
+    {'road_rate': 100, 'publish_rate': 200},
+    {'road_rate': 500, 'publish_rate': 250, 'road_class': 'D', 'motor_mass': 60.0},
+])
+def test_any_rates_give_the_kernels_run(rates):
+    variant = {**ON_ROAD, 'duration': 1.0, **rates}
     assert_same_run(simulate_batch([variant])[0], simulate(variant))
 
 

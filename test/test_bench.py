@@ -5,6 +5,7 @@ live in bench/, as ratios measured in one run.
 """
 
 import json
+import math
 import os
 import subprocess
 from pathlib import Path
@@ -35,6 +36,7 @@ def test_quick_bench_writes_valid_json(tmp_path):
     assert all(row['car_seconds_per_second'] > 0 for row in results['batch'].values())
     assert any('goal' in row for row in results['batch'].values())
     for key in ('pipeline_realtime_events', 'pipeline_realtime_single'):
+        assert math.isfinite(results[key]['end_lag_ms'])  # the simulator logged it
         assert set(results[key]['cpu_share_of_one_core']) == {'simulator', 'road_profile',
                                                               'analysis'}
     floor = results['sleep_floor']
