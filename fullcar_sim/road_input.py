@@ -83,14 +83,15 @@ class RoadInput:
         """Samples ``index`` .. ``index + intervals`` (intervals + 1, 4), or None
         unless all of them are here.
 
-        Samples before ``index + intervals`` are dropped: they are consumed.
+        Samples before ``index`` are dropped: they are consumed.  The ones
+        returned stay until a later call, so a run that fails on them can
+        be taken again.
         """
         if not self.covers(index, intervals):
             return None
-        taken = np.vstack([self.samples[k] for k in range(index, index + intervals + 1)])
-        for old in [k for k in self.samples if k < index + intervals]:
+        for old in [k for k in self.samples if k < index]:
             del self.samples[old]
-        return taken
+        return np.vstack([self.samples[k] for k in range(index, index + intervals + 1)])
 
     @property
     def rejected(self) -> int:

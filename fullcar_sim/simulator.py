@@ -141,13 +141,13 @@ class SimulatorNode(Node):
                     a >= final_ns for a in self.acks.values()):
                 self.done.set_result(0)
 
-    def _advance_while_allowed(self) -> None:
+    def _advance_while_allowed(self, most: Optional[int] = None) -> None:
         # Every road interval that may be run now goes into one call: the
         # fixed cost of a call is much larger than that of a physics step.
         ratio = self.sim.road_ratio
         index = self.sim.step_index // ratio
         intervals = 0
-        while (not self.done.done()
+        while (not self.done.done() and (most is None or intervals < most)
                and self.sim.step_index + intervals * ratio < self.final_step
                and self.road.covers(index, intervals + 1)
                and self._may_advance(self.sim.step_index + (intervals + 1) * ratio)):
@@ -162,6 +162,12 @@ class SimulatorNode(Node):
         try:
             record = self.sim.advance(road, steer, torque)
         except DivergenceError as error:
+            if intervals > 1:
+                # Nothing of the call was kept: publish the good intervals
+                # before the one that diverges, one at a time.
+                for _ in range(intervals):
+                    self._advance_while_allowed(most=1)
+                return
             self.get_logger().error(f'stopping: {error}')
             self.done.set_result(DIVERGED)
             return

@@ -116,3 +116,26 @@ def test_in_process_pipeline_equals_the_core():
         np.testing.assert_allclose(getattr(result.samples, field), getattr(core, field),
                                    rtol=0, atol=1e-9)
     np.testing.assert_allclose(result.samples.body_accel, core.body_accel, atol=1e-9)
+
+
+def test_a_divergence_inside_a_long_call_still_publishes_what_came_before(context):
+    from fullcar_sim.integrator import DivergenceError
+    from fullcar_sim.model import CORNERS
+    from fullcar_sim.simulator import DIVERGED
+    node = make('simulator', context, real_time_factor=0.0, duration=1.0)
+    sim = node.sim
+    advance = sim.advance
+    failing_step = 50 * sim.road_ratio  # the 51st road interval diverges
+
+    def advance_until(road, steer=None, torque=None):
+        if sim.step_index + (len(road) - 1) * sim.road_ratio > failing_step:
+            raise DivergenceError(sim.step_index, 1000.0)
+        return advance(road, steer, torque)
+
+    sim.advance = advance_until
+    for k in range(101):  # road samples 0..100 arrive before the simulator can run
+        assert node.road.offer(k * 5_000_000, list(CORNERS), [0.0] * 4) is None
+    node._pump()
+    assert node.done.result() == DIVERGED
+    assert sim.step_index == failing_step
+    assert node.published == failing_step // sim.out_every + 1  # and the initial sample

@@ -52,4 +52,5 @@ def test_several_intervals_are_taken_at_once_and_only_when_all_are_here():
     assert road.take(0, 4) is None
     span = road.take(1, 2)
     np.testing.assert_array_equal(span[:, 0], [1e-3, 2e-3, 3e-3])
-    assert road.covers(3, 0) and not road.covers(2, 1)  # consumed up to the span's end
+    assert not road.covers(0, 0)  # consumed
+    np.testing.assert_array_equal(road.take(1, 2), span)  # may be taken again
