@@ -11,6 +11,7 @@ the metrics, so that its memory stays small however many variants it runs.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Mapping, Optional, Sequence
 
 import numpy as np
@@ -63,14 +64,14 @@ class Batch:
         """Whether :mod:`fullcar_sim.linear` may run these variants."""
         return linear.applies(self.first)
 
-    @property
+    @cached_property
     def instants(self) -> np.ndarray:
         """Physics step of each output row."""
         ratio = int(self.first['physics_rate']) // int(self.first['road_rate'])
         every = int(self.first['physics_rate']) // int(self.first['publish_rate'])
         return np.arange(0, (self.roads.shape[1] - 1) * ratio + 1, every)
 
-    @property
+    @cached_property
     def time(self) -> np.ndarray:
         """Time of each output row (s)."""
         rate = int(self.first['physics_rate'])
