@@ -1,19 +1,22 @@
 """``fullcar-sim``: the command line without ROS launch files.
 
 Subcommands are thin adapters over plain functions (:mod:`fullcar_sim.study`,
-:mod:`fullcar_sim.schema`).  Errors in the user's input print one clear line
+:mod:`fullcar_sim.batch`, :mod:`fullcar_sim.schema`).  Errors in the user's input print one clear line
 and exit with status 2; nothing is left half-written.
 """
 
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 from pathlib import Path
 from typing import Optional, Sequence
 
+import numpy as np
+
 from .bags import BagError
-from .schema import ParameterError, markdown_table
+from .schema import ParameterError, markdown_table, parse_override
 
 
 def _add_params(parser: argparse.ArgumentParser) -> None:
@@ -83,6 +86,37 @@ def _compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def sweep_values(tokens: Sequence[str]) -> list:
+    """The values of ``fullcar-sim sweep``: each typed as by ``-p`` (``30.0`` a
+    double, ``30`` an integer), or ``START:STOP:COUNT`` for evenly spaced doubles."""
+    values: list = []
+    for token in tokens:
+        if re.fullmatch(r'[-+.\deE]+:[-+.\deE]+:\d+', token):
+            start, stop, count = token.split(':')
+            values += [float(v) for v in np.linspace(float(start), float(stop), int(count))]
+        else:
+            values.append(parse_override(f'value:={token}')[1])
+    if not values:
+        raise ParameterError(['a sweep needs at least one value'])
+    return values
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    from .files import ProgressBar, atomic_write_csv, atomic_write_json
+    from .schema import resolve
+    from .study import parameter_sweep, plot_sweep, road_title
+    base = resolve(args.params_file, args.overrides)
+    table = parameter_sweep(base, args.name, sweep_values(args.values),
+                            progress=ProgressBar(f'sweep of {args.name}'))
+    atomic_write_json(args.output / 'sweep.json', table)
+    atomic_write_csv(args.output / 'sweep.csv', list(table), zip(*table.values()))
+    plot_sweep(table, args.output / 'sweep.png', road_title(base), name=args.name)
+    print(f'wrote {args.output}/sweep.json, sweep.csv and sweep.png')
+    for metric in ('rms_body_accel_wk', 'rms_dyn_tire_load_front', 'wheel_off_ground_fraction'):
+        print(f'  {metric:28s} ' + ' '.join(f'{v:.4g}' for v in table[metric]))
+    return 0
+
+
 def _params(args: argparse.Namespace) -> int:
     print(markdown_table())
     return 0
@@ -129,6 +163,15 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument('bag_b', type=Path)
     compare.add_argument('--output', type=Path, default=Path('results/compare'))
     compare.set_defaults(handler=_compare)
+    sweep = commands.add_parser('sweep', help='metrics against one parameter, in one batch run '
+                                              '(no ROS needed)')
+    _add_params(sweep)
+    sweep.add_argument('name', help='the parameter to sweep, e.g. motor_mass')
+    sweep.add_argument('values', nargs='+', metavar='VALUE',
+                       help='values typed as by -p (30.0 a double), or START:STOP:COUNT')
+    sweep.add_argument('--output', type=Path, default=Path('results/sweep'),
+                       help='directory for sweep.json, sweep.csv and sweep.png')
+    sweep.set_defaults(handler=_sweep)
     params = commands.add_parser('params', help='print the parameter table')
     params.set_defaults(handler=_params)
     return parser

@@ -17,10 +17,10 @@ import numpy as np
 from .contract import samples_from_record
 from .files import ProgressBar, atomic_save_figure, atomic_write_json, atomic_write_text
 from .batch import sweep_metrics
-from .integrator import simulate
+from .integrator import Progress, simulate
 from .metrics import METRIC_UNITS, Samples, compute_metrics, step_info
 from .resources import config_file
-from .schema import Value, resolve
+from .schema import SPECS, Value, resolve
 
 #: Scenario overrides on top of the case's configuration.
 SCENARIOS: dict[str, dict[str, Value]] = {
@@ -141,34 +141,56 @@ def plot_cases(samples: Mapping[str, Samples], scenario: str, directory: Path) -
     return written
 
 
-def motor_mass_sweep(base: Mapping[str, Value], masses: Sequence[float] = SWEEP_MASSES
-                     ) -> dict[str, list[float]]:
-    """Metrics of the ISO 8608 scenario against ``motor_mass``, one batch run."""
-    variants = [{**base, **SCENARIOS['iso8608'], 'motor_mass': m} for m in masses]
-    table: dict[str, list[float]] = {'motor_mass': list(masses)}
-    for metrics in sweep_metrics(variants):
-        for name, value in metrics.items():
-            table.setdefault(name, []).append(value)
+def parameter_sweep(base: Mapping[str, Value], name: str, values: Sequence[Value],
+                    progress: Optional[Progress] = None) -> dict[str, list]:
+    """Every metric of ``base`` with parameter ``name`` set to each of ``values``.
+
+    One batch run (:func:`fullcar_sim.batch.sweep_metrics`); returns a table of
+    columns: ``name`` first, then one list per metric.
+    """
+    table: dict[str, list] = {name: list(values)}
+    for metrics in sweep_metrics([{**base, name: value} for value in values], progress=progress):
+        for metric, value in metrics.items():
+            table.setdefault(metric, []).append(value)
     return table
 
 
-def plot_sweep(table: Mapping[str, Sequence[float]], path: Path) -> Path:
-    """Comfort and road-holding metrics against motor mass."""
+def road_title(params: Mapping[str, Value]) -> str:
+    """A short name of the road a run drives on, for plot titles."""
+    where = f"at {float(params['speed']):g} m/s"
+    if params['profile'] == 'iso8608':
+        return f"ISO 8608 class {params['road_class']} {where}"
+    return f"{params['profile']} road {where}"
+
+
+def motor_mass_sweep(base: Mapping[str, Value], masses: Sequence[float] = SWEEP_MASSES
+                     ) -> dict[str, list[float]]:
+    """Metrics of the ISO 8608 scenario against ``motor_mass``, one batch run."""
+    return parameter_sweep({**base, **SCENARIOS['iso8608']}, 'motor_mass', masses)
+
+
+def plot_sweep(table: Mapping[str, Sequence[float]], path: Path, title: str,
+               name: str = 'motor_mass') -> Path:
+    """Comfort and road-holding metrics against the swept parameter ``name``."""
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
 
+    unit = SPECS[name].unit
+    label = 'motor mass per wheel (kg)' if name == 'motor_mass' else (
+        f'{name} ({unit})' if unit else name)
     figure, axes = plt.subplots(2, 3, figsize=(12, 6.5), sharex=True)
     for row, names in enumerate(SWEEP_METRICS):
-        for column, name in enumerate(names):
+        for column, metric in enumerate(names):
             axis = axes[row, column]
-            axis.plot(table['motor_mass'], table[name], 'o-')
-            unit = METRIC_UNITS[name]
-            axis.set_title(f'{name}' + (f' ({unit})' if unit else ''), fontsize='medium')
+            axis.plot(table[name], table[metric], 'o-')
+            metric_unit = METRIC_UNITS[metric]
+            axis.set_title(f'{metric}' + (f' ({metric_unit})' if metric_unit else ''),
+                           fontsize='medium')
             axis.grid(True, alpha=0.3)
             if row == 1:
-                axis.set_xlabel('motor mass per wheel (kg)')
-    figure.suptitle('ISO 8608 class C at 20 m/s: comfort (top), road holding (bottom)')
+                axis.set_xlabel(label)
+    figure.suptitle(f'{title}: comfort (top), road holding (bottom)')
     figure.tight_layout()
     atomic_save_figure(path, lambda stream: figure.savefig(stream, format='png', dpi=110))
     plt.close(figure)
@@ -191,7 +213,9 @@ def run_study(output: Path, runner: Runner = in_process, base_files: Sequence[Pa
     atomic_write_text(output / 'summary.md', markdown_summary(summary))
     if sweep:
         print('motor-mass sweep: 0 to 60 kg, one batch run ...', flush=True)
-        table = motor_mass_sweep(case_params('standard', base_files, overrides))
+        base = case_params('standard', base_files, overrides)
+        table = motor_mass_sweep(base)
         atomic_write_json(output / 'sweep.json', table)
-        plot_sweep(table, output / 'plots' / 'sweep_motor_mass.png')
+        plot_sweep(table, output / 'plots' / 'sweep_motor_mass.png',
+                   road_title({**base, **SCENARIOS['iso8608']}))
     return summary

@@ -114,3 +114,22 @@ def test_the_studys_motor_mass_sweep_is_one_metrics_table():
     assert table['motor_mass'] == [0.0, 30.0, 60.0]
     assert all(len(values) == 3 for values in table.values())
     assert table['rms_dyn_tire_load_front'][2] > table['rms_dyn_tire_load_front'][0]
+
+
+def test_the_sweep_command_writes_a_table_a_csv_and_a_plot(tmp_path, capsys):
+    import json
+
+    from fullcar_sim.cli import main, sweep_values
+    assert sweep_values(['0:60:4', '75.0']) == [0.0, 20.0, 40.0, 60.0, 75.0]
+    assert sweep_values(['30']) == [30]  # an integer, as -p would type it
+    status = main(['sweep', 'spring_rate_front', '20000.0', '40000.0', '-p', 'duration:=2.0',
+                   '-p', 'profile:=iso8608', '--output', str(tmp_path)])
+    assert status == 0
+    table = json.loads((tmp_path / 'sweep.json').read_text())
+    assert table['spring_rate_front'] == [20000.0, 40000.0]
+    assert table['rms_susp_travel_front'][1] < table['rms_susp_travel_front'][0]  # stiffer
+    assert (tmp_path / 'sweep.csv').read_text().startswith('spring_rate_front,rms_body_accel')
+    assert (tmp_path / 'sweep.png').stat().st_size > 10_000
+    assert main(['sweep', 'motor_mass', '30', '--output', str(tmp_path / 'bad')]) == 2
+    assert 'write 30.0' in capsys.readouterr().err
+    assert not (tmp_path / 'bad' / 'sweep.json').exists()
