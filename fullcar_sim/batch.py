@@ -72,10 +72,15 @@ class Batch:
         return np.arange(0, (self.roads.shape[1] - 1) * ratio + 1, every)
 
     @cached_property
+    def stamps_ns(self) -> np.ndarray:
+        """Sim time of each output row (ns)."""
+        rate = int(self.first['physics_rate'])
+        return np.array([stamp_ns(int(i), rate) for i in self.instants], dtype=np.int64)
+
+    @property
     def time(self) -> np.ndarray:
         """Time of each output row (s)."""
-        rate = int(self.first['physics_rate'])
-        return np.array([stamp_ns(int(i), rate) for i in self.instants]) * 1e-9
+        return self.stamps_ns * 1e-9
 
 
 def prepare(variants: Sequence[Mapping[str, Value]],
@@ -176,9 +181,7 @@ def simulate_batch(variants: Sequence[Mapping[str, Value]],
         rows, off = _linear_rows(batch, every, np.arange(N_OUT), {})
     else:
         rows, off = _kernel_rows(batch, every)
-    stamps = np.array([stamp_ns(int(i), int(batch.first['physics_rate']))
-                       for i in batch.instants], dtype=np.int64)
-    return [Record(stamps, rows[i], off[i]) for i in range(count)]
+    return [Record(batch.stamps_ns, rows[i], off[i]) for i in range(count)]
 
 
 def sweep_metrics(variants: Sequence[Mapping[str, Value]],

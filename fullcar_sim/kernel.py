@@ -244,6 +244,14 @@ def _sparse(values, indptr, indices, constant, args, out):
         out[q] = total
 
 
+@njit
+def _road_at(z, n_x, fraction, out):
+    """Road heights a ``fraction`` into an interval whose ends are in ``z``,
+    joined as :func:`fullcar_sim.integrator.interpolate_road` joins them."""
+    for i in range(4):
+        out[i] = z[n_x + i] + (z[n_x + 4 + i] - z[n_x + i]) * fraction
+
+
 @parallel_njit
 def linear_batch(step_map, state_maps, load_maps, load_slack, load_values, load_indptr,
                  load_indices, static_load, out_values, out_indptr, out_indices,
@@ -329,13 +337,10 @@ def linear_batch(step_map, state_maps, load_maps, load_slack, load_values, load_
                         _matvec(loads_c[j], z, inside)
                         if static_c[i] + inside[i] <= margin[i]:
                             certified = False
-            # ... or run it through the kernel, the road joined as in
-            # integrator.interpolate_road.
+            # ... or run it through the kernel.
             if not certified:
-                for j in range(ratio + 1):
-                    for i in range(4):
-                        change = z[n_x + 4 + i] - z[n_x + i]
-                        road_block[j, i] = z[n_x + i] + change * (j / ratio)
+                for j in range(ratio):
+                    _road_at(z, n_x, j / ratio, road_block[j])
                 for i in range(4):
                     road_block[ratio, i] = z[n_x + 4 + i]
                 for r in range(n_x):
@@ -360,8 +365,7 @@ def linear_batch(step_map, state_maps, load_maps, load_slack, load_values, load_
                 _matvec(states_c[j], z, xv)
                 for r in range(n_x):
                     args[r] = xv[r]
-                for i in range(4):
-                    args[n_x + i] = z[n_x + i] + (z[n_x + 4 + i] - z[n_x + i]) * (j / ratio)
+                _road_at(z, n_x, j / ratio, args[n_x:n_x + 4])
                 _sparse(out_values_c, out_indptr, out_indices, out_constant_c, args,
                         rows_c[due])
                 due += 1
