@@ -179,23 +179,36 @@ class CpuWatch:
                 for name in last if name in first}
 
 
-def sleep_floor(seconds: float, period: float = 0.01) -> dict[str, float]:
+def machine_floor(seconds: float, period: float = 0.01) -> dict[str, dict[str, float]]:
     """The machine's own floor under a real-time period error (ms).
 
-    A bare loop sleeps until deadlines ``period`` apart, as the simulator's
-    timer does, and its wake-ups are scored like the simulator's publishes:
-    ``|wake-up interval - period|``, p50, p99 and max.
+    A bare loop waits for deadlines ``period`` apart, and its wake-ups are
+    scored like the simulator's publishes: ``|wake-up interval - period|``,
+    p50, p99 and max.  ``sleep`` waits as the simulator's timer does;
+    ``spin`` polls the clock without ever yielding the core, so what it
+    shows is time the process was not running at all, which no timer or
+    sleep can avoid.  Each runs for half of ``seconds``.
     """
-    wakes = []
-    deadline = time.monotonic()
-    end = deadline + seconds
-    while deadline < end:
-        deadline += period
+    def wait_sleeping(deadline: float) -> None:
         time.sleep(max(0.0, deadline - time.monotonic()))
-        wakes.append(time.monotonic())
-    errors = np.abs(np.diff(wakes) - period) * 1e3
-    return {'p50': float(np.percentile(errors, 50)), 'p99': float(np.percentile(errors, 99)),
-            'max': float(np.max(errors))}
+
+    def wait_spinning(deadline: float) -> None:
+        while time.monotonic() < deadline:
+            pass
+
+    floors = {}
+    for name, wait in (('sleep', wait_sleeping), ('spin', wait_spinning)):
+        wakes = []
+        deadline = time.monotonic()
+        end = deadline + seconds / 2
+        while deadline < end:
+            deadline += period
+            wait(deadline)
+            wakes.append(time.monotonic())
+        errors = np.abs(np.diff(wakes) - period) * 1e3
+        floors[name] = {'p50': float(np.percentile(errors, 50)),
+                        'p99': float(np.percentile(errors, 99)), 'max': float(np.max(errors))}
+    return floors
 
 
 def pipeline_run(duration: float, rtf: float, executor: str) -> dict:
@@ -313,8 +326,8 @@ def print_table(results: dict) -> None:
             print(f"   arrival period error ms (at the collector) "
                   f"{row['arrival_period_error_ms']}, end lag (at the simulator) "
                   f"{row['end_lag_ms']:.2f} ms")
-    print(f"   machine floor: period error of a bare 10 ms sleep loop (ms) "
-          f"{results['sleep_floor']}")
+    for name, floor in results['machine_floor'].items():
+        print(f"   machine floor: period error of a bare 10 ms {name} loop (ms) {floor}")
     print('5. Scaling with the physics rate (core):',
           {k: round(v['relative_to_1kHz'], 2) for k, v in results['scaling_rate'].items()})
     print('   Scaling with cars (pipeline, wall s per car sim s):',
@@ -351,9 +364,10 @@ def markdown(results: dict) -> str:
                      f" / {period.get('max', float('nan')):.1f} ms | p99 < 2 ms |")
         lines.append(f"| 4 | real time, {label}: end lag; CPU per node (share of one core) | "
                      f"{row['end_lag_ms']:.1f} ms; {cpu} | < 10 ms; each < 25 % |")
-    floor = results['sleep_floor']
-    lines.append(f"| 4 | machine floor: period error of a bare 10 ms `time.sleep` loop, p50 / p99 "
-                 f"/ max | {floor['p50']:.2f} / {floor['p99']:.2f} / {floor['max']:.1f} ms | |")
+    for name, how in (('sleep', '`time.sleep`'), ('spin', 'busy-wait')):
+        floor = results['machine_floor'][name]
+        lines.append(f"| 4 | machine floor: period error of a bare 10 ms {how} loop, p50 / p99 "
+                     f"/ max | {floor['p50']:.2f} / {floor['p99']:.2f} / {floor['max']:.1f} ms | |")
     rates = ', '.join(f"{k} Hz {v['relative_to_1kHz']:.2f}"
                       for k, v in results['scaling_rate'].items())
     lines.append(f'| 5 | core cost per sim second vs physics rate (1 kHz = 1) | {rates} | |')
@@ -374,7 +388,7 @@ def main() -> int:
              ('batch', lambda: batch_sweep(1.0 if quick else 20.0,
                                            [1, 10] if quick else [1, 100, 1000])),
              ('pipeline_fast', lambda: pipeline_run(2.0 if quick else 60.0, 0.0, 'events')),
-             ('sleep_floor', lambda: sleep_floor(3.0 if quick else 30.0)),
+             ('machine_floor', lambda: machine_floor(4.0 if quick else 60.0)),
              ('pipeline_realtime_events', lambda: pipeline_run(2.0 if quick else 60.0, 1.0,
                                                                'events')),
              ('pipeline_realtime_single', lambda: pipeline_run(2.0 if quick else 60.0, 1.0,

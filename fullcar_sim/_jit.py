@@ -1,7 +1,10 @@
 """Optional numba compilation of the integrator's inner loop.
 
 The kernels in :mod:`fullcar_sim.kernel` are written in the subset of Python
-that numba compiles.  Where numba is not installed (a ROS install without
+that numba compiles.  They use numpy's error model: a division by zero gives
+an infinity or NaN, which the integrator refuses as a divergence, instead of
+raising.  Python's model costs a check on every division, and makes
+:func:`fullcar_sim.kernel.nonlinear_forces` about four times slower.  Where numba is not installed (a ROS install without
 ``python3-numba``) the very same functions run as plain Python: the results
 are the same, only slower.
 """
@@ -23,7 +26,7 @@ def njit(function: Callable[..., Any]) -> Callable[..., Any]:
     """Compile ``function`` with numba (cached on disk), or return it as is."""
     if _numba is None:  # pragma: no cover
         return function
-    return _numba.njit(cache=True, fastmath=False)(function)
+    return _numba.njit(cache=True, fastmath=False, error_model='numpy')(function)
 
 
 def dot_njit(function: Callable[..., Any]) -> Callable[..., Any]:
@@ -35,14 +38,16 @@ def dot_njit(function: Callable[..., Any]) -> Callable[..., Any]:
     """
     if _numba is None:  # pragma: no cover
         return function
-    return _numba.njit(cache=True, fastmath={'reassoc', 'contract'})(function)
+    return _numba.njit(cache=True, fastmath={'reassoc', 'contract'},
+                       error_model='numpy')(function)
 
 
 def parallel_njit(function: Callable[..., Any]) -> Callable[..., Any]:
     """Like :func:`njit`, with ``numba.prange`` loops run on all cores."""
     if _numba is None:  # pragma: no cover
         return function
-    return _numba.njit(cache=True, parallel=True, fastmath=False)(function)
+    return _numba.njit(cache=True, parallel=True, fastmath=False,
+                       error_model='numpy')(function)
 
 
 #: ``numba.prange`` when compiled (its loops share the cores), ``range`` otherwise.

@@ -69,7 +69,7 @@ class Batch:
         """Physics step of each output row."""
         ratio = int(self.first['physics_rate']) // int(self.first['road_rate'])
         every = int(self.first['physics_rate']) // int(self.first['publish_rate'])
-        return np.arange(0, (self.roads.shape[1] - 1) * ratio + 1, every)
+        return linear.output_instants(self.roads.shape[1] - 1, ratio, every)
 
     @cached_property
     def stamps_ns(self) -> np.ndarray:

@@ -69,12 +69,11 @@ def discretize(vehicle: Vehicle, physics_rate: float) -> Discretization:
     phi, g0, g1 = hold_matrices(a, np.hstack((b_height, b_rate, b_force)), step)
     # The road rate is the hold's slope (r1 - r0)/h, constant over the step.
     g_road1 = g1[:, :4] + g0[:, 4:8] / step
-    return Discretization(
-        phi=phi, g_road0=np.ascontiguousarray(g0[:, :4]), g_road1=g_road1,
-        g_force0=np.ascontiguousarray(g0[:, 8:]), g_force1=np.ascontiguousarray(g1[:, 8:]),
-        a_body=np.ascontiguousarray(a[N_Q:N_Q + 3]),
-        b_body=np.ascontiguousarray(b_force[N_Q:N_Q + 3]),
-        packed=vehicle.packed(), step=step)
+    # Contiguous copies: the kernel is compiled for, and fastest on, C arrays.
+    matrices = {'phi': phi, 'g_road0': g0[:, :4], 'g_road1': g_road1, 'g_force0': g0[:, 8:],
+                'g_force1': g1[:, 8:], 'a_body': a[N_Q:N_Q + 3], 'b_body': b_force[N_Q:N_Q + 3]}
+    return Discretization(**{name: np.ascontiguousarray(m) for name, m in matrices.items()},
+                          packed=vehicle.packed(), step=step)
 
 
 def interpolate_road(samples: np.ndarray, ratio: int) -> np.ndarray:
@@ -196,7 +195,8 @@ class Simulation:
         d = self.discretization
         rows = kernel.integrate(xv, xh, off, self.step_index, road, steer, torque, d.phi,
                                 d.g_road0, d.g_road1, d.g_force0, d.g_force1, d.a_body,
-                                d.b_body, d.packed, d.step, self.out_every, first, out)
+                                d.b_body, d.packed, d.step, self.out_every, first, out,
+                                kernel.workspace())
         out = out[:rows]
         if not (np.all(np.isfinite(out)) and np.all(np.isfinite(xv))):
             raise DivergenceError(self.step_index, stable_rate(self.params))

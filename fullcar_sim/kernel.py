@@ -101,13 +101,29 @@ def nonlinear_forces(xv, xh, road, road_rate, steer, torque, p, forces, rates, l
     rates[6] = math.sqrt(vx * vx + vy * vy)
 
 
+#: Rows of a :func:`workspace`, each one scratch vector of at most N_XV values.
+(_W_FORCES0, _W_FORCES1, _W_FORCE_CHANGE, _W_RATES0, _W_RATES1, _W_LOADS, _W_ACCEL,
+ _W_ROAD_RATE, _W_ROAD_CHANGE, _W_PREDICTED, _W_PREDICTED_H, _W_OUT_FORCES, _W_OUT_RATES,
+ _W_OUT_LOADS, _W_OUT_ACCEL, N_WORK) = range(16)
+
+
 @njit
-def write_output(row, xv, xh, road, road_rate, steer, torque, a_body, b_body, p):
+def workspace():
+    """Scratch memory for :func:`integrate` and :func:`write_output`.
+
+    It is passed in rather than allocated in every call: a road interval of
+    a batch is only a few steps, and the allocations cost more than them.
+    """
+    return np.empty((N_WORK, N_XV))
+
+
+@njit
+def write_output(row, xv, xh, road, road_rate, steer, torque, a_body, b_body, p, work):
     """Fill one output sample (columns: :data:`fullcar_sim.model.OUTPUT_FIELDS`)."""
-    forces = np.empty(N_NL)
-    rates = np.empty(N_XH)
-    loads = np.empty(4)
-    accel = np.empty(2)
+    forces = work[_W_OUT_FORCES, :N_NL]
+    rates = work[_W_OUT_RATES, :N_XH]
+    loads = work[_W_OUT_LOADS, :4]
+    accel = work[_W_OUT_ACCEL, :2]
     nonlinear_forces(xv, xh, road, road_rate, steer, torque, p, forces, rates, loads, accel)
     row[:N_XV] = xv
     row[N_XV:N_XV + N_XH] = xh
@@ -148,7 +164,7 @@ def _affine(phi, x, g0, u0, g1, du, out):
 
 @njit
 def integrate(xv, xh, off_time, first_step, road, steer, torque, phi, g_road0, g_road1,
-              g_force0, g_force1, a_body, b_body, p, step, out_every, emit_first, out):
+              g_force0, g_force1, a_body, b_body, p, step, out_every, emit_first, out, work):
     """Advance ``len(steer)`` physics steps in place; return the rows written.
 
     ``road`` holds the road heights at the physics grid points from the
@@ -156,26 +172,27 @@ def integrate(xv, xh, off_time, first_step, road, steer, torque, phi, g_road0, g
     are held over each step.  A row is written into ``out`` after every step
     whose global index ``first_step + k + 1`` is a multiple of ``out_every``,
     and first of all for the current instant when ``emit_first``.
-    ``off_time`` accumulates the time (s) each wheel spends off the road.
+    ``off_time`` accumulates the time (s) each wheel spends off the road;
+    ``work`` is a :func:`workspace`.
     """
     n_steps = steer.shape[0]
-    forces0 = np.empty(N_NL)
-    forces1 = np.empty(N_NL)
-    force_change = np.empty(N_NL)
-    rates0 = np.empty(N_XH)
-    rates1 = np.empty(N_XH)
-    loads = np.empty(4)
-    accel = np.empty(2)
-    road_rate = np.empty(4)
-    road_change = np.empty(4)
-    predicted = np.empty(N_XV)
-    predicted_h = np.empty(N_XH)
+    forces0 = work[_W_FORCES0, :N_NL]
+    forces1 = work[_W_FORCES1, :N_NL]
+    force_change = work[_W_FORCE_CHANGE, :N_NL]
+    rates0 = work[_W_RATES0, :N_XH]
+    rates1 = work[_W_RATES1, :N_XH]
+    loads = work[_W_LOADS, :4]
+    accel = work[_W_ACCEL, :2]
+    road_rate = work[_W_ROAD_RATE, :4]
+    road_change = work[_W_ROAD_CHANGE, :4]
+    predicted = work[_W_PREDICTED, :N_XV]
+    predicted_h = work[_W_PREDICTED_H, :N_XH]
     rows = 0
     if emit_first:
         for i in range(4):
             road_rate[i] = (road[1, i] - road[0, i]) / step
         write_output(out[0], xv, xh, road[0], road_rate, steer[0], torque[0],
-                     a_body, b_body, p)
+                     a_body, b_body, p, work)
         rows = 1
     for k in range(n_steps):
         for i in range(4):
@@ -209,7 +226,7 @@ def integrate(xv, xh, off_time, first_step, road, steer, torque, phi, g_road0, g
             xh[r] = xh[r] + 0.5 * step * (rates0[r] + rates1[r])
         if (first_step + k + 1) % out_every == 0:
             write_output(out[rows], xv, xh, road[k + 1], road_rate, steer[k], torque[k],
-                         a_body, b_body, p)
+                         a_body, b_body, p, work)
             rows += 1
     return rows
 
@@ -221,7 +238,7 @@ def integrate_batch(xv, xh, off_time, road, steer, torque, phi, g_road0, g_road1
     for j in prange(xv.shape[0]):
         integrate(xv[j], xh[j], off_time[j], 0, road[j], steer, torque, phi[j], g_road0[j],
                   g_road1[j], g_force0[j], g_force1[j], a_body[j], b_body[j], p[j], step,
-                  out_every, True, out[j])
+                  out_every, True, out[j], workspace())
 
 
 @dot_njit
@@ -296,6 +313,7 @@ def linear_batch(step_map, state_maps, load_maps, load_slack, load_values, load_
         no_steer = np.zeros(ratio)
         no_torque = np.zeros((ratio, 4))
         full_rows = np.empty((ratio + 1, N_OUT))
+        work = workspace()
         # This car's maps, taken once: views made in the loop would cost more
         # than the arithmetic.
         step_c, states_c, loads_c, slack_c = step_map[c], state_maps[c], load_maps[c], \
@@ -351,7 +369,7 @@ def linear_batch(step_map, state_maps, load_maps, load_slack, load_values, load_
                 written = integrate(xv, xh, off_c, m * ratio, road_block, no_steer, no_torque,
                                     phi[c], g_road0[c], g_road1[c], g_force0[c], g_force1[c],
                                     a_body[c], b_body[c], p[c], step, out_every, m == 0,
-                                    full_rows)
+                                    full_rows, work)
                 for q in range(written):
                     for k in range(columns.shape[0]):
                         rows_c[due + q, k] = full_rows[q, columns[k]]

@@ -61,11 +61,12 @@ def output_map(discretization: Discretization, speed: float) -> tuple[np.ndarray
     xh = np.zeros(N_XH)
     xh[3] = speed
     torque = np.zeros(4)
+    work = kernel.workspace()
 
     def row(args: np.ndarray) -> np.ndarray:
         out = np.empty(N_OUT)
         kernel.write_output(out, args[:N_XV], xh, args[_START], args[_END], 0.0, torque,
-                            d.a_body, d.b_body, d.packed)
+                            d.a_body, d.b_body, d.packed, work)
         return out
 
     constant = row(np.zeros(N_ARG))
@@ -124,6 +125,12 @@ def interval_maps(discretization: Discretization, ratio: int, speed: float) -> I
                         coefficients, constant)
 
 
+def output_instants(intervals: int, ratio: int, out_every: int) -> np.ndarray:
+    """Physics steps of the output rows of a run of ``intervals`` road
+    intervals of ``ratio`` steps, one row every ``out_every`` steps from 0."""
+    return np.arange(0, intervals * ratio + 1, out_every)
+
+
 def run_linear(maps: Sequence[IntervalMaps], discretizations: Sequence[Discretization],
                roads: np.ndarray, road_of: np.ndarray, out_every: int, speed: float,
                columns: Optional[np.ndarray] = None, out: Optional[np.ndarray] = None
@@ -142,7 +149,7 @@ def run_linear(maps: Sequence[IntervalMaps], discretizations: Sequence[Discretiz
     ratio = maps[0].ratio
     step = discretizations[0].step
     intervals = roads.shape[1] - 1
-    instants = np.arange(0, intervals * ratio + 1, out_every)
+    instants = output_instants(intervals, ratio, out_every)
     interval = np.maximum(instants - 1, 0) // ratio
     substep = instants - interval * ratio
     shape = (len(maps), instants.size, columns.size)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any, Mapping, Optional, Sequence, Union
 
 import numpy as np
@@ -106,13 +107,36 @@ def wk_filter(acceleration: np.ndarray, sample_rate: float) -> np.ndarray:
     limit is dropped when it lies above the Nyquist frequency: the sampling
     already limits the band there.
     """
+    return signal.lfilter(*_wk_digital(float(sample_rate)), acceleration)
+
+
+@lru_cache(maxsize=16)
+def _wk_digital(sample_rate: float) -> tuple[np.ndarray, np.ndarray]:
+    """The digital Wk filter of :func:`wk_filter`, designed once per rate
+    (a sweep filters many runs at one rate)."""
     b, a = wk_polynomials(band_limit=_WK['f2'] < 0.5 * sample_rate)
-    bz, az = signal.bilinear(b, a, fs=sample_rate)
-    return signal.lfilter(bz, az, acceleration)
+    return signal.bilinear(b, a, fs=sample_rate)
+
+
+# Runs of a sweep are large, and fresh memory is slow to touch: the
+# reductions below make no temporary array of their input's size.
+
+def _sum_of_squares(values: np.ndarray, axes: tuple[int, ...]) -> np.ndarray:
+    """Sum of ``values**2`` over the last one or two ``axes``."""
+    spec = '...i,...i->...' if len(axes) == 1 else '...ij,...ij->...'
+    return np.einsum(spec, values, values)
 
 
 def _rms(values: np.ndarray, axes: tuple[int, ...]) -> np.ndarray:
-    return np.sqrt(np.mean(np.square(values), axis=axes)) if values.size else np.zeros(())
+    if not values.size:
+        return np.zeros(())
+    count = math.prod(values.shape[a] for a in axes)
+    return np.sqrt(_sum_of_squares(values, axes) / count)
+
+
+def _peak(values: np.ndarray, axes: tuple[int, ...]) -> np.ndarray:
+    """Largest ``|values|`` over ``axes``."""
+    return np.maximum(np.max(values, axis=axes), -np.min(values, axis=axes))
 
 
 def step_response(time: np.ndarray, heave: np.ndarray, step_height: float,
@@ -155,28 +179,26 @@ def compute_metrics(samples: Samples,
     weighted = wk_filter(samples.body_accel, rate)
     dynamic_load = samples.tire_load - samples.static_tire_load[..., None, :]
     front, rear = slice(0, 2), slice(2, 4)
-
-    def peak(values: np.ndarray, axes: tuple[int, ...]) -> np.ndarray:
-        return np.max(np.abs(values), axis=axes)
-
+    # Loads over static load, lowest first: the static loads are positive.
+    lowest_load = np.min(samples.tire_load, axis=-2) / samples.static_tire_load
+    squared = np.square(weighted)
     values = {
         'rms_body_accel': _rms(samples.body_accel, series),
         'rms_body_accel_wk': _rms(weighted, series),
-        'vdv': (np.sum(weighted ** 4, axis=-1) / rate) ** 0.25,
-        'peak_body_accel': peak(samples.body_accel, series),
+        'vdv': (_sum_of_squares(squared, series) / rate) ** 0.25,
+        'peak_body_accel': _peak(samples.body_accel, series),
         'rms_pitch': _rms(samples.pitch, series),
-        'peak_pitch': peak(samples.pitch, series),
+        'peak_pitch': _peak(samples.pitch, series),
         'rms_pitch_rate': _rms(samples.pitch_rate, series),
-        'peak_susp_travel_front': peak(samples.susp_travel[..., front], corners),
-        'peak_susp_travel_rear': peak(samples.susp_travel[..., rear], corners),
+        'peak_susp_travel_front': _peak(samples.susp_travel[..., front], corners),
+        'peak_susp_travel_rear': _peak(samples.susp_travel[..., rear], corners),
         'rms_susp_travel_front': _rms(samples.susp_travel[..., front], corners),
         'rms_susp_travel_rear': _rms(samples.susp_travel[..., rear], corners),
         'rms_tire_defl_front': _rms(samples.tire_defl[..., front], corners),
         'rms_tire_defl_rear': _rms(samples.tire_defl[..., rear], corners),
         'rms_dyn_tire_load_front': _rms(dynamic_load[..., front], corners),
         'rms_dyn_tire_load_rear': _rms(dynamic_load[..., rear], corners),
-        'min_tire_load_ratio': np.min(samples.tire_load
-                                      / samples.static_tire_load[..., None, :], axis=corners),
+        'min_tire_load_ratio': np.min(lowest_load, axis=-1),
         'wheel_off_ground_fraction': np.mean(samples.tire_load <= 0.0, axis=corners),
     }
     if step is not None:

@@ -107,7 +107,7 @@ class SimulatorNode(Node):
 
     def _stop_ticking(self) -> None:
         # Real time: a timer wakes the node every publish period (wall), when
-        # an output falls due; it starts with the wall clock (_may_advance),
+        # an output falls due; it starts with the wall clock (_start_wall_clock),
         # so its ticks come just after the outputs fall due.  As fast as
         # possible, arriving road samples and acknowledgements drive it.
         if self._tick is not None:
@@ -115,20 +115,25 @@ class SimulatorNode(Node):
             self._tick = None
 
     # --- stepping ---------------------------------------------------------------
-    def _may_advance(self, end_step: int) -> bool:
+    def _consumers_allow(self, end_step: int) -> bool:
+        """Whether every consumer is there and keeps up to within the window."""
         if len(self.acks) < self.consumers:
             return False
         end_ns = stamp_ns(end_step, self.sim.physics_rate)
-        if self.consumers and end_ns - min(self.acks.values()) > self.window_ns:
-            return False
-        if self._rtf > 0.0:
-            now = time.monotonic()
-            if self._wall_start is None:
-                self._wall_start = now - self.sim.stamp_ns * 1e-9 / self._rtf
-                period = 1.0 / int(self.sim.params['publish_rate']) / self._rtf
-                self._tick = self.create_timer(period, self._pump)
-            return end_ns * 1e-9 <= (now - self._wall_start) * self._rtf + 1e-9
-        return True
+        return not self.consumers or end_ns - min(self.acks.values()) <= self.window_ns
+
+    def _start_wall_clock(self) -> None:
+        """Tie sim time to the wall clock from now on, and start the tick."""
+        self._wall_start = time.monotonic() - self.sim.stamp_ns * 1e-9 / self._rtf
+        period = 1.0 / int(self.sim.params['publish_rate']) / self._rtf
+        self._tick = self.create_timer(period, self._pump)
+
+    def _wall_clock_allows(self, end_step: int) -> bool:
+        """Whether the wall clock has reached ``end_step`` (always, as fast as possible)."""
+        if self._rtf <= 0.0:
+            return True
+        end_s = stamp_ns(end_step, self.sim.physics_rate) * 1e-9
+        return end_s <= (time.monotonic() - self._wall_start) * self._rtf + 1e-9
 
     def _pump(self) -> None:
         start = self.sim.step_index
@@ -150,7 +155,13 @@ class SimulatorNode(Node):
         while (not self.done.done() and (most is None or intervals < most)
                and self.sim.step_index + intervals * ratio < self.final_step
                and self.road.covers(index, intervals + 1)
-               and self._may_advance(self.sim.step_index + (intervals + 1) * ratio)):
+               and self._consumers_allow(self.sim.step_index + (intervals + 1) * ratio)):
+            # In real time, sim time starts with the wall clock when the first
+            # interval could run.
+            if self._rtf > 0.0 and self._wall_start is None:
+                self._start_wall_clock()
+            if not self._wall_clock_allows(self.sim.step_index + (intervals + 1) * ratio):
+                break
             intervals += 1
         if intervals == 0:
             return

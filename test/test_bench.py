@@ -39,5 +39,6 @@ def test_quick_bench_writes_valid_json(tmp_path):
         assert math.isfinite(results[key]['end_lag_ms'])  # the simulator logged it
         assert set(results[key]['cpu_share_of_one_core']) == {'simulator', 'road_profile',
                                                               'analysis'}
-    floor = results['sleep_floor']
-    assert 0 <= floor['p50'] <= floor['p99'] <= floor['max']
+    assert set(results['machine_floor']) == {'sleep', 'spin'}
+    for floor in results['machine_floor'].values():
+        assert 0 <= floor['p50'] <= floor['p99'] <= floor['max']

@@ -89,3 +89,13 @@ def test_vehicle_speed_source_follows_the_horizontal_model():
     record = simulate(braking)
     assert record['distance'][-1] < 20.0 * 2.0 - 1.0
     assert record['distance'][-1] > 0.5 * 20.0 * 2.0
+
+
+def test_the_kernels_matrices_are_contiguous():
+    # The kernel is compiled for C arrays; a strided view of the matrix
+    # exponential made every step about 1.4 times slower.
+    d = Simulation(params()).discretization
+    matrices = {name: getattr(d, name) for name in ('phi', 'g_road0', 'g_road1', 'g_force0',
+                                                    'g_force1', 'a_body', 'b_body', 'packed')}
+    assert all(m.flags.c_contiguous for m in matrices.values()), {
+        name: m.flags.c_contiguous for name, m in matrices.items()}
