@@ -29,6 +29,18 @@ def njit(function: Callable[..., Any]) -> Callable[..., Any]:
     return _numba.njit(cache=True, fastmath=False, error_model='numpy')(function)
 
 
+def inline_njit(function: Callable[..., Any]) -> Callable[..., Any]:
+    """Like :func:`njit`, inlined into its callers.
+
+    For a small helper of a hot loop that takes many arrays: passing them
+    costs more than the helper's own work.
+    """
+    if _numba is None:  # pragma: no cover
+        return function
+    return _numba.njit(cache=True, fastmath=False, error_model='numpy',
+                       inline='always')(function)
+
+
 def dot_njit(function: Callable[..., Any]) -> Callable[..., Any]:
     """Like :func:`njit`, for small dot products that may be summed in any order.
 

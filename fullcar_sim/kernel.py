@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from ._jit import dot_njit, njit, parallel_njit, prange
+from ._jit import dot_njit, inline_njit, njit, parallel_njit, prange
 from .model import (N_NL, N_OUT, N_Q, N_XH, N_XV, O_ACC, O_AXY, O_LOAD, O_ROAD, O_ROAD_RATE,
                     O_SFORCE, O_TDEFL, O_TRAVEL, O_TRAVEL_RATE, P_C, P_C1, P_C2, P_CT,
                     P_FS0, P_FT0, P_HCG, P_IZ, P_K, P_KT, P_MASS, P_MU, P_RW, P_SHAPE,
@@ -269,6 +269,41 @@ def _road_at(z, n_x, fraction, out):
         out[i] = z[n_x + i] + (z[n_x + 4 + i] - z[n_x + i]) * fraction
 
 
+@inline_njit
+def _certified(z, args, new, low, loads, size, slack, inside, step_map, load_maps, load_slack,
+               load_values, load_indptr, load_indices, static_load, margin):
+    """Whether every tire stays loaded at every physics step of the road
+    interval ``z`` (:func:`linear_batch` says how); leaves the state at its
+    end in ``new``.  The last four entries of ``args`` hold the interval's
+    road rate; the others, and the remaining arrays, are scratch."""
+    n_x = new.shape[0]
+    for r in range(n_x):
+        args[r] = z[r]
+    _sparse(load_values, load_indptr, load_indices, static_load, args, low)
+    _matvec(step_map, z, new)
+    for r in range(n_x):
+        args[r] = new[r]
+    for i in range(4):
+        args[n_x + i] = z[n_x + 4 + i]
+    _sparse(load_values, load_indptr, load_indices, static_load, args, loads)
+    for k in range(z.shape[0]):
+        size[k] = abs(z[k])
+    _matvec(load_slack, size, slack)
+    inside_needed = False
+    for i in range(4):
+        lowest = min(low[i], loads[i])
+        if lowest <= margin[i]:
+            return False
+        inside_needed = inside_needed or lowest - slack[i] <= margin[i]
+    if inside_needed:
+        for j in range(1, load_maps.shape[0] - 1):
+            _matvec(load_maps[j], z, inside)
+            for i in range(4):
+                if static_load[i] + inside[i] <= margin[i]:
+                    return False
+    return True
+
+
 @parallel_njit
 def linear_batch(step_map, state_maps, load_maps, load_slack, load_values, load_indptr,
                  load_indices, static_load, out_values, out_indptr, out_indices,
@@ -325,6 +360,7 @@ def linear_batch(step_map, state_maps, load_maps, load_slack, load_values, load_
         road_c = roads[road_of[c]]
         off_c = off_time[c]
         due = 0
+        lifted = False
         for m in range(intervals):
             # The interval's ends: loads at its start, then the linear step.
             for i in range(4):
@@ -332,31 +368,15 @@ def linear_batch(step_map, state_maps, load_maps, load_slack, load_values, load_
                 z[n_x + 4 + i] = road_c[m + 1, i]
                 args[n_x + i] = z[n_x + i]
                 args[n_x + 4 + i] = (z[n_x + 4 + i] - z[n_x + i]) / interval_time
-            for r in range(n_x):
-                args[r] = z[r]
-            _sparse(load_values_c, load_indptr, load_indices, static_c, args, low)
-            _matvec(step_c, z, new)
-            for r in range(n_x):
-                args[r] = new[r]
-            for i in range(4):
-                args[n_x + i] = z[n_x + 4 + i]
-            _sparse(load_values_c, load_indptr, load_indices, static_c, args, loads)
-            for k in range(n_arg):
-                size[k] = abs(z[k])
-            _matvec(slack_c, size, slack)
-            # Certify the interval (see the docstring) ...
-            certified = True
-            for i in range(4):
-                lowest = min(low[i], loads[i])
-                if lowest <= margin[i]:
-                    certified = False
-                elif lowest - slack[i] <= margin[i]:
-                    for j in range(1, ratio):
-                        _matvec(loads_c[j], z, inside)
-                        if static_c[i] + inside[i] <= margin[i]:
-                            certified = False
+            # Certify the interval (see the docstring), unless a wheel was off
+            # the road in the last one: lift-off lasts several intervals, and
+            # the kernel is exact for an interval it did not need to run.
+            certified = not lifted and _certified(
+                z, args, new, low, loads, size, slack, inside, step_c, loads_c, slack_c,
+                load_values_c, load_indptr, load_indices, static_c, margin)
             # ... or run it through the kernel.
             if not certified:
+                off_before = off_c[0] + off_c[1] + off_c[2] + off_c[3]
                 for j in range(ratio):
                     _road_at(z, n_x, j / ratio, road_block[j])
                 for i in range(4):
@@ -376,6 +396,7 @@ def linear_batch(step_map, state_maps, load_maps, load_slack, load_values, load_
                 due += written
                 for r in range(n_x):
                     z[r] = xv[r]
+                lifted = off_c[0] + off_c[1] + off_c[2] + off_c[3] > off_before
                 continue
             # Outputs due inside the interval, then at its end.
             while due < n_due and out_interval[due] == m and out_substep[due] < ratio:
