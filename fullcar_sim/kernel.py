@@ -325,7 +325,8 @@ def linear_batch(step_map, state_maps, load_maps, load_slack, load_values, load_
     more than ``load_slack[c] @ |z|`` below the chord between the ends (only
     where that bound is not enough are they computed).  An interval that is
     not certified is run by :func:`integrate` with the car's discretisation
-    (``phi`` ... ``p``), which also counts ``off_time``.
+    (``phi`` ... ``p``), which also counts ``off_time``; so is the one after
+    an interval in which a wheel left the road, without the check.
     """
     n_x = step_map.shape[1]
     n_arg = step_map.shape[2]
