@@ -1,16 +1,11 @@
 """Checking and buffering the road samples that reach the simulator.
 
 Pure Python, so the rules can be tested without ROS.  A sample is accepted
-only if it lies on the road grid, names the four corners, holds finite
-heights and does not jump by more than :data:`MAX_JUMP` from the sample
-before it.  Anything else is rejected with a reason and counted; the
+only if it is the next one on the road grid, names the four corners, holds
+finite heights and does not jump by more than :data:`MAX_JUMP` from the
+previous sample.  Anything else is rejected with a reason and counted; the
 simulator then keeps waiting for a valid sample at the stamp it needs, so it
 never runs on invented input.
-
-Samples may arrive out of order: a reader that matches the road writer in
-the middle of a burst receives the writer's history (the samples before it
-matched) after the live ones.  A valid sample ahead of the next one is held
-until the samples before it have come, and is checked against them then.
 """
 
 from __future__ import annotations
@@ -30,16 +25,11 @@ MAX_JUMP = 1.0
 class RoadInput:
     """The simulator's queue of accepted road samples, indexed on the road grid."""
 
-    def __init__(self, road_rate: int, max_ahead: int) -> None:
-        """``max_ahead``: how far past the next sample one may be held, in
-        samples (what the writer can have published ahead of a reader).
-        """
+    def __init__(self, road_rate: int) -> None:
         self.road_rate = int(road_rate)
-        self.max_ahead = int(max_ahead)
         self.samples: dict[int, np.ndarray] = {}
         self.last_index = -1
         self._last_heights: Optional[np.ndarray] = None
-        self._ahead: dict[int, np.ndarray] = {}
         self.rejections: Counter[str] = Counter()
 
     def index_of(self, stamp_ns: int) -> Optional[int]:
@@ -49,31 +39,20 @@ class RoadInput:
 
     def offer(self, stamp_ns: int, names: Sequence[str], heights: Sequence[float]
               ) -> Optional[str]:
-        """Accept one sample, or return why it is rejected (and count it).
+        """Accept one sample, or return why it is rejected (and count it)."""
+        reason = self._check(stamp_ns, list(names), list(heights))
+        if reason is not None:
+            self.rejections[reason.split(':')[0]] += 1
+            return reason
+        order = [list(names).index(c) for c in CORNERS]
+        values = np.asarray(heights, dtype=float)[order]
+        index = self.index_of(stamp_ns)
+        self.samples[index] = values
+        self.last_index = index
+        self._last_heights = values
+        return None
 
-        A held sample that fails its check once the samples before it have
-        come is rejected too: the reason returned is then its own.
-        """
-        reason = self._check_form(stamp_ns, list(names), list(heights))
-        if reason is None:
-            index = self.index_of(stamp_ns)
-            values = np.asarray(heights, dtype=float)[[list(names).index(c) for c in CORNERS]]
-            if index > self.last_index + 1:
-                self._ahead[index] = values
-                return None
-            reason = self._append(index, values)
-            while reason is None and self.last_index + 1 in self._ahead:
-                held = self.last_index + 1
-                problem = self._append(held, self._ahead.pop(held))
-                if problem is not None:
-                    return self._reject(f'{problem} (sample {held}, held until then)')
-        return None if reason is None else self._reject(reason)
-
-    def _reject(self, reason: str) -> str:
-        self.rejections[reason.split(':')[0]] += 1
-        return reason
-
-    def _check_form(self, stamp_ns: int, names: list, heights: list) -> Optional[str]:
+    def _check(self, stamp_ns: int, names: list, heights: list) -> Optional[str]:
         if len(heights) != 4 or len(names) != 4:
             return (f'wrong number of corners: {len(names)} names and {len(heights)} '
                     f'heights, expected 4 ({", ".join(CORNERS)})')
@@ -85,23 +64,15 @@ class RoadInput:
         if index is None:
             return (f'stamp off the road grid: {stamp_ns} ns is not a multiple of '
                     f'1/{self.road_rate} s')
-        if index <= self.last_index or index in self._ahead:
+        if index <= self.last_index:
             return (f'duplicate or out-of-order stamp: sample {index} after '
                     f'{self.last_index}')
-        if index > self.last_index + 1 + self.max_ahead:
-            return (f'too far ahead: sample {index}, while the next expected is '
-                    f'{self.last_index + 1} (at most {self.max_ahead} ahead are held)')
-        return None
-
-    def _append(self, index: int, values: np.ndarray) -> Optional[str]:
-        """Store the next sample, unless it jumps from the one before it."""
+        if index > self.last_index + 1:
+            return f'gap in the stamps: sample {index}, expected {self.last_index + 1}'
         if self._last_heights is not None:
-            jump = float(np.max(np.abs(values - self._last_heights)))
+            jump = float(np.max(np.abs(np.asarray(heights) - self._last_heights)))
             if jump > MAX_JUMP:
                 return f'physically absurd height: a jump of {jump:.3g} m in one sample'
-        self.samples[index] = values
-        self.last_index = index
-        self._last_heights = values
         return None
 
     def covers(self, index: int, intervals: int = 1) -> bool:

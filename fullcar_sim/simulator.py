@@ -27,8 +27,8 @@ from .messages import (ACK_TOPIC, COMMAND_TOPIC, CREDIT_TOPIC, OUTPUT_TOPICS, RO
                        output_messages)
 from .model import CORNERS
 from .road_input import RoadInput
-from .ros_common import (ACK_QOS, DATA_DEPTH, DATA_QOS, LATEST_QOS, declare_schema, flush,
-                         from_time, parameter_guard, run_node, to_time)
+from .ros_common import (ACK_QOS, DATA_QOS, LATEST_QOS, declare_schema, flush, from_time,
+                         parameter_guard, run_node, to_time)
 from .schema import Value
 
 #: Exit status of a run stopped by divergence.
@@ -45,7 +45,7 @@ class SimulatorNode(Node):
         self.done = Future()
         self.sim = Simulation(declare_schema(self))
         params = self.sim.params
-        self.road = RoadInput(int(params['road_rate']), DATA_DEPTH)
+        self.road = RoadInput(int(params['road_rate']))
         self.final_step = int(round(float(params['duration']) * self.sim.physics_rate))
         self.window_ns = int(params['ack_window']) * 1_000_000_000 // int(params['publish_rate'])
         self.consumers = int(params['ack_consumers'])

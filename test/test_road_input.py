@@ -8,7 +8,6 @@ from fullcar_sim.model import CORNERS
 from fullcar_sim.road_input import RoadInput
 
 NAMES = list(CORNERS)
-AHEAD = 10
 
 
 def stamp(k, rate=200):
@@ -16,7 +15,7 @@ def stamp(k, rate=200):
 
 
 def test_accepts_consecutive_samples_and_reorders_by_name():
-    road = RoadInput(200, AHEAD)
+    road = RoadInput(200)
     assert road.offer(stamp(0), NAMES, [0.0] * 4) is None
     shuffled = [NAMES[3], NAMES[0], NAMES[2], NAMES[1]]
     assert road.offer(stamp(1), shuffled, [4.0e-3, 1.0e-3, 3.0e-3, 2.0e-3]) is None
@@ -25,7 +24,7 @@ def test_accepts_consecutive_samples_and_reorders_by_name():
 
 
 def test_rejects_each_kind_of_bad_sample_and_counts_it():
-    road = RoadInput(200, AHEAD)
+    road = RoadInput(200)
     road.offer(stamp(0), NAMES, [0.0] * 4)
     cases = [
         (stamp(1), NAMES, [math.nan, 0, 0, 0], 'non-finite'),
@@ -33,7 +32,7 @@ def test_rejects_each_kind_of_bad_sample_and_counts_it():
         (stamp(1), NAMES[:3], [0, 0, 0], 'wrong number of corners'),
         (stamp(1), ['a', 'b', 'c', 'd'], [0, 0, 0, 0], 'unknown joint names'),
         (stamp(0), NAMES, [0, 0, 0, 0], 'duplicate or out-of-order'),
-        (stamp(2 + AHEAD), NAMES, [0, 0, 0, 0], 'too far ahead'),
+        (stamp(3), NAMES, [0, 0, 0, 0], 'gap in the stamps'),
         (stamp(1) + 1, NAMES, [0, 0, 0, 0], 'off the road grid'),
         (stamp(1), NAMES, [1.5, 0, 0, 0], 'physically absurd'),
     ]
@@ -46,7 +45,7 @@ def test_rejects_each_kind_of_bad_sample_and_counts_it():
 
 
 def test_several_intervals_are_taken_at_once_and_only_when_all_are_here():
-    road = RoadInput(200, AHEAD)
+    road = RoadInput(200)
     for k in range(4):
         assert road.offer(stamp(k), NAMES, [k * 1e-3] * 4) is None
     assert road.covers(0, 3) and not road.covers(0, 4)
@@ -55,29 +54,3 @@ def test_several_intervals_are_taken_at_once_and_only_when_all_are_here():
     np.testing.assert_array_equal(span[:, 0], [1e-3, 2e-3, 3e-3])
     assert not road.covers(0, 0)  # consumed
     np.testing.assert_array_equal(road.take(1, 2), span)  # may be taken again
-
-
-def test_samples_ahead_are_held_until_the_ones_before_them_come():
-    # A late-joining reader gets the writer's history after live samples.
-    road = RoadInput(200, AHEAD)
-    for k in (3, 2, AHEAD):  # AHEAD past the next one, 0, is as far as may be held
-        assert road.offer(stamp(k), NAMES, [k * 1e-3] * 4) is None
-    assert not road.covers(0, 0)
-    assert 'duplicate' in road.offer(stamp(2), NAMES, [0.0] * 4)
-    assert road.offer(stamp(0), NAMES, [0.0] * 4) is None
-    assert road.covers(0, 0) and not road.covers(1, 0)
-    assert road.offer(stamp(1), NAMES, [1e-3] * 4) is None
-    assert road.covers(0, 3) and not road.covers(0, 4)
-    np.testing.assert_array_equal(road.take(0, 3)[:, 0], [0.0, 1e-3, 2e-3, 3e-3])
-    assert road.rejected == 1
-
-
-def test_a_held_sample_is_checked_against_the_one_before_it():
-    road = RoadInput(200, AHEAD)
-    assert road.offer(stamp(2), NAMES, [1.5, 0.0, 0.0, 0.0]) is None  # held, not yet checked
-    assert road.offer(stamp(0), NAMES, [0.0] * 4) is None
-    reason = road.offer(stamp(1), NAMES, [0.0] * 4)
-    assert 'physically absurd' in reason and 'sample 2' in reason
-    assert road.covers(0, 1) and not road.covers(0, 2)  # still waiting for a valid 2
-    assert road.offer(stamp(2), NAMES, [0.01] * 4) is None
-    assert road.covers(0, 2)
