@@ -16,34 +16,42 @@ from fullcar_sim.schema import SCHEMA, ParameterError, resolve  # noqa: E402
 
 
 @pytest.fixture
-def context():
+def make():
+    """Makes nodes in a fresh context; after the test it destroys every one of
+    them, then the context.  A node left alive would go on serving its
+    transient-local history (outputs, clock) to the nodes of later tests in
+    the same ROS domain."""
+    from fullcar_sim import analysis, road_profile, simulator
+    classes = {'simulator': simulator.SimulatorNode,
+               'road_profile': road_profile.RoadProfileNode,
+               'analysis': analysis.AnalysisNode}
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
-    yield ctx
-    rclpy.try_shutdown(context=ctx)
+    made = []
 
+    def node(cls_name, **overrides):
+        made.append(classes[cls_name](context=ctx, parameter_overrides=[
+            Parameter(k, value=v) for k, v in overrides.items()]))
+        return made[-1]
 
-def make(cls_name, context, **overrides):
-    from fullcar_sim import analysis, road_profile, simulator
-    cls = {'simulator': simulator.SimulatorNode, 'road_profile': road_profile.RoadProfileNode,
-           'analysis': analysis.AnalysisNode}[cls_name]
-    return cls(context=context, parameter_overrides=[Parameter(k, value=v)
-                                                     for k, v in overrides.items()])
-
-
-def test_every_parameter_is_declared_with_its_descriptor(context):
-    node = make('simulator', context)
     try:
-        for spec in SCHEMA:
-            described = node.describe_parameter(spec.name)
-            assert spec.unit in described.description
-            assert spec.range_text() in described.description
-            assert described.read_only == spec.read_only
-            if spec.kind is float and spec.maximum is not None:
-                assert described.floating_point_range[0].to_value == spec.maximum
-        assert node.get_parameter('motor_mass').value == 0.0
+        yield node
     finally:
-        node.destroy_node()
+        for each in made:
+            each.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+
+
+def test_every_parameter_is_declared_with_its_descriptor(make):
+    node = make('simulator')
+    for spec in SCHEMA:
+        described = node.describe_parameter(spec.name)
+        assert spec.unit in described.description
+        assert spec.range_text() in described.description
+        assert described.read_only == spec.read_only
+        if spec.kind is float and spec.maximum is not None:
+            assert described.floating_point_range[0].to_value == spec.maximum
+    assert node.get_parameter('motor_mass').value == 0.0
 
 
 @pytest.mark.parametrize('value, expected', [
@@ -52,37 +60,28 @@ def test_every_parameter_is_declared_with_its_descriptor(context):
     (35, 'write 35.0'),
     (35.0, 'cannot change during a run: it defines the static equilibrium'),
 ])
-def test_motor_mass_updates_are_refused_with_a_reason(context, value, expected):
-    node = make('simulator', context)
-    try:
-        before = node.sim.discretization
-        result = node.set_parameters([Parameter('motor_mass', value=value)])[0]
-        assert not result.successful
-        assert expected in result.reason or 'out of range' in result.reason
-        assert node.get_parameter('motor_mass').value == 0.0
-        assert node.sim.discretization is before
-    finally:
-        node.destroy_node()
+def test_motor_mass_updates_are_refused_with_a_reason(make, value, expected):
+    node = make('simulator')
+    before = node.sim.discretization
+    result = node.set_parameters([Parameter('motor_mass', value=value)])[0]
+    assert not result.successful
+    assert expected in result.reason or 'out of range' in result.reason
+    assert node.get_parameter('motor_mass').value == 0.0
+    assert node.sim.discretization is before
 
 
-def test_live_parameters_take_effect(context):
-    node = make('simulator', context)
-    try:
-        result = node.set_parameters([Parameter('damping_front', value=3000.0)])[0]
-        assert result.successful, result.reason
-        assert node.sim.params['damping_front'] == 3000.0
-        refused = node.set_parameters([Parameter('physics_rate', value=2000)])[0]
-        assert not refused.successful and 'read-only' in refused.reason
-    finally:
-        node.destroy_node()
+def test_live_parameters_take_effect(make):
+    node = make('simulator')
+    result = node.set_parameters([Parameter('damping_front', value=3000.0)])[0]
+    assert result.successful, result.reason
+    assert node.sim.params['damping_front'] == 3000.0
+    refused = node.set_parameters([Parameter('physics_rate', value=2000)])[0]
+    assert not refused.successful and 'read-only' in refused.reason
 
 
-def test_override_on_the_command_line_is_used(context):
-    node = make('simulator', context, motor_mass=30.0)
-    try:
-        assert node.sim.vehicle.unsprung_mass.tolist() == [93.0, 93.0, 90.0, 90.0]
-    finally:
-        node.destroy_node()
+def test_override_on_the_command_line_is_used(make):
+    node = make('simulator', motor_mass=30.0)
+    assert node.sim.vehicle.unsprung_mass.tolist() == [93.0, 93.0, 90.0, 90.0]
 
 
 @pytest.mark.parametrize('overrides, expected', [
@@ -90,9 +89,9 @@ def test_override_on_the_command_line_is_used(context):
     ({'motor_mass': -1.0}, 'allowed: [0, 200]'),
     ({'sprung_mass': 0.0}, 'allowed: (0, 20000]'),
 ])
-def test_bad_startup_values_fail_with_the_schema_message(context, overrides, expected):
+def test_bad_startup_values_fail_with_the_schema_message(make, overrides, expected):
     with pytest.raises(ParameterError, match=expected.replace('[', r'\[').replace('(', r'\(')):
-        make('simulator', context, **overrides)
+        make('simulator', **overrides)
 
 
 def test_unknown_override_fails_startup():
@@ -118,11 +117,11 @@ def test_in_process_pipeline_equals_the_core():
     np.testing.assert_allclose(result.samples.body_accel, core.body_accel, atol=1e-9)
 
 
-def test_a_divergence_inside_a_long_call_still_publishes_what_came_before(context):
+def test_a_divergence_inside_a_long_call_still_publishes_what_came_before(make):
     from fullcar_sim.integrator import DivergenceError
     from fullcar_sim.model import CORNERS
     from fullcar_sim.simulator import DIVERGED
-    node = make('simulator', context, real_time_factor=0.0, duration=1.0)
+    node = make('simulator', real_time_factor=0.0, duration=1.0)
     sim = node.sim
     advance = sim.advance
     failing_step = 50 * sim.road_ratio  # the 51st road interval diverges
