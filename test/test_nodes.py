@@ -95,11 +95,12 @@ def test_bad_startup_values_fail_with_the_schema_message(make, overrides, expect
 
 
 def test_unknown_override_fails_startup():
+    from fullcar_sim.simulator import SimulatorNode
     ctx = rclpy.Context()
     rclpy.init(context=ctx, args=['--ros-args', '-p', 'motor_mas:=30.0'])
     try:
         with pytest.raises(ParameterError, match="unknown parameter 'motor_mas'"):
-            make('simulator', ctx)
+            SimulatorNode(context=ctx)
     finally:
         rclpy.try_shutdown(context=ctx)
 
