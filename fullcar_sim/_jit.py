@@ -1,12 +1,14 @@
 """Optional numba compilation of the integrator's inner loop.
 
 The kernels in :mod:`fullcar_sim.kernel` are written in the subset of Python
-that numba compiles.  They use numpy's error model: a division by zero gives
-an infinity or NaN, which the integrator refuses as a divergence, instead of
-raising.  Python's model costs a check on every division, and makes
-:func:`fullcar_sim.kernel.nonlinear_forces` about four times slower.  Where numba is not installed (a ROS install without
+that numba compiles.  Where numba is not installed (a ROS install without
 ``python3-numba``) the very same functions run as plain Python: the results
 are the same, only slower.
+
+Compiled, they follow numpy's error model: a division by zero would give an
+infinity or NaN, which the integrator refuses as a divergence, instead of
+raising.  Python's model costs a check on every division, and made
+:func:`fullcar_sim.kernel.nonlinear_forces` about four times slower.
 """
 
 from __future__ import annotations

@@ -179,8 +179,8 @@ def compute_metrics(samples: Samples,
     weighted = wk_filter(samples.body_accel, rate)
     dynamic_load = samples.tire_load - samples.static_tire_load[..., None, :]
     front, rear = slice(0, 2), slice(2, 4)
-    # Loads over static load, lowest first: the static loads are positive.
-    lowest_load = np.min(samples.tire_load, axis=-2) / samples.static_tire_load
+    # Each corner's lowest load over its static load (which is positive).
+    lowest_load_ratio = np.min(samples.tire_load, axis=-2) / samples.static_tire_load
     squared = np.square(weighted)
     values = {
         'rms_body_accel': _rms(samples.body_accel, series),
@@ -198,7 +198,7 @@ def compute_metrics(samples: Samples,
         'rms_tire_defl_rear': _rms(samples.tire_defl[..., rear], corners),
         'rms_dyn_tire_load_front': _rms(dynamic_load[..., front], corners),
         'rms_dyn_tire_load_rear': _rms(dynamic_load[..., rear], corners),
-        'min_tire_load_ratio': np.min(lowest_load, axis=-1),
+        'min_tire_load_ratio': np.min(lowest_load_ratio, axis=-1),
         'wheel_off_ground_fraction': np.mean(samples.tire_load <= 0.0, axis=corners),
     }
     if step is not None:

@@ -154,13 +154,15 @@ class SimulatorNode(Node):
         intervals = 0
         while (not self.done.done() and (most is None or intervals < most)
                and self.sim.step_index + intervals * ratio < self.final_step
-               and self.road.covers(index, intervals + 1)
-               and self._consumers_allow(self.sim.step_index + (intervals + 1) * ratio)):
+               and self.road.covers(index, intervals + 1)):
+            end_step = self.sim.step_index + (intervals + 1) * ratio
+            if not self._consumers_allow(end_step):
+                break
             # In real time, sim time starts with the wall clock when the first
             # interval could run.
             if self._rtf > 0.0 and self._wall_start is None:
                 self._start_wall_clock()
-            if not self._wall_clock_allows(self.sim.step_index + (intervals + 1) * ratio):
+            if not self._wall_clock_allows(end_step):
                 break
             intervals += 1
         if intervals == 0:
