@@ -136,8 +136,8 @@ def test_ctrl_c_stops_the_runner_cleanly_and_leaves_valid_files(tmp_path):
                               text=True).stdout.split()
     assert len(children) == 3
     runner.send_signal(signal.SIGINT)
-    _, stderr = runner.communicate(timeout=30)
-    assert runner.returncode in (1, 130)
+    stdout, stderr = runner.communicate(timeout=30)
+    assert runner.returncode in (1, 130), stdout[-2000:] + stderr[-2000:]
     assert 'Traceback' not in stderr
     for pid in children:
         assert not Path(f'/proc/{pid}').exists() or \
