@@ -26,6 +26,7 @@ from fullcar_sim._jit import COMPILED
 from fullcar_sim.files import atomic_write_json
 from fullcar_sim.batch import simulate_batch, sweep_metrics
 from fullcar_sim.integrator import simulate
+from fullcar_sim.metrics import period_errors_ms
 from fullcar_sim.model import N_XH, N_XV
 from fullcar_sim.reference import ContinuousModel, reference_states
 from fullcar_sim.schema import defaults
@@ -205,9 +206,7 @@ def machine_floor(seconds: float, period: float = 0.01) -> dict[str, dict[str, f
             deadline += period
             wait(deadline)
             wakes.append(time.monotonic())
-        errors = np.abs(np.diff(wakes) - period) * 1e3
-        floors[name] = {'p50': float(np.percentile(errors, 50)),
-                        'p99': float(np.percentile(errors, 99)), 'max': float(np.max(errors))}
+        floors[name] = period_errors_ms(np.array(wakes), period)
     return floors
 
 
@@ -232,7 +231,6 @@ def pipeline_summary(result, duration: float, rtf: float, watch: CpuWatch) -> di
     arrival = result.columns['arrival'][warm:]
     sim_time = result.columns['time'][warm:]
     wall = arrival[-1] - arrival[0]
-    period_error = np.abs(np.diff(arrival) - np.diff(sim_time) / max(rtf, 1e-9)) * 1e3
     received = int(result.columns['time'].size)
     counts = {'output samples': received, 'expected samples': expected,
               'road samples': int(result.road_stamps_ns.size),
@@ -243,9 +241,7 @@ def pipeline_summary(result, duration: float, rtf: float, watch: CpuWatch) -> di
                'counts': counts, 'lost': expected - received,
                'cpu_share_of_one_core': watch.share(arrival[0], arrival[-1])}
     if rtf > 0:
-        summary['arrival_period_error_ms'] = {
-            'p50': float(np.percentile(period_error, 50)),
-            'p99': float(np.percentile(period_error, 99)), 'max': float(period_error.max())}
+        summary['arrival_period_error_ms'] = period_errors_ms(arrival, np.diff(sim_time) / rtf)
         log = (result.output_dir / 'logs' / 'simulator.log').read_text()
         found = re.findall(r'publish period error ms: p50 ([\d.]+) p99 ([\d.]+) max ([\d.]+)',
                            log)
@@ -335,6 +331,12 @@ def print_table(results: dict) -> None:
            for k, v in results['scaling_cars'].items()})
 
 
+def _spread(errors: dict) -> str:
+    """``p50 / p99 / max ms`` of :func:`~fullcar_sim.metrics.period_errors_ms`'s result."""
+    p50, p99, worst = (errors.get(k, float('nan')) for k in ('p50', 'p99', 'max'))
+    return f'{p50:.2f} / {p99:.2f} / {worst:.1f} ms'
+
+
 def markdown(results: dict) -> str:
     """The README's benchmark table of one run's results."""
     core = results['core_speed']
@@ -360,14 +362,12 @@ def markdown(results: dict) -> str:
         period = row.get('publish_period_error_ms') or {}
         cpu = ', '.join(f'{n} {100 * v:.0f} %' for n, v in row['cpu_share_of_one_core'].items())
         lines.append(f"| 4 | real time, {label}: publish period error p50 / p99 / max | "
-                     f"{period.get('p50', float('nan')):.2f} / {period.get('p99', float('nan')):.2f}"
-                     f" / {period.get('max', float('nan')):.1f} ms | p99 < 2 ms |")
+                     f"{_spread(period)} | p99 < 2 ms |")
         lines.append(f"| 4 | real time, {label}: end lag; CPU per node (share of one core) | "
                      f"{row['end_lag_ms']:.1f} ms; {cpu} | < 10 ms; each < 25 % |")
     for name, how in (('sleep', '`time.sleep`'), ('spin', 'busy-wait')):
-        floor = results['machine_floor'][name]
         lines.append(f"| 4 | machine floor: period error of a bare 10 ms {how} loop, p50 / p99 "
-                     f"/ max | {floor['p50']:.2f} / {floor['p99']:.2f} / {floor['max']:.1f} ms | |")
+                     f"/ max | {_spread(results['machine_floor'][name])} | |")
     rates = ', '.join(f"{k} Hz {v['relative_to_1kHz']:.2f}"
                       for k, v in results['scaling_rate'].items())
     lines.append(f'| 5 | core cost per sim second vs physics rate (1 kHz = 1) | {rates} | |')

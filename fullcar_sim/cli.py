@@ -1,8 +1,9 @@
 """``fullcar-sim``: the command line without ROS launch files.
 
 Subcommands are thin adapters over plain functions (:mod:`fullcar_sim.study`,
-:mod:`fullcar_sim.batch`, :mod:`fullcar_sim.schema`).  Errors in the user's input print one clear line
-and exit with status 2; nothing is left half-written.
+:mod:`fullcar_sim.batch`, :mod:`fullcar_sim.schema`).  Errors in the user's
+input print one clear line and exit with status 2; nothing is left
+half-written.
 """
 
 from __future__ import annotations

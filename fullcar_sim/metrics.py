@@ -212,6 +212,18 @@ def compute_metrics(samples: Samples,
     return {name: float(np.ravel(value)[0]) for name, value in values.items()}
 
 
+def period_errors_ms(instants: np.ndarray, nominal: Union[float, np.ndarray]
+                     ) -> dict[str, float]:
+    """p50, p99 and max (ms) of ``|interval - nominal|`` over successive ``instants`` (s).
+
+    ``nominal`` is one period (s), or the intended interval before each instant
+    after the first.  This scores a real-time publisher's timing.
+    """
+    errors = np.abs(np.diff(np.asarray(instants, dtype=float)) - nominal) * 1e3
+    return {'p50': float(np.percentile(errors, 50)), 'p99': float(np.percentile(errors, 99)),
+            'max': float(errors.max())}
+
+
 def step_info(params: Mapping[str, object]) -> Optional[dict[str, float]]:
     """Height and arrival time of the step for a step road at constant speed."""
     if params['profile'] != 'step':

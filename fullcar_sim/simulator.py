@@ -25,6 +25,7 @@ from sensor_msgs.msg import JointState, TimeReference
 from .integrator import DivergenceError, Simulation, stamp_ns
 from .messages import (ACK_TOPIC, COMMAND_TOPIC, CREDIT_TOPIC, OUTPUT_TOPICS, ROAD_TOPIC,
                        output_messages)
+from .metrics import period_errors_ms
 from .model import CORNERS
 from .road_input import RoadInput
 from .ros_common import (ACK_QOS, DATA_QOS, LATEST_QOS, declare_schema, flush, from_time,
@@ -217,10 +218,8 @@ class SimulatorNode(Node):
         """p50, p99 and max of |wall publish period - period / rtf| (ms), in real time."""
         if self._rtf == 0.0 or len(self.publish_times) < 3:
             return None
-        nominal = 1.0 / int(self.sim.params['publish_rate']) / self._rtf
-        errors = np.abs(np.diff(np.array(self.publish_times)) - nominal) * 1e3
-        return {'p50': float(np.percentile(errors, 50)), 'p99': float(np.percentile(errors, 99)),
-                'max': float(errors.max())}
+        return period_errors_ms(np.array(self.publish_times),
+                                1.0 / int(self.sim.params['publish_rate']) / self._rtf)
 
     def finish(self) -> None:
         """Publish the final diagnostics and let the readers receive everything."""
