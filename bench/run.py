@@ -27,7 +27,7 @@ from fullcar_sim.files import atomic_write_json
 from fullcar_sim.batch import simulate_batch, sweep_metrics
 from fullcar_sim.integrator import simulate
 from fullcar_sim.metrics import period_errors_ms
-from fullcar_sim.model import N_XH, N_XV
+from fullcar_sim.model import N_BASE_Q, N_XH
 from fullcar_sim.reference import ContinuousModel, reference_states
 from fullcar_sim.schema import defaults
 
@@ -81,7 +81,7 @@ def core_speed(duration: float) -> dict:
 
     ours_time = best_time(lambda: simulate(params))
     record = simulate(params)
-    ours = np.hstack((record.rows[:, :N_XV], record.rows[:, N_XV:N_XV + N_XH]))
+    ours = record.rows[:, :2 * N_BASE_Q + N_XH]  # the rigid car's state
     ours_error = float(np.max(np.abs(ours[:, 0] - reference[::stride, 0])))
 
     def ivp() -> np.ndarray:

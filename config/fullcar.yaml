@@ -12,6 +12,13 @@
     unsprung_mass_rear: 60.0  # [kg] Table 1, m_u3 = m_u4
     motor_mass: 0.0  # [kg] standard car: no in-wheel motor (see in_wheel_motor.yaml)
     motor_axles: 'all'
+    motor_mount: 'rigid'  # bolted to the wheel (see in_wheel_motor_damped.yaml)
+    # ASSUMPTION: Den Hartog's tuning for a 30 kg motor on this car (README "Parameter sources");
+    # used only with motor_mount 'dynamic_damper'
+    motor_mount_stiffness_front: 51636.0  # [N/m]
+    motor_mount_stiffness_rear: 48804.0  # [N/m]
+    motor_mount_damping_front: 865.8  # [N s/m]
+    motor_mount_damping_rear: 855.6  # [N s/m]
     spring_rate_front: 36297.0  # [N/m] Table 1, K_f
     spring_rate_rear: 19620.0  # [N/m] Table 1, K_r
     damping_front: 3924.0  # [N s/m] Table 1, B_f

@@ -19,8 +19,8 @@ import yaml
 
 from .files import atomic_write_text
 from .metrics import Samples, compute_metrics, step_info
-from .results import (OUTPUT_TOPIC_NAMES, SAMPLE_FIELDS, sample_values, samples_from_table,
-                      stamp_of, write_results)
+from .results import (OUTPUT_TOPIC_NAMES, SAMPLE_FIELDS, output_topic_names, sample_values,
+                      samples_from_table, stamp_of, write_results)
 from .schema import Value, load_yaml, parse_override, validate
 
 #: rosbag2 metadata version written (Jazzy's).
@@ -78,6 +78,7 @@ def read_run(path: Path, params_files: Sequence[Path] = (),
         values.update(load_yaml(file))
     values.update(parse_override(text) for text in overrides)
     params = validate(values)
+    topics = output_topic_names(params)
     counts: Counter[str] = Counter()
     pending: dict[int, dict] = {}
     rows: list[tuple[int, list[float]]] = []
@@ -85,19 +86,19 @@ def read_run(path: Path, params_files: Sequence[Path] = (),
         for connection, _, raw in reader.messages():
             topic = _relative(connection.topic)
             counts[topic] += 1
-            if topic not in OUTPUT_TOPIC_NAMES:
+            if topic not in topics:
                 continue
             message = typestore.deserialize_cdr(raw, connection.msgtype)
             stamp = stamp_of(message.header.stamp)
             parts = pending.setdefault(stamp, {})
             parts[topic] = message
-            if len(parts) == len(OUTPUT_TOPIC_NAMES):
+            if len(parts) == len(topics):
                 rows.append((stamp, sample_values(pending.pop(stamp))))
     finally:
         reader.close()
     if not rows:
         raise BagError(f'bag {str(path)!r} holds no complete output sample (topics: '
-                       f'{dict(counts)}); record {", ".join(OUTPUT_TOPIC_NAMES)}')
+                       f'{dict(counts)}); record {", ".join(topics)}')
     rows.sort(key=lambda row: row[0])
     stamps = np.array([r[0] for r in rows], dtype=np.int64)
     values = np.array([r[1] for r in rows]).reshape(-1, len(SAMPLE_FIELDS))

@@ -82,6 +82,13 @@ class Batch:
         """Time of each output row (s)."""
         return self.stamps_ns * 1e-9
 
+    def groups(self) -> list[np.ndarray]:
+        """The variants by state layout (a sweep of the motor mass from 0 has
+        two): the kernels advance one layout at a time."""
+        layouts = [self.vehicles[v].layout for v in self.vehicle_of]
+        return [np.array([i for i, other in enumerate(layouts) if other == layout])
+                for layout in dict.fromkeys(layouts)]
+
 
 def prepare(variants: Sequence[Mapping[str, Value]],
             profiles: Optional[Sequence[RoadProfile]] = None) -> Batch:
@@ -128,8 +135,8 @@ def prepare(variants: Sequence[Mapping[str, Value]],
 
 def _kernel_rows(batch: Batch, which: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Every output row (len(which), n, N_OUT) and off-road time of the variants
-    ``which``, run by the nonlinear kernel."""
-    first = Simulation(batch.first)
+    ``which`` (of one layout), run by the nonlinear kernel."""
+    first = Simulation(batch.params[which[0]])
     ratio = first.road_ratio
     roads = np.stack([interpolate_road(batch.roads[batch.road_of[i]], ratio) for i in which])
     steer, torque = first.inputs(roads.shape[1] - 1)
@@ -175,13 +182,15 @@ def simulate_batch(variants: Sequence[Mapping[str, Value]],
     variant, to rounding.
     """
     batch = prepare(variants, profiles)
-    count = len(batch.params)
-    every = np.arange(count)
-    if batch.linear_applies:
-        rows, off = _linear_rows(batch, every, np.arange(N_OUT), {})
-    else:
-        rows, off = _kernel_rows(batch, every)
-    return [Record(batch.stamps_ns, rows[i], off[i]) for i in range(count)]
+    records: list[Optional[Record]] = [None] * len(batch.params)
+    for which in batch.groups():
+        if batch.linear_applies:
+            rows, off = _linear_rows(batch, which, np.arange(N_OUT), {})
+        else:
+            rows, off = _kernel_rows(batch, which)
+        for k, i in enumerate(which):
+            records[i] = Record(batch.stamps_ns, rows[k], off[k])
+    return records
 
 
 def sweep_metrics(variants: Sequence[Mapping[str, Value]],
@@ -203,17 +212,22 @@ def sweep_metrics(variants: Sequence[Mapping[str, Value]],
     results: list[dict[str, float]] = [{} for _ in batch.params]
     count = len(batch.params)
     buffer = np.empty((min(CHUNK, count), batch.instants.size, columns.size))
-    for begin in range(0, count, CHUNK):
-        which = np.arange(begin, min(begin + CHUNK, count))
-        if batch.linear_applies:
-            rows = _linear_rows(batch, which, columns, maps, buffer)[0]
-        else:
-            rows = _kernel_rows(batch, which)[0][:, :, columns]
-        metrics = compute_metrics(
-            samples_from_rows(batch.time, rows, METRIC_COLUMNS, static[batch.vehicle_of[which]]),
-            None if steps[0] is None else [steps[i] for i in which])
-        for k, i in enumerate(which):
-            results[i] = {name: float(value[k]) for name, value in metrics.items()}
-        if progress is not None:
-            progress((which[-1] + 1) / count)
+    done = 0
+    for group in batch.groups():
+        mounted = batch.vehicles[batch.vehicle_of[group[0]]].layout.mounted
+        for begin in range(0, group.size, CHUNK):
+            which = group[begin:begin + CHUNK]
+            if batch.linear_applies:
+                rows = _linear_rows(batch, which, columns, maps, buffer[:which.size])[0]
+            else:
+                rows = _kernel_rows(batch, which)[0][:, :, columns]
+            metrics = compute_metrics(
+                samples_from_rows(batch.time, rows, METRIC_COLUMNS,
+                                  static[batch.vehicle_of[which]], mounted),
+                None if steps[0] is None else [steps[i] for i in which])
+            for k, i in enumerate(which):
+                results[i] = {name: float(value[k]) for name, value in metrics.items()}
+            done += which.size
+            if progress is not None:
+                progress(done / count)
     return results

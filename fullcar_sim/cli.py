@@ -17,7 +17,7 @@ from typing import Optional, Sequence
 import numpy as np
 
 from .bags import BagError
-from .schema import ParameterError, markdown_table, parse_override
+from .schema import SPECS, ParameterError, markdown_table, parse_override
 
 
 def _add_params(parser: argparse.ArgumentParser) -> None:
@@ -123,6 +123,34 @@ def _params(args: argparse.Namespace) -> int:
     return 0
 
 
+def _modes(args: argparse.Namespace) -> int:
+    from .modes import modes, modes_table
+    from .schema import resolve
+    print(modes_table(modes(resolve(args.params_file, args.overrides)), shown=args.shares))
+    return 0
+
+
+def _mount_tuning(args: argparse.Namespace) -> int:
+    from .model import den_hartog_mount
+    from .schema import resolve
+    params = resolve(args.params_file, args.overrides)
+    if float(params['motor_mass']) <= 0.0:
+        raise ParameterError([f"motor_mass={params['motor_mass']!r}: there is no motor to "
+                              'mount; allowed: (0, 200] kg, e.g. -p motor_mass:=30.0'])
+    tuned = den_hartog_mount(params)
+    # A ROS parameter file: `fullcar-sim mount-tuning ... > tuned.yaml` is one
+    # more --params-file.
+    print(f"# Den Hartog's tuning for a {float(params['motor_mass']):g} kg motor on "
+          f"{params['motor_axles']} axles\n# (it minimises the wheel's displacement "
+          'response, not the dynamic tire load)\n/**:\n  ros__parameters:')
+    print(f"    motor_mass: {float(params['motor_mass'])!r}  # [kg]")
+    print(f"    motor_axles: '{params['motor_axles']}'")
+    print("    motor_mount: 'dynamic_damper'")
+    for name, value in tuned.items():
+        print(f'    {name}: {value:.1f}  # [{SPECS[name].unit}]')
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``fullcar-sim``."""
     parser = argparse.ArgumentParser(prog='fullcar-sim', description=__doc__.split('\n')[0])
@@ -175,6 +203,16 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.set_defaults(handler=_sweep)
     params = commands.add_parser('params', help='print the parameter table')
     params.set_defaults(handler=_params)
+    modes = commands.add_parser('modes', help="the linear model's modes: frequency, damping "
+                                              'ratio and energy shares (no ROS needed)')
+    _add_params(modes)
+    modes.add_argument('--shares', type=int, default=3, metavar='N',
+                       help='how many energy shares to show per mode (default 3)')
+    modes.set_defaults(handler=_modes)
+    tuning = commands.add_parser('mount-tuning', help="Den Hartog's motor-mount tuning for "
+                                                      'a configuration, as YAML lines')
+    _add_params(tuning)
+    tuning.set_defaults(handler=_mount_tuning)
     return parser
 
 

@@ -1,6 +1,6 @@
 """A node that consumes every output sample and paces the simulator.
 
-It assembles the five output messages of each stamp into one sample (values
+It assembles the output messages of each stamp into one sample (values
 in the order of :data:`~fullcar_sim.results.SAMPLE_FIELDS`) and acknowledges
 it on ``sim/ack``, the credit without which the simulator does not run more
 than ``ack_window`` samples ahead.  The analysis node and the test collector
@@ -19,7 +19,7 @@ from sensor_msgs.msg import JointState, TimeReference
 import numpy as np
 
 from .messages import ACK_TOPIC, OUTPUT_TOPICS, ROAD_TOPIC
-from .results import SAMPLE_FIELDS, sample_values
+from .results import SAMPLE_FIELDS, output_topic_names, sample_values
 from .ros_common import (ACK_QOS, DATA_QOS, declare_schema, from_time, parameter_guard, to_time,
                          with_sim_time)
 from .schema import ParameterError
@@ -58,8 +58,10 @@ class ConsumerNode(Node):
         # than a history behind on road/heights while keeping up on outputs.
         self._road_stamp: Optional[int] = -1 if track_road else None
         self.ack = self.create_publisher(TimeReference, ACK_TOPIC, ACK_QOS)
-        for topic, kind in OUTPUT_TOPICS.items():
-            self.create_subscription(kind, topic, self._receiver(topic), DATA_QOS)
+        self.output_topics = output_topic_names(self.params)
+        for topic in self.output_topics:
+            self.create_subscription(OUTPUT_TOPICS[topic], topic, self._receiver(topic),
+                                     DATA_QOS)
         if track_road:
             self.create_subscription(JointState, ROAD_TOPIC, self._on_road, DATA_QOS)
         parameter_guard(self)
@@ -81,7 +83,7 @@ class ConsumerNode(Node):
             self.on_message(topic, message, stamp)
             parts = self.pending.setdefault(stamp, {})
             parts[topic] = message
-            if len(parts) == len(OUTPUT_TOPICS):
+            if len(parts) == len(self.output_topics):
                 del self.pending[stamp]
                 if self.count == self.expected:
                     return  # past the run's end: nothing to keep

@@ -57,12 +57,12 @@ def quaternion(roll: float, pitch: float, yaw: float) -> tuple[float, float, flo
 #: The output columns (:data:`fullcar_sim.model.OUTPUT_FIELDS`) the metrics read.
 METRIC_COLUMNS: tuple[str, ...] = (
     ('heave', 'heave_rate', 'heave_acc', 'pitch', 'pitch_rate')
-    + tuple(f'{kind}_{corner}' for kind in ('susp_travel', 'tire_defl', 'tire_load')
-            for corner in CORNERS))
+    + tuple(f'{kind}_{corner}' for kind in ('susp_travel', 'tire_defl', 'tire_load',
+                                            'motor_travel') for corner in CORNERS))
 
 
 def samples_from_rows(time: np.ndarray, rows: np.ndarray, columns: Sequence[str],
-                      static_tire_load: np.ndarray) -> Samples:
+                      static_tire_load: np.ndarray, motor_mounted: np.ndarray) -> Samples:
     """The metric inputs of output rows (..., n, columns) whose columns are named.
 
     A leading axis of runs is kept: the metrics are then computed for all of them at once.
@@ -80,10 +80,12 @@ def samples_from_rows(time: np.ndarray, rows: np.ndarray, columns: Sequence[str]
         time=time, heave=column('heave'), heave_rate=column('heave_rate'),
         body_accel=column('heave_acc'), pitch=column('pitch'), pitch_rate=column('pitch_rate'),
         susp_travel=corners('susp_travel'), tire_defl=corners('tire_defl'),
-        tire_load=corners('tire_load'), static_tire_load=static_tire_load)
+        tire_load=corners('tire_load'), static_tire_load=static_tire_load,
+        motor_travel=corners('motor_travel'), motor_mounted=motor_mounted)
 
 
 def samples_from_record(record: Record, params: Mapping[str, object]) -> Samples:
     """The metric inputs of an in-process run."""
-    return samples_from_rows(record.time, record.rows, OUTPUT_FIELDS,
-                             vehicle_from_params(params).static_tire_load)
+    vehicle = vehicle_from_params(params)
+    return samples_from_rows(record.time, record.rows, OUTPUT_FIELDS, vehicle.static_tire_load,
+                             vehicle.layout.mounted)

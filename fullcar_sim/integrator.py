@@ -17,7 +17,7 @@ from scipy.linalg import expm
 
 from . import kernel
 from .manoeuvre import steering_angle, wheel_torques
-from .model import COL, N_OUT, N_Q, N_XH, N_XV, Vehicle, vehicle_from_params
+from .model import COL, N_OUT, N_XH, Vehicle, vehicle_from_params
 from .road import RoadProfile, build_profile, corner_heights
 from .schema import ParameterError, Value, check_run_time_change, validate
 
@@ -65,13 +65,14 @@ def hold_matrices(a: np.ndarray, b: np.ndarray, step: float
 def discretize(vehicle: Vehicle, physics_rate: float) -> Discretization:
     """Discretise ``vehicle`` for steps of ``1/physics_rate`` s."""
     step = 1.0 / physics_rate
+    n_q = vehicle.layout.n_q
     a, b_height, b_rate, b_force = vehicle.state_space()
     phi, g0, g1 = hold_matrices(a, np.hstack((b_height, b_rate, b_force)), step)
     # The road rate is the hold's slope (r1 - r0)/h, constant over the step.
     g_road1 = g1[:, :4] + g0[:, 4:8] / step
     # Contiguous copies: the kernel is compiled for, and fastest on, C arrays.
     matrices = {'phi': phi, 'g_road0': g0[:, :4], 'g_road1': g_road1, 'g_force0': g0[:, 8:],
-                'g_force1': g1[:, 8:], 'a_body': a[N_Q:N_Q + 3], 'b_body': b_force[N_Q:N_Q + 3]}
+                'g_force1': g1[:, 8:], 'a_body': a[n_q:n_q + 3], 'b_body': b_force[n_q:n_q + 3]}
     return Discretization(**{name: np.ascontiguousarray(m) for name, m in matrices.items()},
                           packed=vehicle.packed(), step=step)
 
@@ -139,7 +140,7 @@ class Simulation:
         self.vehicle = vehicle_from_params(self.params)
         self.discretization = discretize(self.vehicle, self.physics_rate)
         check_stability(self.params)
-        self.xv = np.zeros(N_XV)
+        self.xv = np.zeros(self.vehicle.layout.n_xv)
         self.xh = np.zeros(N_XH)
         self.xh[3] = float(self.params['speed'])
         self.off_time = np.zeros(4)
@@ -196,7 +197,7 @@ class Simulation:
         rows = kernel.integrate(xv, xh, off, self.step_index, road, steer, torque, d.phi,
                                 d.g_road0, d.g_road1, d.g_force0, d.g_force1, d.a_body,
                                 d.b_body, d.packed, d.step, self.out_every, first, out,
-                                kernel.workspace())
+                                kernel.workspace(xv.size))
         out = out[:rows]
         if not (np.all(np.isfinite(out)) and np.all(np.isfinite(xv))):
             raise DivergenceError(self.step_index, stable_rate(self.params))

@@ -9,7 +9,9 @@ second-order) on the same predictor.  Both share one predictor, so the
 coupling is evaluated consistently at the start and end of every step.
 
 Everything here works on flat float arrays so that numba can compile it;
-:mod:`fullcar_sim.integrator` is the friendly interface.
+:mod:`fullcar_sim.integrator` is the friendly interface.  The vertical
+state's size is the vehicle's (:class:`fullcar_sim.model.Layout`): it is read
+off the arrays, never assumed.
 """
 
 from __future__ import annotations
@@ -19,10 +21,11 @@ import math
 import numpy as np
 
 from ._jit import dot_njit, inline_njit, njit, parallel_njit, prange
-from .model import (N_NL, N_OUT, N_Q, N_XH, N_XV, O_ACC, O_AXY, O_LOAD, O_ROAD, O_ROAD_RATE,
-                    O_SFORCE, O_TDEFL, O_TRAVEL, O_TRAVEL_RATE, P_C, P_C1, P_C2, P_CT,
-                    P_FS0, P_FT0, P_HCG, P_IZ, P_K, P_KT, P_MASS, P_MU, P_RW, P_SHAPE,
-                    P_X, P_Y)
+from .model import (N_BASE_Q, N_NL, N_OUT, N_XH, O_ACC, O_AXY, O_LOAD, O_MFORCE, O_MTRAVEL,
+                    O_MTRAVEL_RATE, O_RATES, O_ROAD, O_ROAD_RATE, O_SFORCE, O_TDEFL,
+                    O_TRAVEL, O_TRAVEL_RATE, P_C, P_C1, P_C2, P_CM, P_CT, P_FM0, P_FS0,
+                    P_FT0, P_HCG, P_IZ, P_K, P_KM, P_KT, P_MASS, P_MOTOR, P_MU, P_RW,
+                    P_SHAPE, P_X, P_Y, WHEEL_Q)
 
 #: Below this wheel speed (m/s) slip angles and brake forces are regularised,
 #: so that a car at rest has no slip singularity and a brake never pushes back.
@@ -38,6 +41,7 @@ def nonlinear_forces(xv, xh, road, road_rate, steer, torque, p, forces, rates, l
     corrections), the horizontal state derivative ``rates``, the absolute
     tire loads ``loads`` and the horizontal accelerations ``accel`` (ax, ay).
     """
+    n_q = xv.shape[0] // 2
     sum_fx = 0.0
     sum_fy = 0.0
     yaw_moment = 0.0
@@ -49,8 +53,8 @@ def nonlinear_forces(xv, xh, road, road_rate, steer, torque, p, forces, rates, l
     mu = p[P_MU]
     shape = p[P_SHAPE]
     for i in range(4):
-        tire = (p[P_FT0 + i] + p[P_KT + i] * (road[i] - xv[3 + i])
-                + p[P_CT + i] * (road_rate[i] - xv[N_Q + 3 + i]))
+        tire = (p[P_FT0 + i] + p[P_KT + i] * (road[i] - xv[WHEEL_Q + i])
+                + p[P_CT + i] * (road_rate[i] - xv[n_q + WHEEL_Q + i]))
         load = tire if tire > 0.0 else 0.0
         loads[i] = load
         forces[3 + i] = load - tire
@@ -101,35 +105,44 @@ def nonlinear_forces(xv, xh, road, road_rate, steer, torque, p, forces, rates, l
     rates[6] = math.sqrt(vx * vx + vy * vy)
 
 
-#: Rows of a :func:`workspace`, each one scratch vector of at most N_XV values.
+#: Rows of a :func:`workspace`, each one scratch vector of at most the state's size.
 (_W_FORCES0, _W_FORCES1, _W_FORCE_CHANGE, _W_RATES0, _W_RATES1, _W_LOADS, _W_ACCEL,
  _W_ROAD_RATE, _W_ROAD_CHANGE, _W_PREDICTED, _W_PREDICTED_H, _W_OUT_FORCES, _W_OUT_RATES,
  _W_OUT_LOADS, _W_OUT_ACCEL, N_WORK) = range(16)
 
 
 @njit
-def workspace():
-    """Scratch memory for :func:`integrate` and :func:`write_output`.
+def workspace(n_xv):
+    """Scratch memory for :func:`integrate` and :func:`write_output` of a
+    vertical state of ``n_xv`` values.
 
     It is passed in rather than allocated in every call: a road interval of
     a batch is only a few steps, and the allocations cost more than them.
     """
-    return np.empty((N_WORK, N_XV))
+    return np.empty((N_WORK, n_xv))
 
 
 @njit
 def write_output(row, xv, xh, road, road_rate, steer, torque, a_body, b_body, p, work):
-    """Fill one output sample (columns: :data:`fullcar_sim.model.OUTPUT_FIELDS`)."""
+    """Fill one output sample (columns: :data:`fullcar_sim.model.OUTPUT_FIELDS`).
+
+    A corner without a motor body (``p[P_MOTOR + i]`` < 0) reports a mount
+    travel, rate and force of 0.
+    """
+    n_xv = xv.shape[0]
+    n_q = n_xv // 2
     forces = work[_W_OUT_FORCES, :N_NL]
     rates = work[_W_OUT_RATES, :N_XH]
     loads = work[_W_OUT_LOADS, :4]
     accel = work[_W_OUT_ACCEL, :2]
     nonlinear_forces(xv, xh, road, road_rate, steer, torque, p, forces, rates, loads, accel)
-    row[:N_XV] = xv
-    row[N_XV:N_XV + N_XH] = xh
+    for k in range(N_BASE_Q):
+        row[k] = xv[k]
+        row[O_RATES + k] = xv[n_q + k]
+    row[O_RATES + N_BASE_Q:O_RATES + N_BASE_Q + N_XH] = xh
     for j in range(3):
         total = 0.0
-        for k in range(N_XV):
+        for k in range(n_xv):
             total += a_body[j, k] * xv[k]
         for k in range(N_NL):
             total += b_body[j, k] * forces[k]
@@ -138,16 +151,27 @@ def write_output(row, xv, xh, road, road_rate, steer, torque, a_body, b_body, p,
     row[O_AXY + 1] = accel[1]
     for i in range(4):
         corner = xv[0] + p[P_Y + i] * xv[1] - p[P_X + i] * xv[2]
-        corner_rate = xv[N_Q] + p[P_Y + i] * xv[N_Q + 1] - p[P_X + i] * xv[N_Q + 2]
-        travel = xv[3 + i] - corner
-        travel_rate = xv[N_Q + 3 + i] - corner_rate
+        corner_rate = xv[n_q] + p[P_Y + i] * xv[n_q + 1] - p[P_X + i] * xv[n_q + 2]
+        travel = xv[WHEEL_Q + i] - corner
+        travel_rate = xv[n_q + WHEEL_Q + i] - corner_rate
         row[O_ROAD + i] = road[i]
         row[O_ROAD_RATE + i] = road_rate[i]
         row[O_LOAD + i] = loads[i]
         row[O_TRAVEL + i] = travel
         row[O_TRAVEL_RATE + i] = travel_rate
         row[O_SFORCE + i] = p[P_FS0 + i] + p[P_K + i] * travel + p[P_C + i] * travel_rate
-        row[O_TDEFL + i] = road[i] - xv[3 + i]
+        row[O_TDEFL + i] = road[i] - xv[WHEEL_Q + i]
+        motor = int(p[P_MOTOR + i])
+        mount = 0.0
+        mount_rate = 0.0
+        mount_force = 0.0
+        if motor >= 0:
+            mount = xv[WHEEL_Q + i] - xv[motor]
+            mount_rate = xv[n_q + WHEEL_Q + i] - xv[n_q + motor]
+            mount_force = p[P_FM0 + i] + p[P_KM + i] * mount + p[P_CM + i] * mount_rate
+        row[O_MTRAVEL + i] = mount
+        row[O_MTRAVEL_RATE + i] = mount_rate
+        row[O_MFORCE + i] = mount_force
 
 
 @dot_njit
@@ -176,6 +200,7 @@ def integrate(xv, xh, off_time, first_step, road, steer, torque, phi, g_road0, g
     ``work`` is a :func:`workspace`.
     """
     n_steps = steer.shape[0]
+    n_xv = xv.shape[0]
     forces0 = work[_W_FORCES0, :N_NL]
     forces1 = work[_W_FORCES1, :N_NL]
     force_change = work[_W_FORCE_CHANGE, :N_NL]
@@ -185,7 +210,7 @@ def integrate(xv, xh, off_time, first_step, road, steer, torque, phi, g_road0, g
     accel = work[_W_ACCEL, :2]
     road_rate = work[_W_ROAD_RATE, :4]
     road_change = work[_W_ROAD_CHANGE, :4]
-    predicted = work[_W_PREDICTED, :N_XV]
+    predicted = work[_W_PREDICTED, :n_xv]
     predicted_h = work[_W_PREDICTED_H, :N_XH]
     rows = 0
     if emit_first:
@@ -208,7 +233,7 @@ def integrate(xv, xh, off_time, first_step, road, steer, torque, phi, g_road0, g
         # on a straight run): their columns are skipped, in the same order.
         for j in range(N_NL):
             if forces0[j] != 0.0:
-                for r in range(N_XV):
+                for r in range(n_xv):
                     predicted[r] += g_force0[r, j] * forces0[j]
         for r in range(N_XH):
             predicted_h[r] = xh[r] + step * rates0[r]
@@ -218,9 +243,9 @@ def integrate(xv, xh, off_time, first_step, road, steer, torque, phi, g_road0, g
             force_change[j] = forces1[j] - forces0[j]
         for j in range(N_NL):
             if force_change[j] != 0.0:
-                for r in range(N_XV):
+                for r in range(n_xv):
                     predicted[r] += g_force1[r, j] * force_change[j]
-        for r in range(N_XV):
+        for r in range(n_xv):
             xv[r] = predicted[r]
         for r in range(N_XH):
             xh[r] = xh[r] + 0.5 * step * (rates0[r] + rates1[r])
@@ -238,7 +263,7 @@ def integrate_batch(xv, xh, off_time, road, steer, torque, phi, g_road0, g_road1
     for j in prange(xv.shape[0]):
         integrate(xv[j], xh[j], off_time[j], 0, road[j], steer, torque, phi[j], g_road0[j],
                   g_road1[j], g_force0[j], g_force1[j], a_body[j], b_body[j], p[j], step,
-                  out_every, True, out[j], workspace())
+                  out_every, True, out[j], workspace(xv.shape[1]))
 
 
 @dot_njit
@@ -313,9 +338,9 @@ def linear_batch(step_map, state_maps, load_maps, load_slack, load_values, load_
     """Run :mod:`fullcar_sim.linear`'s recursion for each car (first axis).
 
     Per road interval ``m`` the argument is ``z = [x_m, road_m, road_m+1]``
-    with car ``c``'s road ``roads[road_of[c]]``: ``step_map[c]`` (N_XV, N_ARG)
+    with car ``c``'s road ``roads[road_of[c]]``: ``step_map[c]`` (n_xv, n_arg)
     gives ``x_m+1``, ``state_maps[c, j]`` the state ``j`` physics steps in and
-    ``load_maps[c, j]`` (4, N_ARG) the change of the tire loads from static
+    ``load_maps[c, j]`` (4, n_arg) the change of the tire loads from static
     there.  The tire loads (``load_*``, ``static_load``) and the output rows
     (``out_*``, the kernel's ``columns``) due at ``(out_interval,
     out_substep)`` come from sparse maps of ``[x, road, road rate]``.
@@ -349,7 +374,7 @@ def linear_batch(step_map, state_maps, load_maps, load_slack, load_values, load_
         no_steer = np.zeros(ratio)
         no_torque = np.zeros((ratio, 4))
         full_rows = np.empty((ratio + 1, N_OUT))
-        work = workspace()
+        work = workspace(n_x)
         # This car's maps, taken once: views made in the loop would cost more
         # than the arithmetic.
         step_c, states_c, loads_c, slack_c = step_map[c], state_maps[c], load_maps[c], \

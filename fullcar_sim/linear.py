@@ -27,13 +27,7 @@ import numpy as np
 from . import kernel
 from .integrator import Discretization
 from .manoeuvre import wheel_torques
-from .model import COL, N_OUT, N_XH, N_XV, O_LOAD
-
-#: Width of the interval maps' argument: the state, then the road heights at
-#: the interval's start and at its end.
-N_ARG = N_XV + 8
-_START = slice(N_XV, N_XV + 4)
-_END = slice(N_XV + 4, N_ARG)
+from .model import COL, N_OUT, N_XH, O_LOAD
 #: Step of the probes that read the output row's coefficients (m, m/s, rad).
 #: Small enough that no tire unloads, large enough for rounding not to matter.
 _PROBE = 1e-3
@@ -48,30 +42,39 @@ def applies(params: Mapping[str, object]) -> bool:
             and not np.any(wheel_torques(params)))
 
 
+def arguments(discretization: Discretization) -> tuple[int, slice, slice]:
+    """The interval maps' argument ``[x, road at the start, road at the end]``:
+    its width, and where the two road rows are in it."""
+    n_xv = discretization.phi.shape[0]
+    return n_xv + 8, slice(n_xv, n_xv + 4), slice(n_xv + 4, n_xv + 8)
+
+
 def output_map(discretization: Discretization, speed: float) -> tuple[np.ndarray, np.ndarray]:
     """The kernel's output row as an affine function of ``[xv, road, road_rate]``.
 
-    Returns ``(coefficients (N_OUT, N_XV + 8), constant (N_OUT,))`` at zero
+    Returns ``(coefficients (N_OUT, n_xv + 8), constant (N_OUT,))`` at zero
     horizontal position.  :func:`fullcar_sim.kernel.write_output` is affine
     there while every tire is loaded, so its differences over small probes
     give the coefficients exactly up to rounding, and there is no second
     copy of the output equations to keep in step with it.
     """
     d = discretization
+    n_arg, start, end = arguments(d)
+    n_xv = start.start
     xh = np.zeros(N_XH)
     xh[3] = speed
     torque = np.zeros(4)
-    work = kernel.workspace()
+    work = kernel.workspace(n_xv)
 
     def row(args: np.ndarray) -> np.ndarray:
         out = np.empty(N_OUT)
-        kernel.write_output(out, args[:N_XV], xh, args[_START], args[_END], 0.0, torque,
+        kernel.write_output(out, args[:n_xv], xh, args[start], args[end], 0.0, torque,
                             d.a_body, d.b_body, d.packed, work)
         return out
 
-    constant = row(np.zeros(N_ARG))
+    constant = row(np.zeros(n_arg))
     coefficients = np.column_stack([(row(_PROBE * unit) - constant) / _PROBE
-                                    for unit in np.eye(N_ARG)])
+                                    for unit in np.eye(n_arg)])
     return coefficients, constant
 
 
@@ -80,7 +83,7 @@ class IntervalMaps:
     """One vehicle's affine maps over a road interval of ``ratio`` physics steps.
 
     For ``j = 0 .. ratio`` physics steps into the interval, ``state[j]``
-    (N_XV, N_ARG) gives the state and ``loads[j]`` (4, N_ARG) plus
+    (n_xv, n_arg) gives the state and ``loads[j]`` (4, n_arg) plus
     ``static_load`` the tire loads, both from ``[x, road start, road end]``.
     Inside the interval the loads stay within ``slack @ |z|`` of the chord
     between the ends.  ``coefficients`` and ``constant`` are
@@ -103,15 +106,17 @@ class IntervalMaps:
 def interval_maps(discretization: Discretization, ratio: int, speed: float) -> IntervalMaps:
     """Compose the kernel's linear step ``ratio`` times over one road interval."""
     d = discretization
+    n_arg, start, end = arguments(d)
+    n_xv = start.start
     identity = np.eye(4)
-    road_change = np.zeros((4, N_ARG))  # r_{k+1} - r_k, the same in every step
-    road_change[:, _START], road_change[:, _END] = -identity / ratio, identity / ratio
+    road_change = np.zeros((4, n_arg))  # r_{k+1} - r_k, the same in every step
+    road_change[:, start], road_change[:, end] = -identity / ratio, identity / ratio
     fractions = np.arange(ratio + 1) / ratio
-    state = np.zeros((ratio + 1, N_XV, N_ARG))
-    state[0, :, :N_XV] = np.eye(N_XV)
-    roads = np.zeros((ratio + 1, 4, N_ARG))
-    roads[:, :, _START] = identity * (1.0 - fractions)[:, None, None]
-    roads[:, :, _END] = identity * fractions[:, None, None]
+    state = np.zeros((ratio + 1, n_xv, n_arg))
+    state[0, :, :n_xv] = np.eye(n_xv)
+    roads = np.zeros((ratio + 1, 4, n_arg))
+    roads[:, :, start] = identity * (1.0 - fractions)[:, None, None]
+    roads[:, :, end] = identity * fractions[:, None, None]
     for j in range(ratio):
         state[j + 1] = d.phi @ state[j] + d.g_road0 @ roads[j] + d.g_road1 @ road_change
     coefficients, constant = output_map(d, speed)
@@ -138,7 +143,7 @@ def run_linear(maps: Sequence[IntervalMaps], discretizations: Sequence[Discretiz
     """Outputs of variants that start at rest on the static equilibrium.
 
     Variant ``c`` has the :class:`IntervalMaps` ``maps[c]`` of the
-    discretisation ``discretizations[c]`` and the road samples
+    discretisation ``discretizations[c]`` (all of one state size) and the road samples
     ``roads[road_of[c]]`` (M+1, 4).  Returns ``rows`` (C, n, columns) at the
     physics steps ``0, out_every, ...`` and each wheel's time off the road
     ``off_time`` (C, 4), both the kernel's to rounding: the road intervals in

@@ -7,7 +7,7 @@ are documented in the README's topic table.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Sequence
 
 import numpy as np
 from geometry_msgs.msg import Vector3Stamped
@@ -15,14 +15,15 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import Imu, JointState
 
 from .contract import quaternion, specific_force
-from .model import (COL, CORNERS, N_Q, O_AXY, O_LOAD, O_ROAD_RATE, O_SFORCE, O_TDEFL,
-                    O_TRAVEL, O_TRAVEL_RATE)
-from .results import OUTPUT_TOPIC_NAMES
+from .model import (COL, CORNERS, O_AXY, O_LOAD, O_MFORCE, O_MTRAVEL, O_MTRAVEL_RATE,
+                    O_ROAD_RATE, O_SFORCE, O_TDEFL, O_TRAVEL, O_TRAVEL_RATE)
+from .results import MOTOR_TOPIC, OUTPUT_TOPIC_NAMES
 from .ros_common import to_time
 
 #: Output topics of the simulator (relative names) and their types.
 OUTPUT_TOPICS: dict[str, type] = dict(zip(
-    OUTPUT_TOPIC_NAMES, (Odometry, Imu, Vector3Stamped, JointState, JointState)))
+    OUTPUT_TOPIC_NAMES, (Odometry, Imu, Vector3Stamped, JointState, JointState, JointState)))
+_WHEEL_RATE = COL['wheel_rate_front_left']
 ROAD_TOPIC = 'road/heights'
 COMMAND_TOPIC = 'control/command'
 ACK_TOPIC = 'sim/ack'
@@ -33,11 +34,12 @@ ODOM_FRAME = 'odom'
 BODY_FRAME = 'base_link'
 
 
-def _joint_state(stamp_ns: int, position: Any, velocity: Any, effort: Any) -> JointState:
+def _joint_state(stamp_ns: int, position: Any, velocity: Any, effort: Any,
+                 names: Sequence[str] = CORNERS) -> JointState:
     message = JointState()
     message.header.stamp = to_time(stamp_ns)
     message.header.frame_id = BODY_FRAME
-    message.name = list(CORNERS)
+    message.name = list(names)
     message.position = [float(v) for v in position]
     message.velocity = [float(v) for v in velocity]
     message.effort = [float(v) for v in effort]
@@ -54,8 +56,14 @@ def road_message(stamp_ns: int, heights: np.ndarray, rates: np.ndarray) -> Joint
     return _joint_state(stamp_ns, heights, rates, np.zeros(4))
 
 
-def output_messages(stamp_ns: int, row: np.ndarray) -> dict[str, Any]:
-    """The five output messages of one output sample (a kernel output row)."""
+def output_messages(stamp_ns: int, row: np.ndarray, motors: Sequence[int] = ()
+                    ) -> dict[str, Any]:
+    """The output messages of one output sample (a kernel output row).
+
+    ``motors`` are the corners whose motor hangs on a mount (the vehicle's
+    :attr:`~fullcar_sim.model.Layout.motors`); with any, ``motor/travel`` is one
+    of the messages, with those corners alone.
+    """
     roll, pitch, yaw = (float(row[COL[n]]) for n in ('roll', 'pitch', 'yaw'))
     rates = (float(row[COL['roll_rate']]), float(row[COL['pitch_rate']]),
              float(row[COL['yaw_rate']]))
@@ -91,7 +99,7 @@ def output_messages(stamp_ns: int, row: np.ndarray) -> dict[str, Any]:
     attitude.header.frame_id = ODOM_FRAME
     attitude.vector.x, attitude.vector.y, attitude.vector.z = roll, pitch, yaw
 
-    return {
+    messages = {
         'body/odom': odom,
         'body/imu': imu,
         'body/attitude': attitude,
@@ -100,5 +108,13 @@ def output_messages(stamp_ns: int, row: np.ndarray) -> dict[str, Any]:
                                           row[O_SFORCE:O_SFORCE + 4]),
         'tire/deflection': _joint_state(stamp_ns, row[O_TDEFL:O_TDEFL + 4],
                                         row[O_ROAD_RATE:O_ROAD_RATE + 4]
-                                        - row[N_Q + 3:N_Q + 7], row[O_LOAD:O_LOAD + 4]),
+                                        - row[_WHEEL_RATE:_WHEEL_RATE + 4],
+                                        row[O_LOAD:O_LOAD + 4]),
     }
+    if len(motors):
+        corners = list(motors)
+        messages[MOTOR_TOPIC] = _joint_state(
+            stamp_ns, row[O_MTRAVEL:O_MTRAVEL + 4][corners],
+            row[O_MTRAVEL_RATE:O_MTRAVEL_RATE + 4][corners], row[O_MFORCE:O_MFORCE + 4][corners],
+            [CORNERS[i] for i in corners])
+    return messages

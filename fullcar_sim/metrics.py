@@ -35,11 +35,19 @@ METRIC_UNITS: dict[str, str] = {
     'rms_dyn_tire_load_rear': 'N',
     'min_tire_load_ratio': '',
     'wheel_off_ground_fraction': '',
+    'rms_motor_travel_front': 'm',
+    'rms_motor_travel_rear': 'm',
+    'peak_motor_travel_front': 'm',
+    'peak_motor_travel_rear': 'm',
     'settling_time': 's',
     'overshoot': '%',
 }
 #: Metrics only defined for a step road.
 STEP_METRICS = ('settling_time', 'overshoot')
+#: Metrics only defined for an axle whose motors hang on dynamic-damper mounts;
+#: NaN (null in JSON) elsewhere.
+MOTOR_METRICS = ('rms_motor_travel_front', 'rms_motor_travel_rear', 'peak_motor_travel_front',
+                 'peak_motor_travel_rear')
 #: The settling band of a step response, as a fraction of the step height.
 SETTLING_BAND = 0.02
 
@@ -56,7 +64,9 @@ class Samples:
     and ``body_accel`` the vertical acceleration of the body at the CG (m/s^2,
     from static); corner arrays are (n, 4) in the order front_left,
     front_right, rear_left, rear_right; ``static_tire_load`` (4) is in N.
-    Every array but ``time`` may carry a leading axis of runs.
+    ``motor_travel`` is each motor mount's compression (m), meaningful only
+    where ``motor_mounted`` (4 booleans, shared by all runs) is true.  Every
+    array but ``time`` and ``motor_mounted`` may carry a leading axis of runs.
     """
 
     time: np.ndarray
@@ -69,6 +79,8 @@ class Samples:
     tire_defl: np.ndarray
     tire_load: np.ndarray
     static_tire_load: np.ndarray
+    motor_travel: np.ndarray
+    motor_mounted: np.ndarray
 
 
 def wk_polynomials(band_limit: bool = True) -> tuple[np.ndarray, np.ndarray]:
@@ -201,6 +213,13 @@ def compute_metrics(samples: Samples,
         'min_tire_load_ratio': np.min(lowest_load_ratio, axis=-1),
         'wheel_off_ground_fraction': np.mean(samples.tire_load <= 0.0, axis=corners),
     }
+    undefined = np.full(samples.heave.shape[:-1], math.nan)
+    for name, reduce in (('rms', _rms), ('peak', _peak)):
+        for axle, where in (('front', front), ('rear', rear)):
+            mounted = np.nonzero(samples.motor_mounted[where])[0] + where.start
+            values[f'{name}_motor_travel_{axle}'] = (
+                reduce(samples.motor_travel[..., mounted], corners) if mounted.size
+                else undefined)
     if step is not None:
         heave = samples.heave if batched else samples.heave[None]
         steps = [step] * len(heave) if isinstance(step, Mapping) else list(step)

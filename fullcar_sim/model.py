@@ -1,4 +1,5 @@
-"""The full-vehicle model: 7-DOF vertical + 3-DOF horizontal, parameters explicit.
+"""The full-vehicle model: 7-DOF vertical (plus a motor body per damped
+in-wheel motor) and 3-DOF horizontal, parameters explicit.
 
 The equations are derived in ``doc/model.md``; this module turns validated
 parameters (:mod:`fullcar_sim.schema`) into the matrices and the packed
@@ -9,15 +10,18 @@ left side up), pitch about y (positive: nose down), yaw about z.  Corners are
 ordered front_left, front_right, rear_left, rear_right.  Every vertical
 coordinate is a deviation from the static equilibrium under gravity.
 
-Vertical state ``xv`` (14): ``q = [heave, roll, pitch, zu_fl, zu_fr, zu_rl,
-zu_rr]`` then ``dq/dt``.  Horizontal state ``xh`` (7): ``[x, y, yaw, vx, vy,
-yaw_rate, distance]`` with x, y, yaw in the ``odom`` frame, vx, vy in the body
-frame and ``distance`` the path length travelled.
+Vertical state ``xv``: the coordinates ``q`` of the vehicle's :class:`Layout`
+(``heave, roll, pitch``, the four wheels, then one motor body per corner whose
+motor hangs on a dynamic-damper mount), then ``dq/dt``.  Horizontal state
+``xh`` (7): ``[x, y, yaw, vx, vy, yaw_rate, distance]`` with x, y, yaw in the
+``odom`` frame, vx, vy in the body frame and ``distance`` the path length
+travelled.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Mapping
 
 import numpy as np
@@ -26,32 +30,43 @@ import numpy as np
 GRAVITY = 9.81
 #: Corner names, in the order used by every array and topic.
 CORNERS = ('front_left', 'front_right', 'rear_left', 'rear_right')
-N_Q = 7
-N_XV = 2 * N_Q
+#: Coordinates every car has: body heave, roll, pitch, then the four wheels.
+BASE_COORDINATES = ('heave', 'roll', 'pitch') + tuple(f'wheel_{c}' for c in CORNERS)
+N_BASE_Q = len(BASE_COORDINATES)
+#: Index of the first wheel coordinate.
+WHEEL_Q = 3
 N_XH = 7
 #: Generalised forces the nonlinear part adds: heave force, roll moment,
-#: pitch moment, then the four tire lift-off corrections.
+#: pitch moment, then the four tire lift-off corrections (on the wheels).
 N_NL = 7
 
 # Layout of the packed parameter vector read by the kernels.
 P_X, P_Y, P_FT0, P_KT, P_CT, P_FS0, P_K, P_C = (4 * i for i in range(8))
 P_MU, P_C1, P_C2, P_SHAPE, P_RW, P_HCG, P_MASS, P_IZ = range(32, 40)
-N_P = 40
+#: Per corner: the motor mount's stiffness, damping and static force (the
+#: motor's weight), and the coordinate of the motor body (-1: none).
+P_KM, P_CM, P_FM0, P_MOTOR = (40 + 4 * i for i in range(4))
+N_P = 56
 
 #: Columns of one output sample, as written by the kernel.  Groups of four
-#: are per corner.
+#: are per corner.  The first ``2 * N_BASE_Q`` are the base coordinates and
+#: their rates; a motor body's own state is ``wheel - motor_travel``.
 OUTPUT_FIELDS: tuple[str, ...] = (
-    ('heave', 'roll', 'pitch') + tuple(f'wheel_{c}' for c in CORNERS)
-    + ('heave_rate', 'roll_rate', 'pitch_rate') + tuple(f'wheel_rate_{c}' for c in CORNERS)
+    BASE_COORDINATES + ('heave_rate', 'roll_rate', 'pitch_rate')
+    + tuple(f'wheel_rate_{c}' for c in CORNERS)
     + ('x', 'y', 'yaw', 'vx', 'vy', 'yaw_rate', 'distance')
     + ('heave_acc', 'roll_acc', 'pitch_acc', 'ax', 'ay')
     + tuple(f'road_{c}' for c in CORNERS) + tuple(f'road_rate_{c}' for c in CORNERS)
     + tuple(f'tire_load_{c}' for c in CORNERS) + tuple(f'susp_travel_{c}' for c in CORNERS)
     + tuple(f'susp_rate_{c}' for c in CORNERS) + tuple(f'susp_force_{c}' for c in CORNERS)
     + tuple(f'tire_defl_{c}' for c in CORNERS)
+    + tuple(f'motor_travel_{c}' for c in CORNERS)
+    + tuple(f'motor_travel_rate_{c}' for c in CORNERS)
+    + tuple(f'motor_force_{c}' for c in CORNERS)
 )
 COL = {name: i for i, name in enumerate(OUTPUT_FIELDS)}
 N_OUT = len(OUTPUT_FIELDS)
+O_RATES = COL['heave_rate']
 O_ACC = COL['heave_acc']
 O_AXY = COL['ax']
 O_ROAD = COL['road_front_left']
@@ -61,14 +76,54 @@ O_TRAVEL = COL['susp_travel_front_left']
 O_TRAVEL_RATE = COL['susp_rate_front_left']
 O_SFORCE = COL['susp_force_front_left']
 O_TDEFL = COL['tire_defl_front_left']
+O_MTRAVEL = COL['motor_travel_front_left']
+O_MTRAVEL_RATE = COL['motor_travel_rate_front_left']
+O_MFORCE = COL['motor_force_front_left']
 
 
+@dataclass(frozen=True)
+class Layout:
+    """Where each coordinate of the vertical state lives, derived from the parts
+    a vehicle has (:attr:`Vehicle.layout`); nothing else assumes a state size.
+
+    ``q`` is :data:`BASE_COORDINATES`, then one motor body for each corner in
+    ``motors`` (corner indices, ascending); ``xv = [q, dq/dt]``.
+    """
+
+    motors: tuple[int, ...] = ()
+
+    @property
+    def n_q(self) -> int:
+        """Number of coordinates."""
+        return N_BASE_Q + len(self.motors)
+
+    @property
+    def n_xv(self) -> int:
+        """Size of the vertical state."""
+        return 2 * self.n_q
+
+    @property
+    def coordinates(self) -> tuple[str, ...]:
+        """Names of the coordinates, in state order."""
+        return BASE_COORDINATES + tuple(f'motor_{CORNERS[i]}' for i in self.motors)
+
+    def motor_coordinate(self, corner: int) -> int:
+        """Index in ``q`` of ``corner``'s motor body, or -1 when it has none."""
+        return N_BASE_Q + self.motors.index(corner) if corner in self.motors else -1
+
+    @property
+    def mounted(self) -> np.ndarray:
+        """Boolean per corner: does it carry a motor body?"""
+        return np.isin(np.arange(4), self.motors)
 @dataclass(frozen=True)
 class Vehicle:
     """The vehicle's lumped parameters per corner, derived from the schema.
 
     Arrays have one entry per corner (front_left, front_right, rear_left,
-    rear_right).  ``unsprung_mass`` includes the in-wheel motors.
+    rear_right).  ``unsprung_mass`` is the mass that moves with each wheel:
+    a rigidly mounted motor included.  ``motor_body_mass`` is that of a motor
+    hung on its own mount (0 where there is none), joined to the wheel by
+    ``mount_stiffness`` and ``mount_damping``.
     """
 
     sprung_mass: float
@@ -88,11 +143,19 @@ class Vehicle:
     cornering_c1: float
     cornering_c2: float
     shape_factor: float
+    motor_body_mass: np.ndarray
+    mount_stiffness: np.ndarray
+    mount_damping: np.ndarray
+
+    @cached_property
+    def layout(self) -> Layout:
+        """The state's layout: a motor body for each corner whose motor hangs on a mount."""
+        return Layout(tuple(int(i) for i in np.nonzero(self.motor_body_mass > 0.0)[0]))
 
     @property
     def total_mass(self) -> float:
-        """Sprung plus all unsprung masses (kg); the horizontal model's mass."""
-        return self.sprung_mass + float(self.unsprung_mass.sum())
+        """Sprung plus all unsprung masses, motors included (kg); the horizontal model's mass."""
+        return self.sprung_mass + float(self.unsprung_mass.sum() + self.motor_body_mass.sum())
 
     @property
     def wheelbase(self) -> float:
@@ -109,30 +172,59 @@ class Vehicle:
 
     @property
     def static_tire_load(self) -> np.ndarray:
-        """Static normal load of each tire (N)."""
-        return self.static_spring_force + self.unsprung_mass * GRAVITY
+        """Static normal load of each tire (N): the wheel carries its motor either way."""
+        return self.static_spring_force + (self.unsprung_mass + self.motor_body_mass) * GRAVITY
 
     def mass_matrix(self) -> np.ndarray:
         """Diagonal mass matrix of ``q``."""
+        motors = self.motor_body_mass[list(self.layout.motors)]
         return np.diag(np.concatenate((
-            [self.sprung_mass, self.inertia_roll, self.inertia_pitch], self.unsprung_mass)))
+            [self.sprung_mass, self.inertia_roll, self.inertia_pitch], self.unsprung_mass,
+            motors)))
 
     def corner_map(self) -> np.ndarray:
         """``T`` (4x3): body corner heights = T @ [heave, roll, pitch]."""
         return np.column_stack((np.ones(4), self.corner_y, -self.corner_x))
 
+    def wheel_map(self) -> np.ndarray:
+        """``W`` (4 x n_q): wheel heights = W @ q."""
+        wheels = np.zeros((4, self.layout.n_q))
+        wheels[:, WHEEL_Q:WHEEL_Q + 4] = np.eye(4)
+        return wheels
+
     def deflection_map(self) -> np.ndarray:
-        """``S`` (4x7): suspension compression = S @ q."""
-        return np.hstack((-self.corner_map(), np.eye(4)))
+        """``S`` (4 x n_q): suspension compression = S @ q."""
+        deflection = self.wheel_map()
+        deflection[:, :3] = -self.corner_map()
+        return deflection
+
+    def mount_map(self) -> np.ndarray:
+        """``U`` (motors x n_q): each mount's compression, wheel minus motor body."""
+        layout = self.layout
+        mount = self.wheel_map()[list(layout.motors)]
+        for row, corner in enumerate(layout.motors):
+            mount[row, layout.motor_coordinate(corner)] = -1.0
+        return mount
 
     def stiffness_and_damping(self) -> tuple[np.ndarray, np.ndarray]:
         """Stiffness and damping matrices of ``q`` with every tire on the road."""
-        deflection = self.deflection_map()
-        stiffness = deflection.T @ np.diag(self.spring_rate) @ deflection
-        damping = deflection.T @ np.diag(self.damping) @ deflection
-        stiffness[3:, 3:] += np.diag(self.tire_stiffness)
-        damping[3:, 3:] += np.diag(self.tire_damping)
+        motors = list(self.layout.motors)
+        stiffness = damping = 0.0
+        for shape, spring, damper in (
+                (self.deflection_map(), self.spring_rate, self.damping),
+                (self.wheel_map(), self.tire_stiffness, self.tire_damping),
+                (self.mount_map(), self.mount_stiffness[motors], self.mount_damping[motors])):
+            stiffness = stiffness + shape.T @ np.diag(spring) @ shape
+            damping = damping + shape.T @ np.diag(damper) @ shape
         return stiffness, damping
+
+    def force_map(self) -> np.ndarray:
+        """``E`` (n_q x N_NL): where the nonlinear generalised forces act: the
+        body's heave, roll and pitch, and the four wheels."""
+        force = np.zeros((self.layout.n_q, N_NL))
+        force[:3, :3] = np.eye(3)
+        force[:, 3:] = self.wheel_map().T
+        return force
 
     def state_space(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``A, B_height, B_rate, B_force`` of ``dxv/dt = A xv + ...``.
@@ -141,29 +233,29 @@ class Vehicle:
         nonlinear generalised forces (heave, roll, pitch, four tire
         corrections) of :data:`N_NL`.
         """
+        n_q = self.layout.n_q
         mass_inv = np.diag(1.0 / np.diag(self.mass_matrix()))
         stiffness, damping = self.stiffness_and_damping()
-        a = np.zeros((N_XV, N_XV))
-        a[:N_Q, N_Q:] = np.eye(N_Q)
-        a[N_Q:, :N_Q] = -mass_inv @ stiffness
-        a[N_Q:, N_Q:] = -mass_inv @ damping
-        wheels = np.zeros((N_Q, 4))
-        wheels[3:, :] = np.eye(4)
-        b_height = np.zeros((N_XV, 4))
-        b_rate = np.zeros((N_XV, 4))
-        b_force = np.zeros((N_XV, N_NL))
-        b_height[N_Q:] = mass_inv @ wheels @ np.diag(self.tire_stiffness)
-        b_rate[N_Q:] = mass_inv @ wheels @ np.diag(self.tire_damping)
-        b_force[N_Q:] = mass_inv
-        return a, b_height, b_rate, b_force
+        a = np.zeros((2 * n_q, 2 * n_q))
+        a[:n_q, n_q:] = np.eye(n_q)
+        a[n_q:, :n_q] = -mass_inv @ stiffness
+        a[n_q:, n_q:] = -mass_inv @ damping
+        lower = np.zeros((2 * n_q, n_q))
+        lower[n_q:] = mass_inv
+        wheels = self.wheel_map().T
+        return (a, lower @ wheels @ np.diag(self.tire_stiffness),
+                lower @ wheels @ np.diag(self.tire_damping), lower @ self.force_map())
 
     def packed(self) -> np.ndarray:
         """The parameter vector the kernels read (layout: the ``P_*`` indices)."""
         packed = np.zeros(N_P)
+        motor = [float(self.layout.motor_coordinate(i)) for i in range(4)]
         for start, values in ((P_X, self.corner_x), (P_Y, self.corner_y),
                               (P_FT0, self.static_tire_load), (P_KT, self.tire_stiffness),
                               (P_CT, self.tire_damping), (P_FS0, self.static_spring_force),
-                              (P_K, self.spring_rate), (P_C, self.damping)):
+                              (P_K, self.spring_rate), (P_C, self.damping),
+                              (P_KM, self.mount_stiffness), (P_CM, self.mount_damping),
+                              (P_FM0, self.motor_body_mass * GRAVITY), (P_MOTOR, motor)):
             packed[start:start + 4] = values
         packed[P_MU] = self.friction
         packed[P_C1] = self.cornering_c1
@@ -184,12 +276,14 @@ class Vehicle:
 
     def energy(self, xv: np.ndarray, road: np.ndarray) -> float:
         """Kinetic plus elastic energy (J) about the static equilibrium."""
-        q, rate = xv[:N_Q], xv[N_Q:]
-        deflection = self.deflection_map() @ q
-        tire = road - q[3:]
+        n_q = self.layout.n_q
+        q, rate = xv[:n_q], xv[n_q:]
+        motors = list(self.layout.motors)
+        tire = road - self.wheel_map() @ q
         return float(0.5 * rate @ self.mass_matrix() @ rate
-                     + 0.5 * np.sum(self.spring_rate * deflection ** 2)
-                     + 0.5 * np.sum(self.tire_stiffness * tire ** 2))
+                     + 0.5 * np.sum(self.spring_rate * (self.deflection_map() @ q) ** 2)
+                     + 0.5 * np.sum(self.tire_stiffness * tire ** 2)
+                     + 0.5 * np.sum(self.mount_stiffness[motors] * (self.mount_map() @ q) ** 2))
 
 
 def axle_mask(axles: str) -> np.ndarray:
@@ -209,16 +303,21 @@ def vehicle_from_params(params: Mapping[str, object]) -> Vehicle:
     def per_axle(front_value: object, rear_value: object) -> np.ndarray:
         return float(front_value) * front + float(rear_value) * rear
 
+    motors = float(p['motor_mass']) * axle_mask(str(p['motor_axles']))
+    hung = p['motor_mount'] == 'dynamic_damper'
     unsprung = per_axle(p['unsprung_mass_front'], p['unsprung_mass_rear'])
-    unsprung = unsprung + float(p['motor_mass']) * axle_mask(str(p['motor_axles']))
     return Vehicle(
+        motor_body_mass=motors if hung else np.zeros(4),
+        mount_stiffness=per_axle(p['motor_mount_stiffness_front'],
+                                 p['motor_mount_stiffness_rear']),
+        mount_damping=per_axle(p['motor_mount_damping_front'], p['motor_mount_damping_rear']),
         sprung_mass=float(p['sprung_mass']),
         inertia_roll=float(p['roll_inertia']),
         inertia_pitch=float(p['pitch_inertia']),
         inertia_yaw=float(p['yaw_inertia']),
         corner_x=np.array([lf, lf, -lr, -lr]),
         corner_y=np.array([half_track, -half_track, half_track, -half_track]),
-        unsprung_mass=unsprung,
+        unsprung_mass=unsprung if hung else unsprung + motors,
         spring_rate=per_axle(p['spring_rate_front'], p['spring_rate_rear']),
         damping=per_axle(p['damping_front'], p['damping_rear']),
         tire_stiffness=per_axle(p['tire_stiffness_front'], p['tire_stiffness_rear']),
@@ -230,3 +329,32 @@ def vehicle_from_params(params: Mapping[str, object]) -> Vehicle:
         cornering_c2=float(p['cornering_stiffness_peak_load']),
         shape_factor=float(p['tire_shape_factor']),
     )
+
+
+def den_hartog_mount(params: Mapping[str, object]) -> dict[str, float]:
+    """The motor mount tuned by Den Hartog's rule for a damped vibration absorber.
+
+    The primary system is each axle's wheel without its motor, on its
+    suspension spring and tire: ``w = sqrt((k_s + k_t) / m_u)``.  With the mass
+    ratio ``mu = motor_mass / m_u`` the mount is tuned to ``w / (1 + mu)``, and
+    its damping is Den Hartog's optimum ``sqrt(3 mu / (8 (1 + mu)^3))`` of
+    ``2 m_motor w``.  The rule minimises the wheel's displacement response, not
+    the dynamic tire load.  Returns the four ``motor_mount_*`` parameters (N/m,
+    N s/m); an axle without a motor keeps the values of ``params``.
+    """
+    motor = float(params['motor_mass'])
+    tuned: dict[str, float] = {}
+    for axle in ('front', 'rear'):
+        carries = axle_mask(str(params['motor_axles']))[0 if axle == 'front' else 2]
+        if motor <= 0.0 or not carries:
+            for kind in ('stiffness', 'damping'):
+                tuned[f'motor_mount_{kind}_{axle}'] = float(params[f'motor_mount_{kind}_{axle}'])
+            continue
+        wheel = float(params[f'unsprung_mass_{axle}'])
+        primary = np.sqrt((float(params[f'spring_rate_{axle}'])
+                           + float(params[f'tire_stiffness_{axle}'])) / wheel)
+        ratio = motor / wheel
+        tuned[f'motor_mount_stiffness_{axle}'] = float(motor * (primary / (1.0 + ratio)) ** 2)
+        tuned[f'motor_mount_damping_{axle}'] = float(
+            2.0 * motor * primary * np.sqrt(3.0 * ratio / (8.0 * (1.0 + ratio) ** 3)))
+    return tuned

@@ -28,6 +28,7 @@ from sensor_msgs.msg import JointState
 from .bags import BAG_VERSION, PARAMS_KEY
 from .consumer import ConsumerNode
 from .messages import OUTPUT_TOPICS, ROAD_TOPIC
+from .results import output_topic_names
 from .ros_common import LATEST_QOS, from_time, run_node
 from .schema import ParameterError
 
@@ -59,7 +60,9 @@ class RecorderNode(ConsumerNode):
         if unknown:
             raise ParameterError([f'topics: {unknown} are not topics of the contract; '
                                   f'allowed: {", ".join(CONTRACT_TOPICS)}'])
-        self.topics = wanted or list(CONTRACT_TOPICS)
+        published = output_topic_names(self.params)
+        self.topics = wanted or [t for t in CONTRACT_TOPICS
+                                 if t not in OUTPUT_TOPICS or t in published]
         self.path.parent.mkdir(parents=True, exist_ok=True)
         storage = StoragePlugin.MCAP if self.params['storage'] == 'mcap' else \
             StoragePlugin.SQLITE3

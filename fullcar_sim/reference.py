@@ -18,19 +18,20 @@ from scipy.integrate import solve_ivp
 from .integrator import road_length, road_samples
 from .kernel import nonlinear_forces
 from .manoeuvre import steering_angle, wheel_torques
-from .model import N_NL, N_XH, N_XV, vehicle_from_params
+from .model import N_NL, N_XH, vehicle_from_params
 from .road import build_profile
 from .schema import Value, validate
 
 
 class ContinuousModel:
-    """``dstate/dt`` of the full model; state = ``[xv (14), xh (7)]``."""
+    """``dstate/dt`` of the full model; state = ``[xv (the layout's), xh (7)]``."""
 
     def __init__(self, params: Mapping[str, Value]) -> None:
         self.params = validate(params)
         self.vehicle = vehicle_from_params(self.params)
         self.a, self.b_height, self.b_rate, self.b_force = self.vehicle.state_space()
         self.packed = self.vehicle.packed()
+        self.n_xv = self.vehicle.layout.n_xv
         self.torque = wheel_torques(self.params)
         self.rate = int(self.params['road_rate'])
         self.intervals = int(round(float(self.params['duration']) * self.rate))
@@ -44,8 +45,8 @@ class ContinuousModel:
 
     def initial_state(self) -> np.ndarray:
         """Static equilibrium, moving at ``speed``."""
-        state = np.zeros(N_XV + N_XH)
-        state[N_XV + 3] = float(self.params['speed'])
+        state = np.zeros(self.n_xv + N_XH)
+        state[self.n_xv + 3] = float(self.params['speed'])
         return state
 
     def road_at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
@@ -58,7 +59,7 @@ class ContinuousModel:
         """``dstate/dt`` at time ``t``."""
         heights, slope = self.road_at(t)
         steer = float(steering_angle(self.params, np.array([t]), self.vehicle.wheelbase)[0])
-        xv, xh = state[:N_XV], state[N_XV:]
+        xv, xh = state[:self.n_xv], state[self.n_xv:]
         nonlinear_forces(xv, xh, heights, slope, steer, self.torque, self.packed,
                          self._forces, self._horizontal, self._loads, self._accel)
         return np.concatenate((self.a @ xv + self.b_height @ heights + self.b_rate @ slope
@@ -67,7 +68,7 @@ class ContinuousModel:
 
 def reference_states(params: Mapping[str, Value], method: str = 'DOP853',
                      rtol: float = 1e-10, atol: float = 1e-12) -> tuple[np.ndarray, np.ndarray]:
-    """States ``[xv, xh]`` (n, 21) at every road sample time (n,) of the run."""
+    """States ``[xv, xh]`` (n, n_xv + 7) at every road sample time (n,) of the run."""
     model = ContinuousModel(params)
     state = model.initial_state()
     states = [state.copy()]

@@ -24,11 +24,19 @@ from .schema import Value
 #: The simulator's output topics (relative names), in the order of their types in
 #: :data:`fullcar_sim.messages.OUTPUT_TOPICS`.
 OUTPUT_TOPIC_NAMES = ('body/odom', 'body/imu', 'body/attitude', 'suspension/travel',
-                      'tire/deflection')
+                      'tire/deflection', 'motor/travel')
+#: Published only by a car whose motors hang on dynamic-damper mounts.
+MOTOR_TOPIC = 'motor/travel'
 #: The per-sample values kept of each output sample, in column order.
 SAMPLE_FIELDS = ('heave', 'heave_rate', 'body_accel', 'roll', 'pitch', 'pitch_rate') + tuple(
-    f'{kind}_{corner}' for kind in ('susp_travel', 'tire_defl', 'tire_load')
+    f'{kind}_{corner}' for kind in ('susp_travel', 'tire_defl', 'tire_load', 'motor_travel')
     for corner in CORNERS)
+
+
+def output_topic_names(params: Mapping[str, Value]) -> tuple[str, ...]:
+    """The output topics a car of ``params`` publishes, each one per sample."""
+    mounted = vehicle_from_params(params).layout.motors
+    return tuple(t for t in OUTPUT_TOPIC_NAMES if t != MOTOR_TOPIC or mounted)
 _COLUMN = {name: i for i, name in enumerate(SAMPLE_FIELDS)}
 
 
@@ -38,19 +46,23 @@ def stamp_of(stamp: Any) -> int:
 
 
 def sample_values(messages: Mapping[str, Any]) -> list[float]:
-    """One sample's values (order: :data:`SAMPLE_FIELDS`) from its five output messages.
+    """One sample's values (order: :data:`SAMPLE_FIELDS`) from its output messages.
 
-    Works on rclpy messages and on messages deserialised from a bag alike.
+    Works on rclpy messages and on messages deserialised from a bag alike.  A
+    corner that is not on ``motor/travel`` (or a car without it) has a motor
+    travel of 0: its motor, if any, moves with the wheel.
     """
     odom, imu = messages['body/odom'], messages['body/imu']
     attitude = messages['body/attitude'].vector
     force = imu.linear_acceleration
     accel = vertical_accel(attitude.x, attitude.y, np.array([force.x, force.y, force.z]))
     deflection = messages['tire/deflection']
+    motor = messages.get(MOTOR_TOPIC)
+    mounts = dict(zip(motor.name, motor.position)) if motor is not None else {}
     return ([odom.pose.pose.position.z, odom.twist.twist.linear.z, float(accel), attitude.x,
              attitude.y, odom.twist.twist.angular.y]
             + list(messages['suspension/travel'].position) + list(deflection.position)
-            + list(deflection.effort))
+            + list(deflection.effort) + [float(mounts.get(c, 0.0)) for c in CORNERS])
 
 
 def samples_from_table(stamps_ns: np.ndarray, values: np.ndarray,
@@ -63,12 +75,13 @@ def samples_from_table(stamps_ns: np.ndarray, values: np.ndarray,
         start = _COLUMN[f'{kind}_{CORNERS[0]}']
         return values[:, start:start + 4]
 
+    vehicle = vehicle_from_params(params)
     return Samples(time=np.asarray(stamps_ns) * 1e-9, heave=column('heave'),
                    heave_rate=column('heave_rate'), body_accel=column('body_accel'),
                    pitch=column('pitch'), pitch_rate=column('pitch_rate'),
                    susp_travel=corners('susp_travel'), tire_defl=corners('tire_defl'),
-                   tire_load=corners('tire_load'),
-                   static_tire_load=vehicle_from_params(params).static_tire_load)
+                   tire_load=corners('tire_load'), static_tire_load=vehicle.static_tire_load,
+                   motor_travel=corners('motor_travel'), motor_mounted=vehicle.layout.mounted)
 
 
 def write_results(directory: Path, metrics: Mapping[str, float], stamps_ns: np.ndarray,

@@ -144,6 +144,25 @@ SCHEMA: tuple[ParamSpec, ...] = (
        'that carries one (0 = conventional drive)', minimum=0.0, maximum=200.0, live=False),
     _p('motor_axles', 'all', '', 'vehicle', 'Which wheels carry an in-wheel motor',
        choices=('all', 'front', 'rear'), live=False),
+    _p('motor_mount', 'rigid', '', 'vehicle',
+       'How each motor is mounted: bolted to the wheel (rigid, unsprung) or hung on the '
+       "wheel's knuckle by its own spring and damper (dynamic_damper: a tuned absorber of "
+       'wheel hop, the seed paper\'s figure 3)', choices=('rigid', 'dynamic_damper'),
+       live=False),
+    # Defaults: Den Hartog's tuning for the default car's 30 kg motor
+    # (`fullcar-sim mount-tuning` prints it for any configuration).
+    _p('motor_mount_stiffness_front', 51636.0, 'N/m', 'vehicle',
+       'Stiffness of a front motor mount (dynamic_damper); default: Den Hartog-tuned for '
+       'a 30 kg motor (assumption)', maximum=1e10, **_POSITIVE, live=False),
+    _p('motor_mount_stiffness_rear', 48804.0, 'N/m', 'vehicle',
+       'Stiffness of a rear motor mount (dynamic_damper); default: Den Hartog-tuned for '
+       'a 30 kg motor (assumption)', maximum=1e10, **_POSITIVE, live=False),
+    _p('motor_mount_damping_front', 865.8, 'N s/m', 'vehicle',
+       'Damping of a front motor mount (dynamic_damper); default: Den Hartog-tuned for '
+       'a 30 kg motor (assumption)', minimum=0.0, maximum=1e7),
+    _p('motor_mount_damping_rear', 855.6, 'N s/m', 'vehicle',
+       'Damping of a rear motor mount (dynamic_damper); default: Den Hartog-tuned for '
+       'a 30 kg motor (assumption)', minimum=0.0, maximum=1e7),
     _p('spring_rate_front', 36297.0, 'N/m', 'vehicle',
        'Suspension spring rate of one front corner, K_f', maximum=1e7, **_POSITIVE, live=False),
     _p('spring_rate_rear', 19620.0, 'N/m', 'vehicle',

@@ -27,6 +27,7 @@ from .messages import (ACK_TOPIC, COMMAND_TOPIC, CREDIT_TOPIC, OUTPUT_TOPICS, RO
                        output_messages)
 from .metrics import period_errors_ms
 from .model import CORNERS
+from .results import output_topic_names
 from .road_input import RoadInput
 from .ros_common import (ACK_QOS, DATA_QOS, LATEST_QOS, declare_schema, flush, from_time,
                          parameter_guard, run_node, to_time)
@@ -59,8 +60,9 @@ class SimulatorNode(Node):
         self.end_lag_ms: Optional[float] = None
         self._wall_start: Optional[float] = None
         self._rtf = float(params['real_time_factor'])
-        self.outputs = {topic: self.create_publisher(kind, topic, DATA_QOS)
-                        for topic, kind in OUTPUT_TOPICS.items()}
+        self.outputs = {topic: self.create_publisher(OUTPUT_TOPICS[topic], topic, DATA_QOS)
+                        for topic in output_topic_names(params)}
+        self.motors = self.sim.vehicle.layout.motors
         self.clock = self.create_publisher(Clock, '/clock', LATEST_QOS)
         self.credit = self.create_publisher(Clock, CREDIT_TOPIC, LATEST_QOS)
         self.diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
@@ -186,7 +188,7 @@ class SimulatorNode(Node):
             self.done.set_result(DIVERGED)
             return
         for stamp, row in zip(record.stamps_ns, record.rows):
-            for topic, message in output_messages(int(stamp), row).items():
+            for topic, message in output_messages(int(stamp), row, self.motors).items():
                 self.outputs[topic].publish(message)
             self.published += 1
             self.publish_times.append(time.monotonic())

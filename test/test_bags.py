@@ -63,7 +63,9 @@ def test_analyze_gives_the_analysis_nodes_metrics(recorded):
     run = read_run(base / 'bag')
     ours = compute_metrics(run.samples, step_info(run.params))
     for name, value in metrics['metrics'].items():
-        assert ours[name] == pytest.approx(value, abs=1e-9), name
+        # JSON holds an undefined metric (NaN) as null.
+        expected = float('nan') if value is None else value
+        assert ours[name] == pytest.approx(expected, abs=1e-9, nan_ok=True), name
 
 
 def test_analyze_and_compare_commands_write_their_files(recorded, tmp_path):

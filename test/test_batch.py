@@ -53,7 +53,8 @@ def test_inside_a_road_interval_the_loads_keep_to_the_slack_bound():
     sim = Simulation(ON_ROAD)
     maps = linear.interval_maps(sim.discretization, sim.road_ratio, 20.0)
     rng = np.random.default_rng(4)
-    for z in rng.normal(size=(200, linear.N_ARG)) * rng.uniform(0.0, 1.0, (200, 1)):
+    width = linear.arguments(sim.discretization)[0]
+    for z in rng.normal(size=(200, width)) * rng.uniform(0.0, 1.0, (200, 1)):
         loads = maps.loads @ z  # (substeps, 4)
         lowest_end = np.minimum(loads[0], loads[-1])
         assert np.all(loads[1:-1] >= lowest_end - maps.slack @ np.abs(z) - 1e-9)
@@ -87,7 +88,7 @@ def test_a_sweep_gives_each_variants_metrics():
                                        step_info(variant))
             assert metrics.keys() == expected.keys()
             for name, value in expected.items():
-                assert metrics[name] == pytest.approx(value, rel=1e-7, abs=1e-12), name
+                assert metrics[name] == pytest.approx(value, rel=1e-7, abs=1e-12, nan_ok=True), name
 
 
 def test_a_sweep_larger_than_a_chunk_reports_progress_up_to_one():

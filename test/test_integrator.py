@@ -5,7 +5,7 @@ import pytest
 
 from fullcar_sim.integrator import (Simulation, interpolate_road, road_length, road_samples,
                                     simulate)
-from fullcar_sim.model import N_XH, N_XV
+from fullcar_sim.model import N_BASE_Q, N_XH
 from fullcar_sim.reference import reference_states
 from fullcar_sim.road import build_profile
 from fullcar_sim.schema import ParameterError, defaults
@@ -20,7 +20,8 @@ def params(**changes):
 def max_error(case, physics_rate):
     record = simulate({**case, 'physics_rate': physics_rate})
     times, reference = reference_states(case)
-    ours = np.hstack((record.rows[:, :N_XV], record.rows[:, N_XV:N_XV + N_XH]))
+    # The rigid car: its state is the output row's first columns.
+    ours = record.rows[:, :2 * N_BASE_Q + N_XH]
     stride = int(case['road_rate']) // int(case['publish_rate'])
     scale = np.maximum(np.max(np.abs(reference), axis=0), 1e-6)
     return np.max(np.abs(ours - reference[::stride]) / scale)

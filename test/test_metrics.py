@@ -28,7 +28,8 @@ def make_samples(accel, rate=1000.0, heave=None):
     return Samples(time=np.arange(n) / rate, heave=np.zeros(n) if heave is None else heave,
                    heave_rate=np.zeros(n), body_accel=accel, pitch=np.zeros(n),
                    pitch_rate=np.zeros(n), susp_travel=zeros4, tire_defl=zeros4,
-                   tire_load=np.full((n, 4), 3000.0), static_tire_load=np.full(4, 3000.0))
+                   tire_load=np.full((n, 4), 3000.0), static_tire_load=np.full(4, 3000.0),
+                   motor_travel=zeros4, motor_mounted=np.zeros(4, bool))
 
 
 def test_vdv_of_a_sine_is_its_fourth_power_integral():

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from fullcar_sim.integrator import Simulation, simulate
-from fullcar_sim.model import GRAVITY, N_Q, vehicle_from_params
+from fullcar_sim.model import GRAVITY, N_BASE_Q, vehicle_from_params
 from fullcar_sim.schema import defaults
 
 
@@ -16,7 +16,7 @@ def params(**changes):
 
 def test_static_equilibrium_stays_put():
     record = simulate(params(profile='step', step_height=0.0, duration=2.0))
-    state = record.rows[:, :2 * N_Q]
+    state = record.rows[:, :2 * N_BASE_Q]
     assert np.max(np.abs(state)) < 1e-12
     loads = record.corners('tire_load')
     vehicle = vehicle_from_params(params())
@@ -99,10 +99,10 @@ def run_free(changes, seconds=3.0):
     sim = Simulation(params(publish_rate=1000, **changes))
     sim.xv[0] = 0.02
     sim.xv[2] = 0.01
-    sim.xv[N_Q + 1] = 0.05
+    sim.xv[N_BASE_Q + 1] = 0.05
     road = np.zeros((int(seconds * sim.params['road_rate']) + 1, 4))
     record = sim.advance(road)
-    energy = [sim.vehicle.energy(row[:2 * N_Q], np.zeros(4)) for row in record.rows]
+    energy = [sim.vehicle.energy(row[:2 * N_BASE_Q], np.zeros(4)) for row in record.rows]
     return np.array(energy)
 
 
