@@ -1,0 +1,341 @@
+"""The dynamic-damper motor mount: equivalences, modes, energy, a frequency-domain
+check on a random road, and the refusals of bad mount parameters."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy import linalg
+
+from fullcar_sim.batch import sweep_metrics
+from fullcar_sim.cli import main as cli_main
+from fullcar_sim.contract import samples_from_record
+from fullcar_sim.integrator import Simulation, simulate
+from fullcar_sim.metrics import MOTOR_METRICS, compute_metrics, wk_gain
+from fullcar_sim.model import CORNERS, den_hartog_mount
+from fullcar_sim.modes import modes
+from fullcar_sim.road import ISO8608_BAND, iso8608_psd
+from fullcar_sim.schema import SPECS, ParameterError, defaults, validate
+
+DAMPED = {'motor_mass': 30.0, 'motor_mount': 'dynamic_damper'}
+
+
+def params(**changes):
+    return validate({**defaults(), **changes})
+
+
+def metrics_of(values):
+    return compute_metrics(samples_from_record(simulate(values), values))
+
+
+def relative_difference(a, b):
+    scale = np.maximum(np.max(np.abs(a.rows), axis=0), 1e-9)
+    return np.max(np.abs(a.rows - b.rows) / scale)
+
+
+# --- the equivalences --------------------------------------------------------------
+
+def test_a_rigid_motor_is_unsprung_mass_and_a_massless_mount_is_the_standard_car():
+    road = {'profile': 'iso8608', 'road_class': 'D', 'duration': 5.0}
+    rigid = simulate(params(motor_mass=30.0, **road))
+    heavier_wheels = simulate(params(unsprung_mass_front=93.0, unsprung_mass_rear=90.0, **road))
+    assert relative_difference(rigid, heavier_wheels) < 1e-9
+    standard = simulate(params(**road))
+    no_motor_body = simulate(params(motor_mount='dynamic_damper', **road))
+    assert relative_difference(standard, no_motor_body) < 1e-9
+    assert not np.any(no_motor_body.corners('motor_travel'))
+
+
+def test_a_very_stiff_mount_is_a_rigid_one():
+    stiff = {'motor_mount_stiffness_front': 1e9, 'motor_mount_stiffness_rear': 1e9,
+             'motor_mount_damping_front': 2000.0, 'motor_mount_damping_rear': 2000.0}
+    with pytest.raises(ParameterError, match='physics_rate=1000 is too low'):
+        Simulation(params(**DAMPED, **stiff))
+    road = {'profile': 'iso8608', 'duration': 10.0, 'physics_rate': 40000}
+    hung = metrics_of(params(**DAMPED, **stiff, **road))
+    bolted = metrics_of(params(motor_mass=30.0, **road))
+    for name, value in bolted.items():
+        if name in MOTOR_METRICS:
+            assert math.isnan(value) and hung[name] < 1e-4, name
+        elif name == 'min_tire_load_ratio':
+            assert hung[name] == pytest.approx(value, abs=1e-3), name
+        else:
+            assert hung[name] == pytest.approx(value, rel=1e-3, abs=1e-9), name
+
+
+def test_static_equilibrium_holds_the_motor_on_its_mount():
+    record = simulate(params(**DAMPED, step_height=0.0, duration=1.0))
+    assert np.max(np.abs(record.rows[:, :14])) < 1e-12
+    np.testing.assert_allclose(record.corners('motor_force'), 30.0 * 9.81, rtol=1e-12)
+    np.testing.assert_allclose(record.corners('tire_load').sum(axis=1),
+                               (1013.0 + 2 * 63.0 + 2 * 60.0 + 4 * 30.0) * 9.81, rtol=1e-12)
+
+
+# --- tuning ------------------------------------------------------------------------
+
+def test_the_defaults_are_den_hartogs_tuning_of_a_30_kg_motor():
+    # The issue's numbers for the front axle: about 51.6 kN/m and 866 N s/m.
+    wheel, motor = 63.0, 30.0
+    primary = math.sqrt((36297.0 + 200000.0) / wheel)
+    ratio = motor / wheel
+    assert motor * (primary / (1 + ratio)) ** 2 == pytest.approx(51636.0, rel=1e-4)
+    assert 2 * motor * primary * math.sqrt(3 * ratio / (8 * (1 + ratio) ** 3)) == \
+        pytest.approx(865.8, rel=1e-4)
+    tuned = den_hartog_mount(params(motor_mass=30.0))
+    for name, value in tuned.items():
+        assert SPECS[name].default == pytest.approx(value, rel=1e-4), name
+
+
+def test_mount_tuning_prints_a_parameter_file_that_runs(tmp_path, capsys):
+    assert cli_main(['mount-tuning', '-p', 'motor_mass:=40.0']) == 0
+    path = tmp_path / 'tuned.yaml'
+    path.write_text(capsys.readouterr().out)
+    from fullcar_sim.schema import resolve
+    tuned = resolve([path])
+    assert tuned['motor_mount'] == 'dynamic_damper' and tuned['motor_mass'] == 40.0
+    expected = den_hartog_mount(params(motor_mass=40.0))
+    for name, value in expected.items():
+        assert tuned[name] == pytest.approx(value, abs=0.05)
+    assert cli_main(['mount-tuning']) == 2
+    assert 'motor_mass=0.0' in capsys.readouterr().err
+
+
+# --- modes -------------------------------------------------------------------------
+
+def undamped_matrices(p):
+    """M and K of the body, four wheels and four motor bodies, written out here."""
+    lf, lr, half = p['cg_to_front_axle'], p['cg_to_rear_axle'], 0.5 * p['track_width']
+    x = np.array([lf, lf, -lr, -lr])
+    y = np.array([half, -half, half, -half])
+    axle = lambda front, rear: np.array([front, front, rear, rear])  # noqa: E731
+    k_s = axle(p['spring_rate_front'], p['spring_rate_rear'])
+    k_t = axle(p['tire_stiffness_front'], p['tire_stiffness_rear'])
+    k_m = axle(p['motor_mount_stiffness_front'], p['motor_mount_stiffness_rear'])
+    mass = np.concatenate(([p['sprung_mass'], p['roll_inertia'], p['pitch_inertia']],
+                           axle(p['unsprung_mass_front'], p['unsprung_mass_rear']),
+                           np.full(4, p['motor_mass'])))
+    stiffness = np.zeros((11, 11))
+    for i in range(4):
+        # spring between the body's corner (z + y phi - x theta) and wheel i
+        spring = np.zeros(11)
+        spring[[0, 1, 2, 3 + i]] = [-1.0, -y[i], x[i], 1.0]
+        stiffness += k_s[i] * np.outer(spring, spring)
+        stiffness[3 + i, 3 + i] += k_t[i]
+        mount = np.zeros(11)
+        mount[[3 + i, 7 + i]] = [1.0, -1.0]
+        stiffness += k_m[i] * np.outer(mount, mount)
+    return np.diag(mass), stiffness
+
+
+def test_modes_match_an_independent_eigen_analysis_and_the_wheel_modes_split():
+    p = params(**DAMPED, damping_front=0.0, damping_rear=0.0, motor_mount_damping_front=0.0,
+               motor_mount_damping_rear=0.0)
+    mass, stiffness = undamped_matrices(p)
+    expected = np.sqrt(linalg.eigh(stiffness, mass, eigvals_only=True)) / (2 * np.pi)
+    found = modes(p)
+    np.testing.assert_allclose([m.frequency for m in found], expected, rtol=1e-9)
+    assert all(m.damping_ratio == 0.0 for m in found)
+    rigid = {m.name: m.frequency for m in modes(params(motor_mass=30.0, damping_front=0.0,
+                                                       damping_rear=0.0))}
+    for axle, spring in (('front', 'motor_mount_stiffness_front'),
+                         ('rear', 'motor_mount_stiffness_rear')):
+        tuned = math.sqrt(p[spring] / 30.0) / (2 * np.pi)
+        for motion, motor in (('hop', 'in phase'), ('tramp', 'anti-phase')):
+            wheel = [m for m in found if m.name == f'{axle} wheel {motion}']
+            absorber = [m for m in found if m.name == f'{axle} motor {motor}']
+            assert len(wheel) == len(absorber) == 1
+            assert absorber[0].frequency < tuned < wheel[0].frequency
+            # the rigid car's single wheel mode lies between the two
+            assert absorber[0].frequency < rigid[f'{axle} wheel {motion}'] < wheel[0].frequency
+            assert wheel[0].shares[f'{axle} wheel {motion}'] > 0.5
+            assert absorber[0].shares[f'{axle} motor {motor}'] > 0.5
+
+
+def test_modes_command_prints_every_mode(capsys):
+    assert cli_main(['modes', '-p', 'motor_mass:=30.0', '-p', "motor_mount:=dynamic_damper"]) == 0
+    table = capsys.readouterr().out
+    assert table.count('\n') == 2 + len(modes(params(**DAMPED)))
+    assert 'front motor in phase' in table and 'damping ratio' in table
+
+
+# --- energy ------------------------------------------------------------------------
+
+def energy_of(record, p):
+    """Kinetic plus elastic energy (J) from the output columns alone."""
+    def axle(name):
+        return np.array([p[f'{name}_front']] * 2 + [p[f'{name}_rear']] * 2)
+    wheel_rate = record.corners('wheel_rate')
+    motor_rate = wheel_rate - record.corners('motor_travel_rate')
+    kinetic = 0.5 * (p['sprung_mass'] * record['heave_rate'] ** 2
+                     + p['roll_inertia'] * record['roll_rate'] ** 2
+                     + p['pitch_inertia'] * record['pitch_rate'] ** 2
+                     + (axle('unsprung_mass') * wheel_rate ** 2).sum(axis=1)
+                     + (p['motor_mass'] * motor_rate ** 2).sum(axis=1))
+    elastic = 0.5 * ((axle('spring_rate') * record.corners('susp_travel') ** 2).sum(axis=1)
+                     + (axle('tire_stiffness') * record.corners('tire_defl') ** 2).sum(axis=1)
+                     + (axle('motor_mount_stiffness')
+                        * record.corners('motor_travel') ** 2).sum(axis=1))
+    return kinetic + elastic
+
+
+@pytest.mark.parametrize('damped', [False, True])
+def test_free_vibration_never_gains_energy(damped):
+    mount_damping = 865.8 if damped else 0.0
+    p = params(**DAMPED, publish_rate=1000, damping_front=0.0, damping_rear=0.0,
+               motor_mount_damping_front=mount_damping, motor_mount_damping_rear=mount_damping)
+    sim = Simulation(p)
+    n_q = sim.vehicle.layout.n_q
+    sim.xv[0], sim.xv[2] = 0.02, 0.01
+    sim.xv[n_q + 3] = 0.3                       # front-left wheel moving up
+    sim.xv[n_q + sim.vehicle.layout.motor_coordinate(3)] = -0.4   # rear-right motor down
+    record = sim.advance(np.zeros((3 * int(p['road_rate']) + 1, 4)))
+    assert np.all(record.corners('tire_load') > 0.0)
+    energy = energy_of(record, p)
+    assert energy[0] > 1.0
+    if damped:
+        assert np.all(np.diff(energy) <= 1e-12 * energy[0])
+        assert energy[-1] < 0.9 * energy[0]
+    else:
+        np.testing.assert_allclose(energy, energy[0], rtol=1e-9)
+
+
+# --- a random road against the frequency domain ---------------------------------------
+
+def frequency_domain_rms(p, sample_rate):
+    """RMS of the Wk-weighted body acceleration and of the front and rear dynamic tire
+    loads of the linear model on an ISO 8608 road, from its transfer functions.
+
+    The simulator's road is the road's samples joined by straight lines: the samples'
+    spectrum (periodic in the sample rate), times sinc^4 of the hold.
+    """
+    mass, stiffness = undamped_matrices(p)
+    damping = np.zeros_like(stiffness)
+    lf, lr, half = p['cg_to_front_axle'], p['cg_to_rear_axle'], 0.5 * p['track_width']
+    x = np.array([lf, lf, -lr, -lr])
+    y = np.array([half, -half, half, -half])
+    c_s = np.array([p['damping_front']] * 2 + [p['damping_rear']] * 2)
+    c_m = np.array([p['motor_mount_damping_front']] * 2 + [p['motor_mount_damping_rear']] * 2)
+    k_t = np.array([p['tire_stiffness_front']] * 2 + [p['tire_stiffness_rear']] * 2)
+    for i in range(4):
+        spring = np.zeros(11)
+        spring[[0, 1, 2, 3 + i]] = [-1.0, -y[i], x[i], 1.0]
+        damping += c_s[i] * np.outer(spring, spring)
+        mount = np.zeros(11)
+        mount[[3 + i, 7 + i]] = [1.0, -1.0]
+        damping += c_m[i] * np.outer(mount, mount)
+    forcing = np.zeros((11, 4))
+    forcing[3:7] = np.diag(k_t)
+    speed = p['speed']
+    frequency = np.arange(0.01, 300.0, 0.005)
+    omega = 2 * np.pi * frequency
+    dynamic = (-omega[:, None, None] ** 2 * mass + 1j * omega[:, None, None] * damping
+               + stiffness)
+    response = np.linalg.solve(dynamic, np.broadcast_to(forcing, (omega.size, 11, 4)))
+    accel = -omega[:, None] ** 2 * response[:, 0, :] * wk_gain(frequency)[:, None]
+    tire = k_t * (np.eye(4) - response[:, 3:7, :])            # (f, load i, input j)
+
+    def two_sided(f):
+        n = np.abs(f) / speed
+        inside = (n >= ISO8608_BAND[0]) & (n <= ISO8608_BAND[1])
+        return np.where(inside, iso8608_psd(np.maximum(n, 1e-9), p['road_class']), 0.0) / (
+            2 * speed)
+
+    hold = np.sinc(frequency / sample_rate) ** 4
+    road = hold * sum(two_sided(frequency - m * sample_rate) for m in range(-3, 4))
+    delay = np.exp(-1j * omega * p['wheelbase_time'])
+    variance = {'wk': 0.0, 'front': 0.0, 'rear': 0.0}
+    for front, rear in ((0, 2), (1, 3)):   # each track: a front wheel, then its rear wheel
+        track_accel = accel[:, front] + accel[:, rear] * delay
+        variance['wk'] += 2 * np.trapezoid(np.abs(track_accel) ** 2 * road, frequency)
+        track_tire = tire[:, :, front] + tire[:, :, rear] * delay[:, None]
+        loads = np.abs(track_tire) ** 2 * road[:, None]
+        variance['front'] += np.trapezoid(loads[:, :2].sum(axis=1), frequency)
+        variance['rear'] += np.trapezoid(loads[:, 2:].sum(axis=1), frequency)
+    # the mean over an axle's two corners: (2 variance one-sided) / 2
+    return {name: math.sqrt(v) for name, v in variance.items()}
+
+
+def test_the_damped_car_on_a_random_road_agrees_with_the_frequency_domain():
+    p = params(**DAMPED, profile='iso8608', road_class='C', speed=20.0, duration=200.0)
+    expected = frequency_domain_rms(
+        {**p, 'wheelbase_time': (p['cg_to_front_axle'] + p['cg_to_rear_axle']) / p['speed']},
+        float(p['road_rate']))
+    found = metrics_of(p)
+    assert found['wheel_off_ground_fraction'] < 1e-3   # the linear model applies
+    assert found['rms_body_accel_wk'] == pytest.approx(expected['wk'], rel=0.05)
+    assert found['rms_dyn_tire_load_front'] == pytest.approx(expected['front'], rel=0.05)
+    assert found['rms_dyn_tire_load_rear'] == pytest.approx(expected['rear'], rel=0.05)
+
+
+# --- what is published and measured -------------------------------------------------
+
+def test_motor_travel_metrics_exist_only_where_motors_hang():
+    front_only = metrics_of(params(**DAMPED, motor_axles='front', profile='iso8608',
+                                   duration=5.0))
+    assert front_only['rms_motor_travel_front'] > 0.0
+    assert front_only['peak_motor_travel_front'] >= front_only['rms_motor_travel_front']
+    assert math.isnan(front_only['rms_motor_travel_rear'])
+    rigid = metrics_of(params(motor_mass=30.0, duration=2.0))
+    assert all(math.isnan(rigid[name]) for name in MOTOR_METRICS)
+
+
+def test_a_sweep_of_motor_mass_from_zero_mixes_layouts():
+    base = {**defaults(), **DAMPED, 'profile': 'iso8608', 'duration': 5.0}
+    masses = [0.0, 30.0, 0.0, 45.0]
+    swept = sweep_metrics([{**base, 'motor_mass': m} for m in masses])
+    for mass, metrics in zip(masses, swept):
+        alone = metrics_of(params(**{**base, 'motor_mass': mass}))
+        for name, value in alone.items():
+            assert metrics[name] == pytest.approx(value, rel=1e-7, abs=1e-12, nan_ok=True), name
+    assert math.isnan(swept[0]['rms_motor_travel_front'])
+    assert swept[3]['rms_motor_travel_front'] > 0.0
+
+
+def test_the_mount_force_carries_the_motor():
+    record = simulate(params(**DAMPED, profile='bump', duration=2.0, publish_rate=1000))
+    force = record.corners('motor_force')
+    travel = record.corners('motor_travel')
+    rate = record.corners('motor_travel_rate')
+    np.testing.assert_allclose(force, 30.0 * 9.81 + np.array([51636.0] * 2 + [48804.0] * 2)
+                               * travel + np.array([865.8] * 2 + [855.6] * 2) * rate,
+                               rtol=1e-12)
+    # m a = F_mount - m g for the motor body, from the motor's own velocity
+    motor_rate = record.corners('wheel_rate') - rate
+    accel = np.gradient(motor_rate, record.time, axis=0)
+    np.testing.assert_allclose(30.0 * accel[5:-5], (force - 30.0 * 9.81)[5:-5], atol=5.0)
+
+
+# --- reliability -----------------------------------------------------------------------
+
+@pytest.mark.parametrize('name,value', [
+    ('motor_mount_stiffness_front', 0.0), ('motor_mount_stiffness_rear', -1000.0),
+    ('motor_mount_damping_front', -1.0), ('motor_mount', 'bolted')])
+def test_bad_mount_values_are_refused_with_their_range(name, value):
+    with pytest.raises(ParameterError) as error:
+        validate({**DAMPED, name: value})
+    text = str(error.value)
+    assert name in text and repr(value) in text and SPECS[name].range_text() in text
+
+
+def test_the_mount_may_change_its_damping_during_a_run_but_nothing_else():
+    sim = Simulation(params(**DAMPED, profile='iso8608'))
+    road = np.zeros((21, 4))
+    sim.advance(road)
+    state = sim.xv.copy()
+    for change in ({'motor_mount': 'rigid'}, {'motor_mount_stiffness_front': 40000.0}):
+        with pytest.raises(ParameterError, match='defines the static equilibrium'):
+            sim.update(change)
+        assert sim.params['motor_mount'] == 'dynamic_damper'
+        np.testing.assert_array_equal(sim.xv, state)
+    with pytest.raises(ParameterError, match='motor_mount_damping_rear'):
+        sim.update({'motor_mount_damping_rear': -5.0})
+    sim.update({'motor_mount_damping_front': 1200.0})
+    assert sim.vehicle.mount_damping[0] == 1200.0
+    assert sim.advance(road).rows.shape[0] == 10
+
+
+def test_the_corner_names_of_motor_travel_follow_the_axles():
+    from fullcar_sim.model import vehicle_from_params
+    rear = vehicle_from_params(params(**DAMPED, motor_axles='rear'))
+    assert [CORNERS[i] for i in rear.layout.motors] == ['rear_left', 'rear_right']
+    assert rear.layout.n_xv == 18
