@@ -129,7 +129,7 @@ def compare_bags(path_a: Path, path_b: Path, output: Path,
     metrics_a = compute_metrics(run_a.samples, step_info(run_a.params))
     metrics_b = compute_metrics(run_b.samples, step_info(run_b.params))
     table = '\n'.join([f'# {label_b} against {label_a}', ''] +
-                      change_table(label_a, metrics_a, label_b, metrics_b)) + '\n'
+                      change_table({label_a: metrics_a, label_b: metrics_b})) + '\n'
     atomic_write_text(Path(output) / 'compare.md', table)
     plot_cases({label_a: run_a.samples, label_b: run_b.samples}, 'compare',
                Path(output) / 'plots')

@@ -111,7 +111,7 @@ def _sweep(args: argparse.Namespace) -> int:
                             progress=ProgressBar(f'sweep of {args.name}'))
     atomic_write_json(args.output / 'sweep.json', table)
     atomic_write_csv(args.output / 'sweep.csv', list(table), zip(*table.values()))
-    plot_sweep(table, args.output / 'sweep.png', road_title(base), name=args.name)
+    plot_sweep({'': table}, args.output / 'sweep.png', road_title(base), name=args.name)
     print(f'wrote {args.output}/sweep.json, sweep.csv and sweep.png')
     for metric in ('rms_body_accel_wk', 'rms_dyn_tire_load_front', 'wheel_off_ground_fraction'):
         print(f'  {metric:28s} ' + ' '.join(f'{v:.4g}' for v in table[metric]))

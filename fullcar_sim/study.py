@@ -1,10 +1,12 @@
 """The standard vs in-wheel-motor study (``make run``).
 
-Two cases (``standard``: ``config/fullcar.yaml``; ``in_wheel``: plus
-``config/in_wheel_motor.yaml``) on two scenarios (a step like the paper's and
-an ISO 8608 class C road at 20 m/s), then a sweep of ``motor_mass`` from 0 to
-60 kg.  Writes ``summary.json``, ``summary.md``, the paper-style plots and the
-sweep plot into the output directory.
+Three cases (``standard``: ``config/fullcar.yaml``; ``in_wheel``: plus
+``config/in_wheel_motor.yaml``; ``in_wheel_damped``: plus
+``config/in_wheel_motor_damped.yaml``, the motors on dynamic-damper mounts) on
+two scenarios (a step like the paper's and an ISO 8608 class C road at 20
+m/s), then a sweep of ``motor_mass`` from 0 to 60 kg with rigid mounts and
+with mounts retuned at each mass.  Writes ``summary.json``, ``summary.md``,
+the paper-style plots and the sweep plot into the output directory.
 """
 
 from __future__ import annotations
@@ -19,15 +21,22 @@ from .files import ProgressBar, atomic_save_figure, atomic_write_json, atomic_wr
 from .batch import sweep_metrics
 from .integrator import Progress, simulate
 from .metrics import METRIC_UNITS, Samples, compute_metrics, step_info
+from .model import den_hartog_mount
 from .resources import config_file
-from .schema import SPECS, Value, resolve
+from .schema import SPECS, Value, resolve, validate
 
 #: Scenario overrides on top of the case's configuration.
 SCENARIOS: dict[str, dict[str, Value]] = {
     'step': {'profile': 'step', 'duration': 5.0},
     'iso8608': {'profile': 'iso8608', 'road_class': 'C', 'speed': 20.0, 'duration': 20.0},
 }
-CASES = ('standard', 'in_wheel')
+#: Each case's parameter files, on top of ``fullcar.yaml``; the first is the baseline.
+CASE_FILES: dict[str, tuple[str, ...]] = {
+    'standard': (), 'in_wheel': ('in_wheel_motor.yaml',),
+    'in_wheel_damped': ('in_wheel_motor_damped.yaml',)}
+CASES = tuple(CASE_FILES)
+#: How each case is drawn in the overlaid figures.
+CASE_STYLES = {'standard': '-', 'in_wheel': '--', 'in_wheel_damped': ':'}
 SWEEP_MASSES = tuple(float(m) for m in range(0, 61, 5))
 #: Metrics the sweep plots: comfort on the left, road holding on the right.
 SWEEP_METRICS = (('rms_body_accel_wk', 'vdv', 'rms_pitch'),
@@ -58,9 +67,8 @@ def through_pipeline(output: Path) -> Runner:
 def case_params(case: str, base_files: Sequence[Path] = (),
                 overrides: Sequence[str] = ()) -> dict[str, Value]:
     """The parameters of ``case`` before the scenario is applied."""
-    files = [config_file('fullcar.yaml'), *base_files]
-    if case == 'in_wheel':
-        files.append(config_file('in_wheel_motor.yaml'))
+    files = [config_file('fullcar.yaml'), *base_files,
+             *(config_file(name) for name in CASE_FILES[case])]
     return resolve(files, overrides)
 
 
@@ -73,27 +81,39 @@ def percent_change(before: Optional[float], after: Optional[float]) -> Optional[
     return 100.0 * (after - before) / abs(before)
 
 
-def change_table(label_a: str, metrics_a: Mapping[str, float], label_b: str,
-                 metrics_b: Mapping[str, float]) -> list[str]:
-    """Markdown rows: each metric of both runs and the % change from a to b."""
-    lines = [f'| metric | unit | {label_a} | {label_b} | change |', '|---|---|---|---|---|']
+def _value(value: Optional[float]) -> str:
+    return 'n/a' if value is None or not np.isfinite(value) else f'{value:.4g}'
+
+
+def change_table(runs: Mapping[str, Mapping[str, float]]) -> list[str]:
+    """Markdown rows: each metric of every run, and the % change of each run after
+    the first against the first."""
+    labels = list(runs)
+    baseline = runs[labels[0]]
+    header = f'| metric | unit | {labels[0]} |' + ''.join(f' {label} | change |'
+                                                         for label in labels[1:])
+    lines = [header, '|---|---|---|' + '---|---|' * (len(labels) - 1)]
     for name, unit in METRIC_UNITS.items():
-        if name in metrics_a and name in metrics_b:
-            change = percent_change(metrics_a[name], metrics_b[name])
+        if not all(name in metrics for metrics in runs.values()):
+            continue
+        cells = [f'| `{name}` | {unit} | {_value(baseline[name])} |']
+        for label in labels[1:]:
+            change = percent_change(baseline[name], runs[label][name])
             text = 'n/a' if change is None else f'{change:+.1f} %'
-            lines.append(f'| `{name}` | {unit} | {metrics_a[name]:.4g} | {metrics_b[name]:.4g} '
-                         f'| {text} |')
+            cells.append(f' {_value(runs[label][name])} | {text} |')
+        lines.append(''.join(cells))
     return lines
 
 
 def markdown_summary(summary: Mapping[str, Mapping[str, Mapping[str, float]]]) -> str:
-    """The % change table of in_wheel against standard, per scenario."""
-    lines = ['# Standard vs in-wheel motor', '',
-             'Change of each metric with the in-wheel motors (positive: larger).', '']
+    """The % change table of every case against the first (standard), per scenario."""
+    first = next(iter(summary))
+    lines = ['# Standard vs in-wheel motor, rigid and on dynamic-damper mounts', '',
+             f'Change of each metric against `{first}` (positive: larger; n/a: the metric '
+             'does not apply).', '']
     for scenario in SCENARIOS:
         lines += [f'## {scenario}', ''] + change_table(
-            'standard', summary['standard'][scenario], 'in_wheel',
-            summary['in_wheel'][scenario]) + ['']
+            {case: runs[scenario] for case, runs in summary.items()}) + ['']
     return '\n'.join(lines)
 
 
@@ -120,14 +140,13 @@ def plot_cases(samples: Mapping[str, Samples], scenario: str, directory: Path) -
          lambda s: s.pitch[:, None], ('',)),
     )
     written = []
-    styles = {'standard': '-', 'in_wheel': '--'}
     for name, title, select, corners in figures:
         figure, axes = plt.subplots(figsize=(8, 4.5))
         for case, case_samples in samples.items():
             values = select(case_samples)
             for column, corner in enumerate(corners):
                 label = f'{case} {corner}'.strip()
-                axes.plot(case_samples.time, values[:, column], styles.get(case, '-'),
+                axes.plot(case_samples.time, values[:, column], CASE_STYLES.get(case, '-'),
                           label=label, linewidth=1.0)
         axes.set_title(f'{title}: {scenario}')
         axes.set_xlabel('time (s)')
@@ -148,11 +167,14 @@ def parameter_sweep(base: Mapping[str, Value], name: str, values: Sequence[Value
     One batch run (:func:`fullcar_sim.batch.sweep_metrics`); returns a table of
     columns: ``name`` first, then one list per metric.
     """
-    table: dict[str, list] = {name: list(values)}
-    for metrics in sweep_metrics([{**base, name: value} for value in values], progress=progress):
-        for metric, value in metrics.items():
-            table.setdefault(metric, []).append(value)
-    return table
+    return _table(name, values, sweep_metrics([{**base, name: value} for value in values],
+                                              progress=progress))
+
+
+def _table(name: str, values: Sequence[Value], rows: Sequence[Mapping[str, float]]
+           ) -> dict[str, list]:
+    """Columns of a sweep: the swept ``values`` under ``name``, then each metric."""
+    return {name: list(values), **{metric: [row[metric] for row in rows] for metric in rows[0]}}
 
 
 def road_title(params: Mapping[str, Value]) -> str:
@@ -164,14 +186,26 @@ def road_title(params: Mapping[str, Value]) -> str:
 
 
 def motor_mass_sweep(base: Mapping[str, Value], masses: Sequence[float] = SWEEP_MASSES
-                     ) -> dict[str, list[float]]:
-    """Metrics of the ISO 8608 scenario against ``motor_mass``, one batch run."""
-    return parameter_sweep({**base, **SCENARIOS['iso8608']}, 'motor_mass', masses)
+                     ) -> dict[str, dict[str, list]]:
+    """Metrics of the ISO 8608 scenario against ``motor_mass``, one batch run, for
+    two mounts: ``rigid``, and ``dynamic_damper`` retuned by Den Hartog's rule at
+    each mass (:func:`fullcar_sim.model.den_hartog_mount`), as an engineer would."""
+    scenario = validate({**base, **SCENARIOS['iso8608']})
+    variants = {
+        'rigid': [{**scenario, 'motor_mass': m, 'motor_mount': 'rigid'} for m in masses],
+        'dynamic_damper': [
+            {**scenario, 'motor_mass': m, 'motor_mount': 'dynamic_damper',
+             **den_hartog_mount({**scenario, 'motor_mass': m})} for m in masses]}
+    rows = sweep_metrics([v for group in variants.values() for v in group])
+    count = len(masses)
+    return {mount: _table('motor_mass', masses, rows[k * count:(k + 1) * count])
+            for k, mount in enumerate(variants)}
 
 
-def plot_sweep(table: Mapping[str, Sequence[float]], path: Path, title: str,
+def plot_sweep(tables: Mapping[str, Mapping[str, Sequence[float]]], path: Path, title: str,
                name: str = 'motor_mass') -> Path:
-    """Comfort and road-holding metrics against the swept parameter ``name``."""
+    """Comfort and road-holding metrics against the swept parameter ``name``, one
+    line per labelled table (a legend when there are several)."""
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
@@ -183,7 +217,10 @@ def plot_sweep(table: Mapping[str, Sequence[float]], path: Path, title: str,
     for row, names in enumerate(SWEEP_METRICS):
         for column, metric in enumerate(names):
             axis = axes[row, column]
-            axis.plot(table[name], table[metric], 'o-')
+            for label, table in tables.items():
+                axis.plot(table[name], table[metric], 'o-', label=label)
+            if len(tables) > 1 and row == column == 0:
+                axis.legend(fontsize='small')
             metric_unit = METRIC_UNITS[metric]
             axis.set_title(f'{metric}' + (f' ({metric_unit})' if metric_unit else ''),
                            fontsize='medium')
@@ -212,10 +249,12 @@ def run_study(output: Path, runner: Runner = in_process, base_files: Sequence[Pa
     atomic_write_json(output / 'summary.json', summary)
     atomic_write_text(output / 'summary.md', markdown_summary(summary))
     if sweep:
-        print('motor-mass sweep: 0 to 60 kg, one batch run ...', flush=True)
+        print('motor-mass sweep: 0 to 60 kg, rigid and retuned damper mounts, one batch '
+              'run ...', flush=True)
         base = case_params('standard', base_files, overrides)
         table = motor_mass_sweep(base)
         atomic_write_json(output / 'sweep.json', table)
-        plot_sweep(table, output / 'plots' / 'sweep_motor_mass.png',
+        plot_sweep({f'{mount} mount': t for mount, t in table.items()},
+                   output / 'plots' / 'sweep_motor_mass.png',
                    road_title({**base, **SCENARIOS['iso8608']}))
     return summary

@@ -111,10 +111,15 @@ def test_batch_refuses_variants_that_cannot_share_a_run():
 
 def test_the_studys_motor_mass_sweep_is_one_metrics_table():
     from fullcar_sim.study import motor_mass_sweep
-    table = motor_mass_sweep(params(duration=3.0), masses=(0.0, 30.0, 60.0))
-    assert table['motor_mass'] == [0.0, 30.0, 60.0]
-    assert all(len(values) == 3 for values in table.values())
-    assert table['rms_dyn_tire_load_front'][2] > table['rms_dyn_tire_load_front'][0]
+    tables = motor_mass_sweep(params(duration=3.0), masses=(0.0, 30.0, 60.0))
+    rigid, damped = tables['rigid'], tables['dynamic_damper']
+    for table in (rigid, damped):
+        assert table['motor_mass'] == [0.0, 30.0, 60.0]
+        assert all(len(values) == 3 for values in table.values())
+    assert rigid['rms_dyn_tire_load_front'][2] > rigid['rms_dyn_tire_load_front'][0]
+    # no motor, no mount: the same car; with a motor, the retuned mount wins some back
+    assert damped['rms_dyn_tire_load_front'][0] == rigid['rms_dyn_tire_load_front'][0]
+    assert damped['rms_dyn_tire_load_front'][2] < rigid['rms_dyn_tire_load_front'][2]
 
 
 def test_the_sweep_command_writes_a_table_a_csv_and_a_plot(tmp_path, capsys):
