@@ -40,7 +40,7 @@ def assert_same_as_core(samples, params):
     core = samples_from_record(simulate(params), params)
     assert samples.time.shape == core.time.shape
     for field in ('time', 'heave', 'heave_rate', 'body_accel', 'pitch', 'pitch_rate',
-                  'susp_travel', 'tire_defl', 'tire_load'):
+                  'susp_travel', 'tire_defl', 'tire_load', 'motor_travel'):
         np.testing.assert_allclose(getattr(samples, field), getattr(core, field), rtol=0,
                                    atol=1e-9, err_msg=field)
 
@@ -52,6 +52,24 @@ def test_processes_under_load_give_exactly_the_core_samples(tmp_path):
         result = run_pipeline(params, tmp_path, timeout=240)
     assert result['complete'] and result['samples'] == 301
     assert_same_as_core(read_samples(tmp_path, params), params)
+
+
+def test_motors_on_damper_mounts_publish_their_travel_and_are_recorded(tmp_path):
+    from fullcar_sim.bags import read_run
+    from fullcar_sim.resources import config_file
+    params = resolve([config_file('in_wheel_motor_damped.yaml')], ['motor_axles:=front'],
+                     {'duration': 2.0, 'real_time_factor': 0.0, 'profile': 'iso8608'})
+    result = run_pipeline(params, tmp_path / 'run', record=tmp_path / 'bag', timeout=240)
+    assert result['complete'] and result['samples'] == 201
+    samples = read_samples(tmp_path / 'run', params)
+    assert_same_as_core(samples, params)
+    assert np.any(samples.motor_travel[:, :2]) and not np.any(samples.motor_travel[:, 2:])
+    metrics = result['metrics']
+    assert metrics['rms_motor_travel_front'] > 0.0 and metrics['rms_motor_travel_rear'] is None
+    recorded = read_run(tmp_path / 'bag')
+    assert recorded.counts['motor/travel'] == 201
+    np.testing.assert_array_equal(recorded.values, np.load(tmp_path / 'run' / 'samples.npz')
+                                  ['values'])
 
 
 def test_real_time_mode_loses_nothing_and_collects_every_road_sample():
