@@ -138,6 +138,23 @@ def batch_sweep(duration: float, sizes: list[int]) -> dict:
     return results
 
 
+def motor_mount_speed(duration: float, size: int) -> dict:
+    """The car with damper-mounted motors beside the rigid one, in one run: one
+    car's real-time factor (the core case) and a straight-run batch of ``size``
+    road seeds (car-seconds per second)."""
+    results = {}
+    for mount in ('rigid', 'dynamic_damper'):
+        single = case(duration=duration, motor_mass=30.0, motor_mount=mount)
+        seconds = best_time(lambda: simulate(single))
+        variants = [case(duration=duration, manoeuvre='straight', motor_mass=30.0,
+                         motor_mount=mount, seed=seed) for seed in range(size)]
+        sweep_metrics(variants[:2])
+        batch = best_time(lambda: sweep_metrics(variants), repeats=1)
+        results[mount] = {'real_time_factor': duration / seconds, 'variants': size,
+                          'batch_car_seconds_per_second': size * duration / batch}
+    return results
+
+
 class CpuWatch:
     """Polls each child's CPU time from /proc while a run is going on."""
 
@@ -324,6 +341,9 @@ def print_table(results: dict) -> None:
                   f"{row['end_lag_ms']:.2f} ms")
     for name, floor in results['machine_floor'].items():
         print(f"   machine floor: period error of a bare 10 ms {name} loop (ms) {floor}")
+    for mount, row in results['motor_mount'].items():
+        print(f"6. {mount} motor mount: one car {row['real_time_factor']:.0f} x real time, "
+              f"batch of {row['variants']} {row['batch_car_seconds_per_second']:.0f} car-s per s")
     print('5. Scaling with the physics rate (core):',
           {k: round(v['relative_to_1kHz'], 2) for k, v in results['scaling_rate'].items()})
     print('   Scaling with cars (pipeline, wall s per car sim s):',
@@ -374,6 +394,11 @@ def markdown(results: dict) -> str:
     cars = ', '.join(f"{k}: {v['wall_seconds_per_car_sim_second']:.3f}"
                      for k, v in results['scaling_cars'].items())
     lines.append(f'| 5 | pipeline wall s per car sim-s, 1 to 4 cars at once | {cars} | |')
+    for mount, row in results['motor_mount'].items():
+        lines.append(f"| 6 | 30 kg motors, {mount} mount: one car's real-time factor; "
+                     f"batch of {row['variants']} (ISO C, straight) | "
+                     f"{row['real_time_factor']:.0f}x; "
+                     f"{row['batch_car_seconds_per_second']:.0f} car-s/s | |")
     return '\n'.join(lines)
 
 
@@ -393,6 +418,8 @@ def main() -> int:
                                                                'events')),
              ('pipeline_realtime_single', lambda: pipeline_run(2.0 if quick else 60.0, 1.0,
                                                                'single_threaded')),
+             ('motor_mount', lambda: motor_mount_speed(2.0 if quick else 20.0,
+                                                       8 if quick else 200)),
              ('scaling_rate', lambda: scaling_rates(1.0 if quick else 10.0)),
              ('scaling_cars', lambda: scaling_cars(2.0 if quick else 20.0,
                                                    [1, 2] if quick else [1, 2, 3, 4]))]
