@@ -83,51 +83,110 @@ class Samples:
     motor_mounted: np.ndarray
 
 
-def wk_polynomials(band_limit: bool = True) -> tuple[np.ndarray, np.ndarray]:
-    """Numerator and denominator (in s) of the analog Wk weighting.
-
-    Without ``band_limit`` the 100 Hz low-pass of the band limitation is left out.
-    """
+def _wk_sections() -> dict[str, tuple[list[float], list[float]]]:
+    """The analog Wk weighting as its four sections (numerator, denominator in s):
+    the band limitation's high-pass and low-pass, the a-v transition and the
+    upward step (ISO 2631-1 Annex A; ISO 8041)."""
     w = {k: 2.0 * math.pi * v for k, v in _WK.items() if k.startswith('f')}
     q4, q5, q6 = _WK['q4'], _WK['q5'], _WK['q6']
     root2 = math.sqrt(2.0)
-    high_pass = ([1.0, 0.0, 0.0], [1.0, w['f1'] * root2, w['f1'] ** 2])
-    low_pass = ([w['f2'] ** 2], [1.0, w['f2'] * root2, w['f2'] ** 2])
-    transition = ([1.0 / w['f3'], 1.0], [1.0 / w['f4'] ** 2, 1.0 / (q4 * w['f4']), 1.0])
-    upward_step = ([1.0, w['f5'] / q5, w['f5'] ** 2], [1.0, w['f6'] / q6, w['f6'] ** 2])
-    numerator, denominator = np.array([1.0]), np.array([1.0])
-    stages = (high_pass, low_pass, transition, upward_step) if band_limit else (
-        high_pass, transition, upward_step)
-    for b, a in stages:
-        numerator = np.polymul(numerator, b)
-        denominator = np.polymul(denominator, a)
-    return numerator, denominator
+    return {
+        'high_pass': ([1.0, 0.0, 0.0], [1.0, w['f1'] * root2, w['f1'] ** 2]),
+        'low_pass': ([0.0, 0.0, w['f2'] ** 2], [1.0, w['f2'] * root2, w['f2'] ** 2]),
+        'transition': ([0.0, 1.0 / w['f3'], 1.0],
+                       [1.0 / w['f4'] ** 2, 1.0 / (q4 * w['f4']), 1.0]),
+        'upward_step': ([1.0, w['f5'] / q5, w['f5'] ** 2], [1.0, w['f6'] / q6, w['f6'] ** 2])}
 
 
 def wk_gain(frequency: np.ndarray) -> np.ndarray:
-    """|Wk| at ``frequency`` (Hz) of the analog weighting."""
-    b, a = wk_polynomials()
-    _, response = signal.freqs(b, a, worN=2.0 * np.pi * np.asarray(frequency, float))
-    return np.abs(response)
+    """|Wk| at ``frequency`` (Hz) of the analog weighting, band limitation included
+    (as in ISO 2631-1's Table 3)."""
+    omega = 2.0 * np.pi * np.asarray(frequency, float)
+    gain = np.ones_like(omega)
+    for b, a in _wk_sections().values():
+        gain = gain * np.abs(signal.freqs(b, a, worN=omega)[1])
+    return gain
+
+
+def wk_rms(acceleration: np.ndarray, sample_rate: float) -> np.ndarray:
+    """RMS (over the last axis) of ``acceleration`` weighted by Wk in the frequency
+    domain: each DFT bin of the whole record times the analog |Wk| at its frequency.
+
+    Exact at every frequency up to the Nyquist frequency, at any sample rate,
+    with no start-up transient; the RMS needs no phase.
+    """
+    count = acceleration.shape[-1]
+    if count == 0:
+        return np.zeros(acceleration.shape[:-1])
+    power = np.abs(np.fft.rfft(acceleration, axis=-1)) ** 2 * _wk_bins(count, float(sample_rate))
+    return np.sqrt(power.sum(axis=-1)) / count
+
+
+@lru_cache(maxsize=16)
+def _wk_bins(count: int, sample_rate: float) -> np.ndarray:
+    """|Wk|^2 at each one-sided DFT bin of ``count`` samples, doubled where the
+    bin stands for two (all but DC and an even record's Nyquist bin)."""
+    weights = 2.0 * wk_gain(np.fft.rfftfreq(count, 1.0 / sample_rate)) ** 2
+    weights[0] *= 0.5
+    if count % 2 == 0:
+        weights[-1] *= 0.5
+    return weights
 
 
 def wk_filter(acceleration: np.ndarray, sample_rate: float) -> np.ndarray:
-    """Wk-weight a vertical acceleration sampled at ``sample_rate`` Hz.
+    """Wk-weight a vertical acceleration sampled at ``sample_rate`` Hz, causally
+    (over the last axis), as VDV needs.
 
-    The analog weighting is discretised by the bilinear transform (causal, as
-    the standard's filter is, so VDV keeps the right phase).  The 100 Hz band
-    limit is dropped when it lies above the Nyquist frequency: the sampling
-    already limits the band there.
+    Two causal stages: the bilinear transform of each analog section (exact
+    at low frequencies, but its frequency warping makes it ever lower toward
+    the Nyquist frequency: -35 % at 31.5 Hz at 100 Hz), then a minimum-phase
+    FIR equaliser of :data:`WK_EQUALISER_TAPS` taps that takes out that error
+    up to 0.45 x the sample rate.  Together they follow the analog weighting
+    within 0.5 % in magnitude from 0.5 Hz to 0.4 x the sample rate, at any
+    rate (``test_metrics.py``).
     """
-    return signal.lfilter(*_wk_digital(float(sample_rate)), acceleration)
+    sos, equaliser = _wk_digital(float(sample_rate))
+    weighted = signal.sosfilt(sos, acceleration, axis=-1)
+    count = acceleration.shape[-1]
+    shape = (1,) * (weighted.ndim - 1) + (-1,)
+    return signal.oaconvolve(weighted, equaliser.reshape(shape), axes=-1)[..., :count]
+
+
+#: Length of the causal equaliser of :func:`wk_filter`; 256 taps keep it within
+#: 0.5 % up to 0.4 x the sample rate at any rate (64 would do below 250 Hz).
+WK_EQUALISER_TAPS = 256
+#: Up to this fraction of the sample rate the equaliser follows the analog
+#: weighting; above it, it holds its gain.
+_WK_EQUALISED = 0.45
 
 
 @lru_cache(maxsize=16)
 def _wk_digital(sample_rate: float) -> tuple[np.ndarray, np.ndarray]:
-    """The digital Wk filter of :func:`wk_filter`, designed once per rate
-    (a sweep filters many runs at one rate)."""
-    b, a = wk_polynomials(band_limit=_WK['f2'] < 0.5 * sample_rate)
-    return signal.bilinear(b, a, fs=sample_rate)
+    """The two stages of :func:`wk_filter`, designed once per rate (a sweep
+    filters many runs at one rate): second-order sections, and the equaliser.
+
+    The equaliser is designed by the cepstral (homomorphic) method: the log
+    of the magnitude the bilinear stage misses, folded into a minimum-phase
+    response, truncated.  Minimum phase keeps it causal and short, and adds
+    the least delay.
+    """
+    sections = []
+    for name, (b, a) in _wk_sections().items():
+        if name == 'low_pass' and _WK['f2'] >= 0.5 * sample_rate:
+            continue  # the band limit's corner lies above Nyquist: the equaliser has it
+        b_z, a_z = signal.bilinear(b, a, fs=sample_rate)
+        sections.append(np.concatenate((b_z, a_z)) / a_z[0])
+    sos = np.array(sections)
+    grid = 1 << 15
+    frequency = np.clip(np.fft.rfftfreq(grid, 1.0 / sample_rate), 1e-3 * sample_rate,
+                        _WK_EQUALISED * sample_rate)
+    bilinear = np.abs(signal.sosfreqz(sos, worN=frequency, fs=sample_rate)[1])
+    cepstrum = np.fft.irfft(np.log(wk_gain(frequency)) - np.log(bilinear), n=grid)
+    folded = np.zeros(grid)
+    folded[0], folded[grid // 2] = cepstrum[0], cepstrum[grid // 2]
+    folded[1:grid // 2] = 2.0 * cepstrum[1:grid // 2]
+    equaliser = np.fft.irfft(np.exp(np.fft.rfft(folded)), n=grid)[:WK_EQUALISER_TAPS]
+    return sos, equaliser
 
 
 # Runs of a sweep are large, and fresh memory is slow to touch: the
@@ -188,7 +247,7 @@ def compute_metrics(samples: Samples,
     batched = samples.heave.ndim == 2
     series, corners = (-1,), (-2, -1)
     rate = 1.0 / float(np.median(np.diff(time))) if time.size > 1 else 1.0
-    weighted = wk_filter(samples.body_accel, rate)
+    weighted = wk_filter(samples.body_accel, rate)  # causal: VDV keeps its phase
     dynamic_load = samples.tire_load - samples.static_tire_load[..., None, :]
     front, rear = slice(0, 2), slice(2, 4)
     # Each corner's lowest load over its static load (which is positive).
@@ -196,7 +255,7 @@ def compute_metrics(samples: Samples,
     squared = np.square(weighted)
     values = {
         'rms_body_accel': _rms(samples.body_accel, series),
-        'rms_body_accel_wk': _rms(weighted, series),
+        'rms_body_accel_wk': wk_rms(samples.body_accel, rate),
         'vdv': (_sum_of_squares(squared, series) / rate) ** 0.25,
         'peak_body_accel': _peak(samples.body_accel, series),
         'rms_pitch': _rms(samples.pitch, series),

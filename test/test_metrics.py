@@ -7,19 +7,57 @@ from fullcar_sim.metrics import (METRIC_UNITS, Samples, compute_metrics, step_re
                                  wk_filter, wk_gain)
 
 
-@pytest.mark.parametrize('frequency, table_value', [(1.0, 0.482), (6.3, 1.054), (12.5, 0.902)])
-def test_wk_matches_the_standards_table(frequency, table_value):
-    # ISO 2631-1 Table 3 gives Wk to three digits.
-    assert wk_gain(np.array([frequency]))[0] == pytest.approx(table_value, abs=0.0015)
+#: ISO 2631-1:1997 Table 3: Wk (band limitation included) at the one-third-octave
+#: centre frequencies (Hz), given there to three digits (x 1000).
+ISO_WK = {0.5: 418, 0.63: 459, 0.8: 477, 1.0: 482, 1.25: 484, 1.6: 494, 2.0: 531, 2.5: 631,
+          3.15: 804, 4.0: 967, 5.0: 1039, 6.3: 1054, 8.0: 1036, 10.0: 988, 12.5: 902,
+          16.0: 768, 20.0: 636, 25.0: 513, 31.5: 405, 40.0: 314, 50.0: 246, 63.0: 186,
+          80.0: 132, 100.0: 88.7, 125.0: 54.0, 160.0: 28.5, 200.0: 15.2, 250.0: 7.90,
+          315.0: 3.98, 400.0: 1.95}
 
 
-@pytest.mark.parametrize('rate', [100.0, 1000.0])
-@pytest.mark.parametrize('frequency', [1.0, 6.3])
-def test_discrete_filter_follows_the_analog_weighting(rate, frequency):
-    time = np.arange(0, 20.0, 1.0 / rate)
-    weighted = wk_filter(np.sin(2 * np.pi * frequency * time), rate)
-    amplitude = np.sqrt(2.0) * np.sqrt(np.mean(weighted[len(time) // 2:] ** 2))
-    assert amplitude == pytest.approx(wk_gain(np.array([frequency]))[0], rel=0.03)
+def table_rows(rate):
+    """The table's frequencies from 0.5 Hz up to 0.4 x ``rate``, with their values."""
+    return [(f, v / 1000.0) for f, v in ISO_WK.items() if f <= 0.4 * rate]
+
+
+def test_wk_matches_the_standards_table():
+    # three digits: half a unit of the last one, relative
+    for frequency, value in table_rows(1000.0):
+        assert wk_gain(np.array([frequency]))[0] == pytest.approx(value, rel=0.003), frequency
+
+
+def sine(frequency, rate, seconds=20.0):
+    return np.sin(2 * np.pi * frequency * np.arange(0, seconds, 1.0 / rate))
+
+
+@pytest.mark.parametrize('rate', [50.0, 100.0, 1000.0])
+def test_weighted_rms_of_sines_is_the_table_within_1_percent(rate):
+    # A minute of each sine: the frequency-domain RMS is exact for whole cycles, and
+    # the part of a cycle at the end leaks less the more cycles there are.
+    for frequency, value in table_rows(rate):
+        metrics = compute_metrics(make_samples(sine(frequency, rate, 60.0), rate=rate))
+        ratio = metrics['rms_body_accel_wk'] / metrics['rms_body_accel']
+        assert ratio == pytest.approx(value, rel=0.01), frequency
+
+
+@pytest.mark.parametrize('rate', [50.0, 100.0, 1000.0])
+def test_the_causal_filter_follows_the_table_within_1_percent(rate):
+    for frequency, value in table_rows(rate):
+        weighted = wk_filter(sine(frequency, rate), rate)
+        steady = weighted[weighted.size // 2:]   # past the 0.4 Hz high-pass's transient
+        amplitude = np.sqrt(2.0 * np.mean(steady ** 2))
+        assert amplitude == pytest.approx(value, rel=0.01), frequency
+
+
+def test_the_causal_filter_is_causal_and_weights_batches_like_single_runs():
+    rate = 100.0
+    impulse = np.zeros(1000)
+    impulse[500] = 1.0
+    response = wk_filter(impulse, rate)
+    assert np.max(np.abs(response[:500])) < 1e-12 and response[500] > 0.1
+    runs = np.stack([sine(4.0, rate, 5.0), sine(31.5, rate, 5.0)])
+    np.testing.assert_allclose(wk_filter(runs, rate)[1], wk_filter(runs[1], rate), atol=1e-12)
 
 
 def make_samples(accel, rate=1000.0, heave=None):
@@ -32,13 +70,23 @@ def make_samples(accel, rate=1000.0, heave=None):
                    motor_travel=zeros4, motor_mounted=np.zeros(4, bool))
 
 
+def vdv_of_a_sine(amplitude, frequency, seconds):
+    # (integral of (A sin)^4 dt)^(1/4) = A (3 T / 8)^(1/4), A weighted by the table
+    return amplitude * ISO_WK[frequency] / 1000.0 * (3 * seconds / 8) ** 0.25
+
+
+@pytest.mark.parametrize('rate, frequency', [(100.0, 4.0), (100.0, 12.5), (100.0, 31.5),
+                                             (50.0, 20.0)])
+def test_vdv_at_low_sample_rates_follows_the_table(rate, frequency):
+    metrics = compute_metrics(make_samples(0.8 * sine(frequency, rate, 40.0), rate))
+    assert metrics['vdv'] == pytest.approx(vdv_of_a_sine(0.8, frequency, 40.0), rel=0.01)
+
+
 def test_vdv_of_a_sine_is_its_fourth_power_integral():
     rate, seconds, frequency, amplitude = 1000.0, 40.0, 6.3, 0.8
-    time = np.arange(0, seconds, 1.0 / rate)
-    metrics = compute_metrics(make_samples(amplitude * np.sin(2 * np.pi * frequency * time)))
-    weighted_amplitude = amplitude * wk_gain(np.array([frequency]))[0]
-    assert metrics['vdv'] == pytest.approx(weighted_amplitude * (3 * seconds / 8) ** 0.25,
-                                           rel=0.02)
+    metrics = compute_metrics(make_samples(amplitude * sine(frequency, rate, seconds)))
+    assert metrics['vdv'] == pytest.approx(vdv_of_a_sine(amplitude, frequency, seconds),
+                                           rel=0.01)
     assert metrics['rms_body_accel'] == pytest.approx(amplitude / np.sqrt(2), rel=1e-3)
     assert metrics['peak_body_accel'] == pytest.approx(amplitude, rel=1e-3)
     assert metrics['min_tire_load_ratio'] == 1.0
