@@ -12,7 +12,7 @@ from __future__ import annotations
 from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Sequence
+from typing import Any, Iterable, Optional, Sequence
 
 import numpy as np
 import yaml
@@ -27,6 +27,28 @@ from .schema import Value, load_yaml, parse_override, validate
 BAG_VERSION = 9
 #: Custom-data key under which the recorder stores the run's parameters.
 PARAMS_KEY = 'fullcar_sim/params'
+
+
+def offered_qos(profiles: Iterable[Any]) -> list[Any]:
+    """rosbag2's ``offered_qos_profiles`` of a topic from its publishers' QoS.
+
+    ``profiles`` are the QoS of the topic's publishers as discovery reports them
+    (rclpy's ``TopicEndpointInfo.qos_profile``): history unknown, depth 0, as
+    Jazzy's rosbag2 stores them.  Durations are ``(sec, nsec)`` of their
+    nanoseconds, so the infinite ones read ``9223372036, 854775807``.
+    """
+    from rosbags.rosbag2.metadata import (Qos, QosDurability, QosHistory, QosLiveliness,
+                                          QosReliability, QosTime)
+
+    def time(duration: Any) -> Any:
+        return QosTime(*divmod(int(duration.nanoseconds), 1_000_000_000))
+
+    return [Qos(QosHistory.__members__[p.history.name], int(p.depth),
+                QosReliability.__members__[p.reliability.name],
+                QosDurability.__members__[p.durability.name], time(p.deadline),
+                time(p.lifespan), QosLiveliness.__members__[p.liveliness.name],
+                time(p.liveliness_lease_duration), bool(p.avoid_ros_namespace_conventions))
+            for p in profiles]
 
 
 class BagError(ValueError):
@@ -44,16 +66,50 @@ class RecordedRun:
     counts: dict[str, int]
 
 
-def _relative(topic: str) -> str:
-    # ros2 bag record stores fully qualified names; the recorder, relative ones.
-    return topic.lstrip('/') if topic.lstrip('/') in OUTPUT_TOPIC_NAMES else topic
+def split_topic(topic: str) -> tuple[str, str]:
+    """``(namespace, output topic)`` of a stored output topic name, or ``('', topic)``
+    for any other topic.
+
+    rosbag2 stores fully qualified names (``/body/odom``, ``/car2/body/odom``);
+    bags of this package's recorder before it did so hold relative ones
+    (``body/odom``), which belong to the root namespace ``/``.
+    """
+    for name in OUTPUT_TOPIC_NAMES:
+        if topic == name or topic.endswith('/' + name):
+            namespace = '/' + topic[:-len(name)].strip('/')
+            return namespace, name
+    return '', topic
+
+
+def normalize_namespace(namespace: str) -> str:
+    """``car2``, ``/car2/`` and ``/car2`` are all ``/car2``; empty is ``/``."""
+    return '/' + namespace.strip('/')
+
+
+def choose_namespace(found: Sequence[str], wanted: Optional[str], path: Path) -> str:
+    """The namespace of the car to read: ``wanted``, or the only one in the bag."""
+    cars = sorted(set(found))
+    if wanted is not None:
+        namespace = normalize_namespace(wanted)
+        if namespace not in cars:
+            raise BagError(f'bag {str(path)!r} has no car in namespace {namespace!r}; '
+                           f'its cars: {", ".join(cars) or "none"}')
+        return namespace
+    if len(cars) > 1:
+        raise BagError(f'bag {str(path)!r} holds several cars ({", ".join(cars)}): choose '
+                       'one with --namespace')
+    if not cars:
+        raise BagError(f'bag {str(path)!r} holds no output topic of a car (its topics '
+                       f'should end in {", ".join(OUTPUT_TOPIC_NAMES[:5])})')
+    return cars[0]
 
 
 def read_run(path: Path, params_files: Sequence[Path] = (),
-             overrides: Sequence[str] = ()) -> RecordedRun:
-    """Read a bag into samples.  Parameters: those the recorder stored in the bag
-    (schema defaults for a bag of ``ros2 bag record``), then ``params_files`` and
-    ``overrides`` on top."""
+             overrides: Sequence[str] = (), namespace: Optional[str] = None) -> RecordedRun:
+    """Read one car of a bag into samples.  Parameters: those the recorder stored in
+    the bag (schema defaults for a bag of ``ros2 bag record``), then
+    ``params_files`` and ``overrides`` on top.  ``namespace`` picks the car
+    (:func:`choose_namespace`)."""
     from rosbags.rosbag2 import Reader
     from rosbags.rosbag2.errors import ReaderError
     from rosbags.typesys import Stores, get_typestore
@@ -83,10 +139,12 @@ def read_run(path: Path, params_files: Sequence[Path] = (),
     pending: dict[int, dict] = {}
     rows: list[tuple[int, list[float]]] = []
     try:
+        car = choose_namespace([split_topic(c.topic)[0] for c in reader.connections
+                                if split_topic(c.topic)[0]], namespace, path)
         for connection, _, raw in reader.messages():
-            topic = _relative(connection.topic)
+            where, topic = split_topic(connection.topic)
             counts[topic] += 1
-            if topic not in topics:
+            if where != car or topic not in topics:
                 continue
             message = typestore.deserialize_cdr(raw, connection.msgtype)
             stamp = stamp_of(message.header.stamp)
@@ -107,10 +165,11 @@ def read_run(path: Path, params_files: Sequence[Path] = (),
 
 
 def analyze_bag(path: Path, output: Path, params_files: Sequence[Path] = (),
-                overrides: Sequence[str] = ()) -> dict[str, float]:
+                overrides: Sequence[str] = (), namespace: Optional[str] = None
+                ) -> dict[str, float]:
     """Metrics and plots of a recorded run, written like the analysis node's."""
     from .study import plot_cases
-    run = read_run(path, params_files, overrides)
+    run = read_run(path, params_files, overrides, namespace)
     metrics = compute_metrics(run.samples, step_info(run.params))
     expected = int(round(float(run.params['duration']) * int(run.params['publish_rate']))) + 1
     write_results(Path(output), metrics, run.stamps_ns, run.values, expected, run.params)
@@ -119,13 +178,15 @@ def analyze_bag(path: Path, output: Path, params_files: Sequence[Path] = (),
 
 
 def compare_bags(path_a: Path, path_b: Path, output: Path,
-                 overrides: Sequence[str] = ()) -> str:
-    """The % change table and overlaid plots of two recorded runs."""
+                 overrides: Sequence[str] = (), namespace: Optional[str] = None) -> str:
+    """The % change table and overlaid plots of two recorded runs (of the car in
+    ``namespace`` in both)."""
     from .study import change_table, plot_cases
     label_a, label_b = Path(path_a).name, Path(path_b).name
     if label_a == label_b:
         label_a, label_b = f'A: {label_a}', f'B: {label_b}'
-    run_a, run_b = read_run(path_a, (), overrides), read_run(path_b, (), overrides)
+    run_a = read_run(path_a, (), overrides, namespace)
+    run_b = read_run(path_b, (), overrides, namespace)
     metrics_a = compute_metrics(run_a.samples, step_info(run_a.params))
     metrics_b = compute_metrics(run_b.samples, step_info(run_b.params))
     table = '\n'.join([f'# {label_b} against {label_a}', ''] +

@@ -73,7 +73,8 @@ def _record(args: argparse.Namespace) -> int:
 
 def _analyze(args: argparse.Namespace) -> int:
     from .bags import analyze_bag
-    metrics = analyze_bag(args.bag, args.output, args.params_file, args.overrides)
+    metrics = analyze_bag(args.bag, args.output, args.params_file, args.overrides,
+                          args.namespace)
     print(f'wrote {args.output}/metrics.json, metrics.csv, samples.npz and plots/')
     for name, value in metrics.items():
         print(f'  {name:28s} {value!r:>24}')
@@ -82,7 +83,7 @@ def _analyze(args: argparse.Namespace) -> int:
 
 def _compare(args: argparse.Namespace) -> int:
     from .bags import compare_bags
-    print(compare_bags(args.bag_a, args.bag_b, args.output, args.overrides))
+    print(compare_bags(args.bag_a, args.bag_b, args.output, args.overrides, args.namespace))
     print(f'wrote {args.output}/compare.md and plots/')
     return 0
 
@@ -184,12 +185,16 @@ def build_parser() -> argparse.ArgumentParser:
     analyze = commands.add_parser('analyze', help='metrics and plots of a recorded bag')
     _add_params(analyze)
     analyze.add_argument('bag', type=Path)
+    analyze.add_argument('--namespace', metavar='NS',
+                         help='the car to read (e.g. /car2); needed when the bag holds several')
     analyze.add_argument('--output', type=Path, default=Path('results/analyze'))
     analyze.set_defaults(handler=_analyze)
     compare = commands.add_parser('compare', help='%% change table and plots of two bags')
     _add_params(compare)
     compare.add_argument('bag_a', type=Path)
     compare.add_argument('bag_b', type=Path)
+    compare.add_argument('--namespace', metavar='NS',
+                         help='the car to read in both bags (e.g. /car2)')
     compare.add_argument('--output', type=Path, default=Path('results/compare'))
     compare.set_defaults(handler=_compare)
     sweep = commands.add_parser('sweep', help='metrics against one parameter, in one batch run '

@@ -3,7 +3,12 @@
 For the pip route, where there is no rosbag2.  Messages are stored as the CDR
 bytes rclpy produces (``rclpy.serialization``), with the rosbags library
 writing the bag (MCAP by default, as in Jazzy, metadata version 9; sqlite3 as
-an option), so ``ros2 bag info`` and ``ros2 bag play`` take it unchanged.
+an option), so ``ros2 bag info`` and ``ros2 bag play`` take it unchanged.  As
+``ros2 bag record`` does, it stores fully qualified topic names (resolved in
+its namespace: ``/car2/body/odom``) and each topic's ``offered_qos_profiles``,
+its publishers' QoS as discovered, so that ``ros2 bag play`` offers the
+durability the analysis node asks for.  A topic is added to the bag with its
+first message, when its publishers are known.
 
 The recorder is a consumer: it acknowledges every output sample, so the
 simulator never outruns it and the bag holds every sample.  On Ctrl-C or
@@ -25,7 +30,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 from sensor_msgs.msg import JointState
 
-from .bags import BAG_VERSION, PARAMS_KEY
+from .bags import BAG_VERSION, PARAMS_KEY, offered_qos
 from .consumer import ConsumerNode
 from .messages import OUTPUT_TOPICS, ROAD_TOPIC
 from .results import output_topic_names
@@ -69,11 +74,8 @@ class RecorderNode(ConsumerNode):
         self.writer = Writer(self.path, version=BAG_VERSION, storage_plugin=storage)
         self.writer.open()
         self.writer.set_custom_data(PARAMS_KEY, yaml.safe_dump(dict(self.params)))
-        typestore = get_typestore(Stores.ROS2_JAZZY)
-        self.connections = {
-            topic: self.writer.add_connection(topic, _ros_type(CONTRACT_TOPICS[topic]),
-                                              typestore=typestore)
-            for topic in self.topics}
+        self._typestore = get_typestore(Stores.ROS2_JAZZY)
+        self.connections: dict[str, Any] = {}
         self.counts = {topic: 0 for topic in self.topics}
         self.closed = False
         extra = {'/clock': LATEST_QOS, '/diagnostics': 10}
@@ -88,20 +90,30 @@ class RecorderNode(ConsumerNode):
             self._write(topic, message, from_time(stamp))
         return write
 
+    def _connection(self, topic: str) -> Any:
+        if topic not in self.connections:
+            name = self.resolve_topic_name(topic)
+            qos = offered_qos(info.qos_profile
+                              for info in self.get_publishers_info_by_topic(name))
+            self.connections[topic] = self.writer.add_connection(
+                name, _ros_type(CONTRACT_TOPICS[topic]), typestore=self._typestore,
+                offered_qos_profiles=qos)
+        return self.connections[topic]
+
     def _write(self, topic: str, message: Any, stamp: int) -> None:
         if self.closed:
             return
-        self.writer.write(self.connections[topic], stamp, serialize_message(message))
+        self.writer.write(self._connection(topic), stamp, serialize_message(message))
         self.counts[topic] += 1
 
     def on_road(self, message: Any, stamp: int) -> None:
         """Write each road sample, when road/heights is recorded."""
-        if ROAD_TOPIC in self.connections:
+        if ROAD_TOPIC in self.topics:
             self._write(ROAD_TOPIC, message, stamp)
 
     def on_message(self, topic: str, message: Any, stamp: int) -> None:
         """Write each output message that belongs to the recorded topics."""
-        if topic in self.connections:
+        if topic in self.topics:
             self._write(topic, message, stamp)
 
     def finish(self) -> None:

@@ -21,11 +21,11 @@ from fullcar_sim.schema import resolve  # noqa: E402
 
 BIN = Path(sys.executable).parent
 RUN = {'duration': 1.5, 'real_time_factor': 0.0, 'profile': 'iso8608'}
-EXPECTED_TYPES = {'body/odom': 'nav_msgs/msg/Odometry', 'body/imu': 'sensor_msgs/msg/Imu',
-                  'body/attitude': 'geometry_msgs/msg/Vector3Stamped',
-                  'suspension/travel': 'sensor_msgs/msg/JointState',
-                  'tire/deflection': 'sensor_msgs/msg/JointState',
-                  'road/heights': 'sensor_msgs/msg/JointState',
+EXPECTED_TYPES = {'/body/odom': 'nav_msgs/msg/Odometry', '/body/imu': 'sensor_msgs/msg/Imu',
+                  '/body/attitude': 'geometry_msgs/msg/Vector3Stamped',
+                  '/suspension/travel': 'sensor_msgs/msg/JointState',
+                  '/tire/deflection': 'sensor_msgs/msg/JointState',
+                  '/road/heights': 'sensor_msgs/msg/JointState',
                   '/clock': 'rosgraph_msgs/msg/Clock',
                   '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray'}
 
@@ -50,12 +50,52 @@ def test_bag_opens_with_the_right_types_and_counts(recorded):
     assert types == EXPECTED_TYPES
     samples = metrics['samples']
     assert samples == 151
-    for topic in ('body/odom', 'body/imu', 'body/attitude', 'suspension/travel',
-                  'tire/deflection'):
+    for topic in ('/body/odom', '/body/imu', '/body/attitude', '/suspension/travel',
+                  '/tire/deflection'):
         assert counts[topic] == samples, topic
-    assert counts['road/heights'] == 301
+    assert counts['/road/heights'] == 301
     info = (base / 'bag' / 'metadata.yaml').read_text()
     assert 'version: 9' in info and f'storage_identifier: {storage}' in info
+
+
+def stored_qos(bag):
+    """``{topic: offered_qos_profiles}`` of a bag's metadata.yaml."""
+    import yaml
+    information = yaml.safe_load((bag / 'metadata.yaml').read_text())
+    return {t['topic_metadata']['name']: t['topic_metadata']['offered_qos_profiles']
+            for t in information['rosbag2_bagfile_information']['topics_with_message_count']}
+
+
+def test_the_bag_stores_the_publishers_qos_as_rosbag2_does(recorded):
+    _, base, _ = recorded
+    qos = stored_qos(base / 'bag')
+    # the form of Jazzy's own rosbag2 (../shared/testdata), and the publishers' values
+    infinite = {'sec': 9223372036, 'nsec': 854775807}
+    for topic in EXPECTED_TYPES:
+        for profile in qos[topic]:
+            assert profile['history'] == 'unknown' and profile['depth'] == 0, topic
+            assert profile['reliability'] == 'reliable', topic
+            assert profile['deadline'] == infinite and profile['liveliness'] == 'automatic'
+    for topic in ('/body/odom', '/road/heights', '/clock'):
+        assert [p['durability'] for p in qos[topic]] == ['transient_local'], topic
+    # the simulator and the analysis node both publish diagnostics, volatile
+    assert [p['durability'] for p in qos['/diagnostics']] == ['volatile', 'volatile']
+
+
+def test_a_namespaced_car_is_recorded_under_its_namespace_and_found_by_itself(tmp_path):
+    params = resolve([], [], RUN)
+    metrics = run_pipeline(params, tmp_path / 'run', record=tmp_path / 'bag', timeout=180,
+                           namespace='/car2')
+    topics = set(stored_qos(tmp_path / 'bag'))
+    assert '/car2/body/odom' in topics and '/car2/road/heights' in topics
+    assert '/clock' in topics and '/diagnostics' in topics and '/body/odom' not in topics
+    run = read_run(tmp_path / 'bag')
+    ours = compute_metrics(run.samples, step_info(run.params))
+    assert ours['rms_dyn_tire_load_front'] == pytest.approx(
+        metrics['metrics']['rms_dyn_tire_load_front'], abs=1e-9)
+    assert read_run(tmp_path / 'bag', namespace='car2').stamps_ns.size == metrics['samples']
+    with pytest.raises(BagError, match=r"no car in namespace '/car3'; its cars: /car2"):
+        read_run(tmp_path / 'bag', namespace='/car3')
 
 
 def test_analyze_gives_the_analysis_nodes_metrics(recorded):
