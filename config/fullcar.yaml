@@ -73,3 +73,4 @@
     topics: ''
     # --- analysis
     output_dir: 'results/run'
+    idle_timeout: 10.0  # [s] wall time without a sample that ends a replay's analysis

@@ -4,15 +4,19 @@ A :class:`~fullcar_sim.consumer.ConsumerNode`: it sees every sample, in
 order.  When the run ends, or on Ctrl-C, it writes ``metrics.json``,
 ``metrics.csv`` and ``samples.npz`` atomically into ``output_dir`` and
 publishes the metrics on ``/diagnostics``; running values go out every
-:data:`RUNNING_EVERY` samples.
+:data:`RUNNING_EVERY` samples.  A replay (``ros2 bag play``) may end before
+the run's last sample: after ``idle_timeout`` seconds without a sample it
+writes what it has, marked incomplete, and exits.
 """
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 from typing import Any, Optional
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.clock import Clock, ClockType
 
 from .consumer import ConsumerNode
 from .metrics import compute_metrics, step_info
@@ -32,9 +36,25 @@ class AnalysisNode(ConsumerNode):
         self.diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.written = False
         self._reported = 0
+        self._idle_timeout = float(self.params['idle_timeout'])
+        self._last_sample = time.monotonic()
+        if self._idle_timeout > 0.0:
+            self.create_timer(min(0.5, self._idle_timeout), self._check_idle,
+                              clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _check_idle(self) -> None:
+        silence = time.monotonic() - self._last_sample
+        if self.count and silence > self._idle_timeout and not self.done.done():
+            self.get_logger().warning(
+                f'no sample for {silence:.1f} s (idle_timeout {self._idle_timeout:g} s): '
+                f'writing the {self.count} of {self.expected} samples received, marked '
+                'incomplete')
+            self.finish()
+            self.done.set_result(0)
 
     def on_sample(self, stamp: int) -> None:
         """Publish running metrics and progress; finish after the last sample."""
+        self._last_sample = time.monotonic()
         count = self.count
         if count % RUNNING_EVERY == 0:
             self._publish(self.metrics(), final=False)

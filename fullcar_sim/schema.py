@@ -288,6 +288,10 @@ SCHEMA: tuple[ParamSpec, ...] = (
     _p('output_dir', 'results/run', '', 'analysis',
        'Directory the analysis node writes metrics.json and metrics.csv into',
        read_only=True),
+    _p('idle_timeout', 10.0, 's', 'analysis',
+       'Once samples have arrived, a silence this long (wall time) ends the analysis '
+       'node: it writes what it has, marked incomplete (a replay that stops early); '
+       '0 waits for ever', minimum=0.0, maximum=1e6),
 )
 
 SPECS: dict[str, ParamSpec] = {spec.name: spec for spec in SCHEMA}

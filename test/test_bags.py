@@ -162,3 +162,47 @@ def test_sigint_closes_the_bag_and_a_kill_leaves_a_clear_message(tmp_path):
         else:
             with pytest.raises(BagError, match='recorder was killed before it closed the bag'):
                 read_run(bag)
+
+
+PLAYER = Path(__file__).resolve().parent / 'bag_player.py'
+
+
+def replay(bag, run_dir, output, *player_args, idle_timeout=10.0):
+    """The analysis node started alone, then the bag played into it, as a user would
+    with `ros2 bag play`; returns the analysis node's metrics.json."""
+    from fullcar_sim.results import read_metrics
+    from fullcar_sim.runner import node_environment
+    log = open(output.parent / f'{output.name}.log', 'wb')
+    analysis = subprocess.Popen(
+        [sys.executable, '-m', 'fullcar_sim.analysis', '--ros-args', '--params-file',
+         str(run_dir / 'params.yaml'), '-p', f'output_dir:={output}', '-p',
+         f'idle_timeout:={idle_timeout}'], stdout=log, stderr=subprocess.STDOUT,
+        env=node_environment())
+    try:
+        subprocess.run([sys.executable, str(PLAYER), str(bag), '--wait-for', '/body/odom',
+                        *player_args], check=True, timeout=120, env=node_environment())
+        assert analysis.wait(timeout=60) == 0
+    finally:
+        if analysis.poll() is None:
+            analysis.kill()
+        log.close()
+    return read_metrics(output)
+
+
+def test_a_replay_into_the_analysis_node_alone_gives_the_runs_metrics(recorded, tmp_path):
+    _, base, metrics = recorded
+    replayed = replay(base / 'bag', base / 'run', tmp_path / 'replay')
+    assert replayed['complete'] and replayed['samples'] == metrics['samples']
+    for name, value in metrics['metrics'].items():
+        expected = float('nan') if value is None else value
+        got = float('nan') if replayed['metrics'][name] is None else replayed['metrics'][name]
+        assert got == pytest.approx(expected, abs=1e-9, nan_ok=True), name
+
+
+def test_a_replay_that_stops_early_ends_the_analysis_node_with_what_it_has(recorded,
+                                                                           tmp_path):
+    _, base, metrics = recorded
+    replayed = replay(base / 'bag', base / 'run', tmp_path / 'short', '--until', '0.5',
+                      idle_timeout=2.0)
+    assert not replayed['complete']
+    assert 0 < replayed['samples'] < metrics['samples']
