@@ -5,7 +5,7 @@ PYTHON ?= python3
 BIN := $(VENV)/bin
 REQS := $(VENV)/.requirements-installed
 STAMP := $(VENV)/.fullcar_sim-installed
-SOURCES := $(shell find fullcar_sim config resource -type f -not -name '*.pyc') setup.py setup.cfg package.xml
+SOURCES := $(shell find fullcar_sim config launch resource -type f -not -name '*.pyc') setup.py setup.cfg package.xml
 PIP := $(BIN)/pip --disable-pip-version-check --quiet
 
 .PHONY: run test soak bench clean

@@ -23,10 +23,9 @@ from typing import Callable, Mapping, Optional, Sequence
 import yaml
 
 from .files import atomic_write_text
+from .launch_plan import PIPELINE, pipeline_plan
 from .results import read_metrics
-from .schema import Value, validate
-
-NODES = ('simulator', 'road_profile', 'analysis')
+from .schema import Value
 #: How long the nodes get to stop after a request, before they are killed (s).
 STOP_TIMEOUT = 5.0
 _PROGRESS = re.compile(r'progress (\d+)%')
@@ -59,7 +58,7 @@ def write_params_file(path: Path, params: Mapping[str, Value]) -> Path:
                                                   sort_keys=False))
 
 
-def start_nodes(params_file: Path, log_dir: Path, names: Sequence[str] = NODES,
+def start_nodes(params_file: Path, log_dir: Path, names: Sequence[str] = PIPELINE,
                 env: Optional[Mapping[str, str]] = None,
                 namespace: Optional[str] = None) -> dict[str, subprocess.Popen]:
     """Start each node as ``python -m fullcar_sim.<name>``, logging to ``log_dir``."""
@@ -120,15 +119,11 @@ def run_pipeline(params: Mapping[str, Value], output: Path,
     when a node fails or ``timeout`` (s) passes.
     """
     output = Path(output)
-    consumers = 2 if record is not None else 1
-    extra = {} if record is None else {'bag_path': str(Path(record).resolve())}
-    params = validate({**params, **extra, 'output_dir': str(output.resolve()),
-                       'ack_consumers': max(consumers, int(params.get('ack_consumers', 0)))})
+    params, names = pipeline_plan({**params, 'output_dir': str(output.resolve())}, record)
     if record is not None and Path(record).exists():
         raise PipelineError(f'bag path {str(record)!r} already exists; refusing to overwrite it')
     params_file = write_params_file(output / 'params.yaml', params)
     (output / 'metrics.json').unlink(missing_ok=True)
-    names = NODES + (('recorder',) if record is not None else ())
     processes = start_nodes(params_file, output / 'logs', names=names, env=env,
                             namespace=namespace)
     deadline = None if timeout is None else time.monotonic() + timeout

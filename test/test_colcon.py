@@ -11,7 +11,7 @@ import pytest
 REPO = Path(__file__).resolve().parent.parent
 COLCON = Path(sys.executable).parent / 'colcon'
 PACKAGE_FILES = ('package.xml', 'setup.py', 'setup.cfg', 'README.md', 'resource', 'config',
-                 'fullcar_sim')
+                 'launch', 'fullcar_sim')
 
 
 @pytest.fixture(scope='module')
@@ -52,8 +52,9 @@ def test_index_marker_and_config_are_installed(install):
     assert (install / 'share' / 'ament_index' / 'resource_index' / 'packages'
             / 'fullcar_sim').is_file()
     assert (install / 'share' / 'fullcar_sim' / 'package.xml').is_file()
-    for name in ('fullcar.yaml', 'in_wheel_motor.yaml'):
+    for name in ('fullcar.yaml', 'in_wheel_motor.yaml', 'in_wheel_motor_damped.yaml'):
         assert (install / 'share' / 'fullcar_sim' / 'config' / name).is_file()
+    assert (install / 'share' / 'fullcar_sim' / 'launch' / 'fullcar.launch.py').is_file()
 
 
 def test_ament_index_finds_the_package(install):
