@@ -22,7 +22,7 @@ setup(
         (f'share/{PACKAGE}/launch', sorted(glob('launch/*.launch.py'))),
     ],
     install_requires=['setuptools', 'numpy', 'scipy', 'PyYAML', 'matplotlib'],
-    extras_require={'fast': ['numba']},
+    extras_require={'fast': ['numba'], 'view': ['foxglove-sdk']},
     zip_safe=True,
     maintainer='fullcar_sim developers',
     maintainer_email='dev@fullcar-sim.local',
@@ -36,6 +36,7 @@ setup(
             'road_profile = fullcar_sim.road_profile:main',
             'analysis = fullcar_sim.analysis:main',
             'recorder = fullcar_sim.recorder:main',
+            'visualizer = fullcar_sim.visualizer:main',
         ],
     },
 )

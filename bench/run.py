@@ -227,13 +227,14 @@ def machine_floor(seconds: float, period: float = 0.01) -> dict[str, dict[str, f
     return floors
 
 
-def pipeline_run(duration: float, rtf: float, executor: str) -> dict:
-    """One pipeline run with the collector: timing, counts, period errors, CPU."""
+def pipeline_run(duration: float, rtf: float, executor: str, view: bool = False) -> dict:
+    """One pipeline run with the collector (and the visualizer, with ``view``):
+    timing, counts, period errors, CPU."""
     from fullcar_sim.testing import Pipeline
     overrides = {**CORE_CASE, 'duration': duration, 'real_time_factor': rtf,
                  'executor': executor}
     with tempfile.TemporaryDirectory() as directory:
-        with Pipeline(overrides, output_dir=Path(directory)) as pipeline:
+        with Pipeline(overrides, output_dir=Path(directory), view=view) as pipeline:
             watch = CpuWatch(pipeline.children)
             result = pipeline.wait(timeout=duration / max(rtf, 0.05) + 300)
             watch.stop()
@@ -325,6 +326,7 @@ def print_table(results: dict) -> None:
     for name, row in results['batch'].items():
         print(f"   {name:58s} {row['car_seconds_per_second']:10.0f} car-s per s")
     for key, title in (('pipeline_fast', '3. Pipeline as fast as possible'),
+                       ('pipeline_fast_view', '3. The same with the visualizer'),
                        ('pipeline_realtime_events', '4. Pipeline in real time, EventsExecutor'),
                        ('pipeline_realtime_single', '4. Pipeline in real time, default '
                                                     'executor')):
@@ -376,6 +378,11 @@ def markdown(results: dict) -> str:
     lines.append(f"| 3 | pipeline as fast as possible, 60 s: real-time factor; samples lost | "
                  f"{fast['real_time_factor']:.2f}x; {fast['lost']} of "
                  f"{fast['counts']['expected samples']} | >= 5x; 0 |")
+    view = results['pipeline_fast_view']
+    lines.append(f"| 3 | the same with the visualizer (30 Hz markers): real-time factor, ratio "
+                 f"to without; samples lost | {view['real_time_factor']:.2f}x, "
+                 f"{view['real_time_factor'] / fast['real_time_factor']:.2f}; {view['lost']} | "
+                 ">= 0.90 |")
     for key, label in (('pipeline_realtime_events', 'EventsExecutor'),
                        ('pipeline_realtime_single', 'default executor')):
         row = results[key]
@@ -413,6 +420,8 @@ def main() -> int:
              ('batch', lambda: batch_sweep(1.0 if quick else 20.0,
                                            [1, 10] if quick else [1, 100, 1000])),
              ('pipeline_fast', lambda: pipeline_run(2.0 if quick else 60.0, 0.0, 'events')),
+             ('pipeline_fast_view', lambda: pipeline_run(2.0 if quick else 60.0, 0.0, 'events',
+                                                         view=True)),
              ('machine_floor', lambda: machine_floor(4.0 if quick else 60.0)),
              ('pipeline_realtime_events', lambda: pipeline_run(2.0 if quick else 60.0, 1.0,
                                                                'events')),

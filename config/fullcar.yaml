@@ -74,3 +74,7 @@
     # --- analysis
     output_dir: 'results/run'
     idle_timeout: 10.0  # [s] wall time without a sample that ends a replay's analysis
+    # --- visualizer
+    visualization_rate: 30.0  # [Hz] wall clock
+    foxglove_port: 0  # 0: no Foxglove server
+    foxglove_host: '127.0.0.1'

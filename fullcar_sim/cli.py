@@ -45,10 +45,14 @@ def _run(args: argparse.Namespace) -> int:
     from .runner import PipelineError, run_pipeline
     from .schema import resolve
     extra = {} if args.duration is None else {'duration': args.duration}
+    if args.foxglove is not None:
+        extra.update(foxglove_port=args.foxglove, foxglove_host=args.foxglove_host)
     params = resolve(args.params_file, args.overrides, extra)
+    if args.foxglove is not None:
+        print(f'Foxglove: open ws://{args.foxglove_host}:{args.foxglove} in the Foxglove app')
     try:
         result = run_pipeline(params, args.output, progress=ProgressBar('pipeline'),
-                              record=args.record, namespace=args.namespace)
+                              record=args.record, namespace=args.namespace, view=args.view)
     except PipelineError as error:
         print(f'fullcar-sim: {error}', file=sys.stderr)
         return 1
@@ -175,6 +179,13 @@ def build_parser() -> argparse.ArgumentParser:
                      help='also record the run into a rosbag2 bag at DIR (must not exist)')
     run.add_argument('--namespace', metavar='NS',
                      help='run the car in namespace NS (e.g. /car2), beside other cars')
+    run.add_argument('--view', action='store_true',
+                     help='start the visualizer: visualization/markers (and /tf) for RViz')
+    run.add_argument('--foxglove', type=int, nargs='?', const=8765, metavar='PORT',
+                     help='serve the outputs and a 3D scene to the Foxglove app on PORT '
+                          '(default 8765); implies --view')
+    run.add_argument('--foxglove-host', default='127.0.0.1', metavar='HOST',
+                     help='address the Foxglove server binds to (default 127.0.0.1)')
     run.set_defaults(handler=_run)
     record = commands.add_parser('record', help='record the contract topics into a bag')
     _add_params(record)

@@ -13,12 +13,14 @@ import numpy as np
 from geometry_msgs.msg import Vector3Stamped
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import Imu, JointState
+from visualization_msgs.msg import Marker, MarkerArray
 
 from .contract import quaternion, specific_force
 from .model import (COL, CORNERS, O_AXY, O_LOAD, O_MFORCE, O_MTRAVEL, O_MTRAVEL_RATE,
                     O_ROAD_RATE, O_SFORCE, O_TDEFL, O_TRAVEL, O_TRAVEL_RATE)
 from .results import MOTOR_TOPIC, OUTPUT_TOPIC_NAMES
 from .ros_common import to_time
+from .scene import Primitive
 
 #: Output topics of the simulator (relative names) and their types.
 OUTPUT_TOPICS: dict[str, type] = dict(zip(
@@ -26,6 +28,7 @@ OUTPUT_TOPICS: dict[str, type] = dict(zip(
 _WHEEL_RATE = COL['wheel_rate_front_left']
 ROAD_TOPIC = 'road/heights'
 COMMAND_TOPIC = 'control/command'
+MARKER_TOPIC = 'visualization/markers'
 ACK_TOPIC = 'sim/ack'
 #: The road node's credit: the simulator's sim time, in the car's namespace (``/clock``
 #: is global, so two cars in one graph would mix theirs).
@@ -118,3 +121,24 @@ def output_messages(stamp_ns: int, row: np.ndarray, motors: Sequence[int] = ()
             row[O_MTRAVEL_RATE:O_MTRAVEL_RATE + 4][corners], row[O_MFORCE:O_MFORCE + 4][corners],
             [CORNERS[i] for i in corners])
     return messages
+
+
+def scene_markers(stamp_ns: int, shapes: Sequence[Primitive],
+                  namespace: str = 'car') -> MarkerArray:
+    """``visualization/markers`` (frame ``odom``) of the car's shapes
+    (:func:`fullcar_sim.scene.primitives`)."""
+    stamp = to_time(stamp_ns)
+    kinds = {'cube': Marker.CUBE, 'cylinder': Marker.CYLINDER}
+    markers = []
+    for shape in shapes:
+        m = Marker(type=kinds[shape.kind], id=shape.index, ns=namespace, action=Marker.ADD)
+        m.header.stamp = stamp
+        m.header.frame_id = ODOM_FRAME
+        m.pose.position.x, m.pose.position.y, m.pose.position.z = (float(v)
+                                                                    for v in shape.centre)
+        o = m.pose.orientation
+        o.x, o.y, o.z, o.w = (float(v) for v in shape.orientation)
+        m.scale.x, m.scale.y, m.scale.z = (float(v) for v in shape.size)
+        m.color.r, m.color.g, m.color.b, m.color.a = (float(v) for v in shape.color)
+        markers.append(m)
+    return MarkerArray(markers=markers)

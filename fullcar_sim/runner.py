@@ -110,16 +110,19 @@ def run_pipeline(params: Mapping[str, Value], output: Path,
                  progress: Optional[Callable[[float], None]] = None,
                  timeout: Optional[float] = None,
                  env: Optional[Mapping[str, str]] = None,
-                 record: Optional[Path] = None, namespace: Optional[str] = None) -> dict:
+                 record: Optional[Path] = None, namespace: Optional[str] = None,
+                 view: bool = False) -> dict:
     """Run the pipeline on ``params`` into ``output``; return its ``metrics.json``.
 
     The analysis node (and the recorder, with ``record``: the bag's path)
     pace the simulator, so no sample is lost.  ``namespace`` (``/car2``) runs
-    the car beside others in one ROS graph.  Raises :class:`PipelineError`
-    when a node fails or ``timeout`` (s) passes.
+    the car beside others in one ROS graph; ``view`` starts the visualizer
+    too (with a Foxglove server where ``foxglove_port`` is set).  Raises
+    :class:`PipelineError` when a node fails or ``timeout`` (s) passes.
     """
     output = Path(output)
-    params, names = pipeline_plan({**params, 'output_dir': str(output.resolve())}, record)
+    params, names = pipeline_plan({**params, 'output_dir': str(output.resolve())}, record,
+                                  view or bool(params.get('foxglove_port')))
     if record is not None and Path(record).exists():
         raise PipelineError(f'bag path {str(record)!r} already exists; refusing to overwrite it')
     params_file = write_params_file(output / 'params.yaml', params)

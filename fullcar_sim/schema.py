@@ -23,7 +23,8 @@ import yaml
 Value = Union[float, int, str, bool]
 
 #: Groups a parameter can belong to; the README table is ordered by them.
-GROUPS = ('vehicle', 'tire', 'road', 'manoeuvre', 'simulator', 'recorder', 'analysis')
+GROUPS = ('vehicle', 'tire', 'road', 'manoeuvre', 'simulator', 'recorder', 'analysis',
+          'visualizer')
 
 
 class ParameterError(ValueError):
@@ -292,6 +293,17 @@ SCHEMA: tuple[ParamSpec, ...] = (
        'Once samples have arrived, a silence this long (wall time) ends the analysis '
        'node: it writes what it has, marked incomplete (a replay that stops early); '
        '0 waits for ever', minimum=0.0, maximum=1e6),
+    # Visualizer (never paces the simulator).
+    _p('visualization_rate', 30.0, 'Hz', 'visualizer',
+       'Most marker (and TF, and Foxglove scene) updates per wall-clock second; 0 is off',
+       minimum=0.0, maximum=1000.0),
+    _p('foxglove_port', 0, '', 'visualizer',
+       'Port of the Foxglove WebSocket server the visualizer serves the outputs on; 0 is '
+       'off (fullcar-sim run --foxglove sets 8765)', minimum=0.0, maximum=65535.0,
+       read_only=True),
+    _p('foxglove_host', '127.0.0.1', '', 'visualizer',
+       'Address the Foxglove server binds to: this machine only, unless set',
+       read_only=True),
 )
 
 SPECS: dict[str, ParamSpec] = {spec.name: spec for spec in SCHEMA}

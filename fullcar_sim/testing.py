@@ -28,6 +28,7 @@ from .consumer import ConsumerNode
 from .metrics import Samples
 from .results import SAMPLE_FIELDS, read_metrics, samples_from_table
 from .ros_common import make_executor
+from .launch_plan import pipeline_plan
 from .runner import (PipelineError, log_tail, start_nodes, stop_nodes, write_params_file)
 from .schema import Value, resolve
 
@@ -85,7 +86,7 @@ class Pipeline:
 
     def __init__(self, overrides: Optional[Mapping[str, Value]] = None,
                  params_files: Sequence[Path] = (), processes: bool = True,
-                 output_dir: Optional[Path] = None) -> None:
+                 output_dir: Optional[Path] = None, view: bool = False) -> None:
         self.processes = processes
         self._temporary = None if output_dir else tempfile.TemporaryDirectory(
             prefix='fullcar_sim_')
@@ -94,6 +95,7 @@ class Pipeline:
         consumers = int(base['ack_consumers']) + 2  # analysis and the collector
         self.params = resolve((), (), {**base, 'ack_consumers': consumers,
                                        'output_dir': str(self.output_dir.resolve())})
+        self.names = pipeline_plan(self.params, view=view)[1]
         self._children: dict = {}
         self._nodes: list = []
         self._restarts = 0
@@ -112,13 +114,16 @@ class Pipeline:
             self.collector = Collector(context=self.context)
             self._nodes = [self.collector]
             if self.processes:
-                self._children = start_nodes(params_file, self.output_dir / 'logs')
+                self._children = start_nodes(params_file, self.output_dir / 'logs',
+                                             names=self.names)
             else:
                 from .analysis import AnalysisNode
                 from .road_profile import RoadProfileNode
                 from .simulator import SimulatorNode
-                self._nodes += [cls(context=self.context)
-                                for cls in (SimulatorNode, RoadProfileNode, AnalysisNode)]
+                from .visualizer import VisualizerNode
+                classes = {'simulator': SimulatorNode, 'road_profile': RoadProfileNode,
+                           'analysis': AnalysisNode, 'visualizer': VisualizerNode}
+                self._nodes += [classes[name](context=self.context) for name in self.names]
             self._thread = threading.Thread(target=self._spin, daemon=True)
             self._thread.start()
         except BaseException:
@@ -133,7 +138,8 @@ class Pipeline:
 
     def node(self, name: str) -> Node:
         """The in-process node called ``name``: the collector, or with
-        ``processes=False`` also ``simulator``, ``road_profile`` and ``analysis``."""
+        ``processes=False`` also ``simulator``, ``road_profile``, ``analysis`` (and
+        ``visualizer``, with ``view``)."""
         for node in self._nodes:
             if node.get_name() == name:
                 return node
@@ -171,7 +177,7 @@ class Pipeline:
                 raise PipelineError(f'node {name} exited with status {code}:\n'
                                     + log_tail(self.output_dir / 'logs' / f'{name}.log'))
             return self._children['analysis'].poll() == 0
-        return self._nodes[-1].done.done()
+        return self.node('analysis').done.done()
 
     def wait(self, timeout: float = 300.0) -> RunResult:
         """Wait until every sample is collected and the metrics are written."""

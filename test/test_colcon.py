@@ -55,6 +55,7 @@ def test_index_marker_and_config_are_installed(install):
     for name in ('fullcar.yaml', 'in_wheel_motor.yaml', 'in_wheel_motor_damped.yaml'):
         assert (install / 'share' / 'fullcar_sim' / 'config' / name).is_file()
     assert (install / 'share' / 'fullcar_sim' / 'launch' / 'fullcar.launch.py').is_file()
+    assert (install / 'share' / 'fullcar_sim' / 'config' / 'fullcar.rviz').is_file()
 
 
 def test_ament_index_finds_the_package(install):

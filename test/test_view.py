@@ -1,0 +1,153 @@
+"""The live view: the scene's geometry (no ROS), and the visualizer's Foxglove server
+tested with a WebSocket client that speaks foxglove.websocket.v1."""
+
+import asyncio
+import json
+import socket
+import struct
+import threading
+
+import numpy as np
+import pytest
+
+from fullcar_sim.scene import primitives, scene
+from fullcar_sim.schema import defaults, validate
+
+DAMPED = {'motor_mass': 30.0, 'motor_mount': 'dynamic_damper'}
+
+
+def test_at_rest_the_car_stands_on_the_road_at_its_static_heights():
+    params = validate(defaults())
+    still = scene(params, (2.0, 0.0), 0.0, 0.0, 0.0, 0.0, np.zeros(4), np.zeros(4), np.zeros(4))
+    assert still.body_position.tolist() == [2.0, 0.0, 0.59]
+    np.testing.assert_allclose(still.wheel_centres[:, 2], 0.365)
+    np.testing.assert_allclose(still.road_points[:, 2], 0.0)
+    np.testing.assert_allclose(still.wheel_centres[:, 0], [3.15, 3.15, 0.35, 0.35])
+    np.testing.assert_allclose(still.wheel_centres[:, 1], [0.541, -0.541, 0.541, -0.541])
+    assert np.all(np.isnan(still.motor_centres[:, 2]))
+    assert len(primitives(still, [False] * 4)) == 9
+    assert still.body_size.tolist() == pytest.approx([2.8 + 0.73, 1.082, 0.5])
+
+
+def test_a_pitched_heaving_car_moves_its_corners_as_the_model_does():
+    params = validate({**defaults(), **DAMPED})
+    travel, deflection, mount = np.full(4, 0.01), np.full(4, 0.002), np.full(4, 0.003)
+    moved = scene(params, (0.0, 0.0), 0.0, 0.02, np.pi / 2, 0.05, travel, deflection, mount)
+    # nose down: the front corners 1.15 * 0.02 lower, the rear 1.65 * 0.02 higher
+    wheel = 0.05 + np.array([-1.15, -1.15, 1.65, 1.65]) * 0.02 + 0.01
+    np.testing.assert_allclose(moved.wheel_centres[:, 2], 0.365 + wheel)
+    np.testing.assert_allclose(moved.road_points[:, 2], wheel + 0.002)
+    np.testing.assert_allclose(moved.motor_centres[:, 2], 0.365 + wheel - 0.003)
+    # yawed by 90 degrees: the front axle is on +y
+    np.testing.assert_allclose(moved.wheel_centres[:2, 1], 1.15, atol=1e-12)
+    assert len(primitives(moved, [True] * 4)) == 13
+
+
+def free_port():
+    with socket.socket() as probe:
+        probe.bind(('127.0.0.1', 0))
+        return probe.getsockname()[1]
+
+
+#: The Foxglove WebSocket protocol, v1: foxglove-sdk names it foxglove.sdk.v1 since
+#: 2025, an identical protocol to foxglove.websocket.v1 under a new name.
+SUBPROTOCOLS = ['foxglove.sdk.v1', 'foxglove.websocket.v1']
+
+
+async def watch_attitude(port, running, topic='/body/attitude'):
+    """Subscribe to ``topic`` on the Foxglove server at ``port`` and collect its
+    messages until ``running`` is cleared."""
+    import websockets
+    deadline = asyncio.get_running_loop().time() + 60.0
+    while True:
+        try:
+            connection = await websockets.connect(f'ws://127.0.0.1:{port}',
+                                                  subprotocols=SUBPROTOCOLS)
+            break
+        except OSError:
+            if asyncio.get_running_loop().time() > deadline:
+                raise
+            await asyncio.sleep(0.05)   # the server is not up yet: try again
+    received = []
+    async with connection:
+        assert connection.subprotocol in SUBPROTOCOLS
+        subscribed = False
+        while running.is_set() or not subscribed:
+            try:
+                frame = await asyncio.wait_for(connection.recv(), timeout=0.5)
+            except asyncio.TimeoutError:
+                continue
+            except websockets.ConnectionClosed:
+                break   # the run ended and its visualizer stopped the server
+            if isinstance(frame, str):
+                message = json.loads(frame)
+                if message.get('op') == 'advertise' and not subscribed:
+                    ids = [c['id'] for c in message['channels'] if c['topic'] == topic]
+                    if ids:
+                        await connection.send(json.dumps({'op': 'subscribe', 'subscriptions':
+                                                          [{'id': 1, 'channelId': ids[0]}]}))
+                        subscribed = True
+            elif frame[0] == 0x01:   # message data: opcode, subscription, log time, payload
+                subscription, log_time = struct.unpack_from('<IQ', frame, 1)
+                received.append((log_time, json.loads(frame[13:])))
+    return received
+
+
+@pytest.mark.ros
+def test_foxglove_serves_the_runs_pitch_live(tmp_path):
+    pytest.importorskip('rclpy')
+    pytest.importorskip('foxglove')
+    pytest.importorskip('websockets')
+    from fullcar_sim.runner import run_pipeline
+    port = free_port()
+    params = validate({**defaults(), 'duration': 4.0, 'real_time_factor': 1.0,
+                       'profile': 'iso8608', 'foxglove_port': port})
+    running = threading.Event()
+    running.set()
+    outcome = {}
+
+    def run():
+        try:
+            outcome['result'] = run_pipeline(params, tmp_path / 'run', timeout=120)
+        finally:
+            running.clear()
+    runner = threading.Thread(target=run)
+    runner.start()
+    received = asyncio.run(watch_attitude(port, running))
+    runner.join()
+    assert outcome['result']['complete']
+    with np.load(tmp_path / 'run' / 'samples.npz') as data:
+        pitch = dict(zip(data['stamps_ns'].tolist(),
+                         data['values'][:, list(data['fields']).index('pitch')]))
+    assert len(received) > 100
+    for log_time, message in received:
+        assert log_time == message['stamp_ns']
+        assert message['pitch'] == pytest.approx(pitch[message['stamp_ns']], abs=1e-9)
+
+
+@pytest.mark.ros
+def test_the_visualizer_draws_at_its_rate_and_the_run_loses_nothing():
+    pytest.importorskip('rclpy')
+    import time
+    from fullcar_sim.testing import Pipeline
+    overrides = {**DAMPED, 'duration': 2.0, 'real_time_factor': 1.0, 'profile': 'iso8608',
+                 'visualization_rate': 10.0}
+    with Pipeline(overrides, processes=False, view=True) as pipeline:
+        start = time.monotonic()
+        result = pipeline.wait(timeout=120)
+        wall = time.monotonic() - start
+        visualizer = pipeline.node('visualizer')
+        assert visualizer.drawn == 2_000_000_000   # the last sample is always drawn
+        assert 5 <= visualizer.frames <= wall * 10.0 + 2
+    assert result.columns['time'].size == 201
+
+
+def test_the_rviz_config_shows_the_markers_in_odom_and_follows_the_car():
+    import yaml
+    from pathlib import Path
+    config = yaml.safe_load((Path(__file__).resolve().parent.parent / 'config'
+                             / 'fullcar.rviz').read_text())['Visualization Manager']
+    assert config['Global Options']['Fixed Frame'] == 'odom'
+    markers = [d for d in config['Displays'] if d['Class'].endswith('/MarkerArray')]
+    assert markers and markers[0]['Topic']['Value'] == '/visualization/markers'
+    assert config['Views']['Current']['Target Frame'] == 'base_link'
