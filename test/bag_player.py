@@ -21,9 +21,9 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.serialization import deserialize_message
 from rosbags.rosbag2 import Reader
 
-#: `ros2 bag play` keeps this many messages per topic for late-joining readers of a
-#: transient-local topic; a run's outputs fit.
-DEPTH = 10_000
+#: The history the player keeps per topic: that of config/record_qos.yaml, which
+#: `ros2 bag play --qos-profile-overrides-path` takes (rosbag2's own default is 10).
+DEPTH = 1100
 
 
 def get_message(msgtype):

@@ -206,3 +206,25 @@ def test_a_replay_that_stops_early_ends_the_analysis_node_with_what_it_has(recor
                       idle_timeout=2.0)
     assert not replayed['complete']
     assert 0 < replayed['samples'] < metrics['samples']
+
+
+LATE_READER = Path(__file__).resolve().parent / 'late_reader.py'
+
+
+def test_a_late_reader_loses_early_samples_only_with_rosbag2s_default_depth(tmp_path):
+    # What `ros2 bag record` showed in a namespaced run: a reader that joins late gets
+    # the writers' history (transient-local) into its own keep-last queue, and
+    # rosbag2's default of 10 keeps only the newest of that burst.  A depth of the
+    # writers' history (config/record_qos.yaml) gets everything.
+    from fullcar_sim.runner import node_environment
+    readers = {depth: subprocess.Popen(
+        [sys.executable, str(LATE_READER), '/car2', '--after', '0.3', '--depth', str(depth),
+         '--until', '1.5'], stdout=subprocess.PIPE, text=True, env=node_environment())
+        for depth in (10, 1100)}
+    params = resolve([], [], {**RUN, 'real_time_factor': 1.0})
+    run_pipeline(params, tmp_path / 'run', timeout=120, namespace='/car2')
+    received = {depth: [int(line) for line in reader.communicate(timeout=60)[0].split()]
+                for depth, reader in readers.items()}
+    every = list(range(0, 1_500_000_001, 10_000_000))
+    assert received[1100] == every
+    assert received[10][0] > 0 and set(received[10]) < set(every)

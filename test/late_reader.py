@@ -1,0 +1,59 @@
+"""A reader that joins a run late, as `ros2 bag record` does: it subscribes to a
+car's odometry only once the car's sim time has passed ``--after`` seconds, with
+the history depth ``--depth`` (rosbag2 asks for keep-last 10 unless told
+otherwise), reliable and transient-local as rosbag2 adapts to these publishers.
+It prints the stamps (ns) it received, one per line, once the run's last sample is in.
+
+    python late_reader.py NAMESPACE --after 0.3 --depth 10 --until 1.5
+"""
+
+import argparse
+import sys
+import time
+
+import rclpy
+from nav_msgs.msg import Odometry
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser()
+    parser.add_argument('namespace')
+    parser.add_argument('--after', type=float, required=True)
+    parser.add_argument('--depth', type=int, required=True)
+    parser.add_argument('--until', type=float, required=True)
+    args = parser.parse_args(argv)
+    rclpy.init()
+    node = rclpy.create_node('late_reader')
+    latest = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    clock = []
+    node.create_subscription(Clock, f'{args.namespace}/sim/clock',
+                             lambda m: clock.append(m.clock.sec + m.clock.nanosec * 1e-9), latest)
+    stamps = []
+    deadline = time.monotonic() + 120.0
+    while not clock or clock[-1] < args.after:
+        rclpy.spin_once(node, timeout_sec=0.01)
+        if time.monotonic() > deadline:
+            return 'the run did not start'
+    qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=args.depth,
+                     reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    node.create_subscription(
+        Odometry, f'{args.namespace}/body/odom',
+        lambda m: stamps.append(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec), qos)
+    final = int(round(args.until * 1e9))
+    while not stamps or stamps[-1] < final:
+        rclpy.spin_once(node, timeout_sec=0.01)
+        if time.monotonic() > deadline:
+            return 'the last sample did not arrive'
+    print('\n'.join(str(s) for s in stamps))
+    node.destroy_node()
+    rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
