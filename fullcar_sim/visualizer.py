@@ -112,7 +112,10 @@ class VisualizerNode(Node):
             self.latest[topic] = (stamp, message)
             if self.view is not None:
                 self.view.log_series(name, stamp, series(topic, message))
-            if stamp >= self.final_ns and not self.done.done():
+            # The last sample is always drawn, once all of its messages are in.
+            last = len(self.latest) == len(self.topics) and all(
+                s >= self.final_ns for s, _ in self.latest.values())
+            if last and not self.done.done():
                 self._draw()
                 self.done.set_result(0)
         return receive
