@@ -31,12 +31,12 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
-            'fullcar-sim = fullcar_sim.cli:main',
-            'simulator = fullcar_sim.simulator:main',
-            'road_profile = fullcar_sim.road_profile:main',
-            'analysis = fullcar_sim.analysis:main',
-            'recorder = fullcar_sim.recorder:main',
-            'visualizer = fullcar_sim.visualizer:main',
+            'fullcar-sim = fullcar_sim.app.cli:main',
+            'simulator = fullcar_sim.nodes.simulator:main',
+            'road_profile = fullcar_sim.nodes.road_profile:main',
+            'analysis = fullcar_sim.nodes.analysis:main',
+            'recorder = fullcar_sim.nodes.recorder:main',
+            'visualizer = fullcar_sim.nodes.visualizer:main',
         ],
     },
 )

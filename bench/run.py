@@ -22,14 +22,14 @@ from typing import Callable
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from fullcar_sim._jit import COMPILED
-from fullcar_sim.files import atomic_write_json
-from fullcar_sim.batch import simulate_batch, sweep_metrics
-from fullcar_sim.integrator import simulate
-from fullcar_sim.metrics import period_errors_ms
-from fullcar_sim.model import N_BASE_Q, N_XH
-from fullcar_sim.reference import ContinuousModel, reference_states
-from fullcar_sim.schema import defaults
+from fullcar_sim.core._jit import COMPILED
+from fullcar_sim.io.files import atomic_write_json
+from fullcar_sim.core.batch import simulate_batch, sweep_metrics
+from fullcar_sim.core.integrator import simulate
+from fullcar_sim.core.metrics import period_errors_ms
+from fullcar_sim.core.model import N_BASE_Q, N_XH
+from fullcar_sim.core.reference import ContinuousModel, reference_states
+from fullcar_sim.core.schema import defaults
 
 HERE = Path(__file__).resolve().parent
 CORE_CASE = {'profile': 'iso8608', 'road_class': 'C', 'speed': 20.0, 'manoeuvre': 'sine_steer',
@@ -230,7 +230,7 @@ def machine_floor(seconds: float, period: float = 0.01) -> dict[str, dict[str, f
 def pipeline_run(duration: float, rtf: float, executor: str, view: bool = False) -> dict:
     """One pipeline run with the collector (and the visualizer, with ``view``):
     timing, counts, period errors, CPU."""
-    from fullcar_sim.testing import Pipeline
+    from fullcar_sim.app.testing import Pipeline
     overrides = {**CORE_CASE, 'duration': duration, 'real_time_factor': rtf,
                  'executor': executor}
     with tempfile.TemporaryDirectory() as directory:
@@ -286,7 +286,7 @@ def scaling_rates(duration: float) -> dict:
 
 def scaling_cars(duration: float, counts: list[int]) -> dict:
     """Pipeline wall time for several cars at once, each in its own namespace of one graph."""
-    from fullcar_sim.runner import run_pipeline
+    from fullcar_sim.app.runner import run_pipeline
     results = {}
     for count in counts:
         errors = []
@@ -354,7 +354,7 @@ def print_table(results: dict) -> None:
 
 
 def _spread(errors: dict) -> str:
-    """``p50 / p99 / max ms`` of :func:`~fullcar_sim.metrics.period_errors_ms`'s result."""
+    """``p50 / p99 / max ms`` of :func:`~fullcar_sim.core.metrics.period_errors_ms`'s result."""
     p50, p99, worst = (errors.get(k, float('nan')) for k in ('p50', 'p99', 'max'))
     return f'{p50:.2f} / {p99:.2f} / {worst:.1f} ms'
 

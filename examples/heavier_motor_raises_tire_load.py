@@ -9,7 +9,7 @@ It exits 0 when the check holds and 1 otherwise, so it can serve as a test.
 
 import sys
 
-from fullcar_sim.testing import run
+from fullcar_sim.app.testing import run
 
 ROAD = {'profile': 'iso8608', 'road_class': 'C', 'speed': 20.0, 'duration': 5.0,
         'real_time_factor': 0.0}

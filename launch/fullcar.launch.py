@@ -3,7 +3,7 @@
     ros2 launch fullcar_sim fullcar.launch.py motor_mass:=30.0 profile:=iso8608
     ros2 launch fullcar_sim fullcar.launch.py namespace:=/car2 record:=bags/car2 view:=true
 
-A thin wrapper over :func:`fullcar_sim.launch_plan.launch_nodes`, the plan that
+A thin wrapper over :func:`fullcar_sim.app.launch_plan.launch_nodes`, the plan that
 `fullcar-sim run` uses too: which nodes start, and every node's parameters.
 """
 
@@ -12,7 +12,7 @@ from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
-from fullcar_sim.launch_plan import ARGUMENTS, launch_nodes
+from fullcar_sim.app.launch_plan import ARGUMENTS, launch_nodes
 
 
 def _nodes(context):

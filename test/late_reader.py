@@ -2,7 +2,10 @@
 car's odometry only once the car's sim time has passed ``--after`` seconds, with
 the history depth ``--depth`` (rosbag2 asks for keep-last 10 unless told
 otherwise), reliable and transient-local as rosbag2 adapts to these publishers.
-It prints the stamps (ns) it received, one per line, once the run's last sample is in.
+
+It takes nothing from its queue until the run's last sample is due: the worst
+case of a reader slower than the burst of history it is sent on joining, and
+the same on every run.  Then it prints the stamps (ns) it received, one per line.
 
     python late_reader.py NAMESPACE --after 0.3 --depth 10 --until 1.5
 """
@@ -25,7 +28,8 @@ def main(argv=None):
     parser.add_argument('--until', type=float, required=True)
     args = parser.parse_args(argv)
     rclpy.init()
-    node = rclpy.create_node('late_reader')
+    node = rclpy.create_node('late_reader_clock')
+    reader = rclpy.create_node('late_reader')
     latest = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -41,15 +45,20 @@ def main(argv=None):
     qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=args.depth,
                      reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
-    node.create_subscription(
+    reader.create_subscription(
         Odometry, f'{args.namespace}/body/odom',
         lambda m: stamps.append(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec), qos)
+    while clock[-1] < args.until:
+        rclpy.spin_once(node, timeout_sec=0.01)
+        if time.monotonic() > deadline:
+            return 'the run did not end'
     final = int(round(args.until * 1e9))
     while not stamps or stamps[-1] < final:
-        rclpy.spin_once(node, timeout_sec=0.01)
+        rclpy.spin_once(reader, timeout_sec=0.01)
         if time.monotonic() > deadline:
             return 'the last sample did not arrive'
     print('\n'.join(str(s) for s in stamps))
+    reader.destroy_node()
     node.destroy_node()
     rclpy.try_shutdown()
     return 0

@@ -14,10 +14,10 @@ pytest.importorskip('rclpy')
 from rosbags.rosbag2 import Reader  # noqa: E402
 from rosbags.typesys import Stores, get_typestore  # noqa: E402
 
-from fullcar_sim.bags import BagError, compare_bags, read_run  # noqa: E402
-from fullcar_sim.metrics import compute_metrics, step_info  # noqa: E402
-from fullcar_sim.runner import PipelineError, run_pipeline  # noqa: E402
-from fullcar_sim.schema import resolve  # noqa: E402
+from fullcar_sim.io.bags import BagError, compare_bags, read_run  # noqa: E402
+from fullcar_sim.core.metrics import compute_metrics, step_info  # noqa: E402
+from fullcar_sim.app.runner import PipelineError, run_pipeline  # noqa: E402
+from fullcar_sim.core.schema import resolve  # noqa: E402
 
 BIN = Path(sys.executable).parent
 RUN = {'duration': 1.5, 'real_time_factor': 0.0, 'profile': 'iso8608'}
@@ -170,11 +170,11 @@ PLAYER = Path(__file__).resolve().parent / 'bag_player.py'
 def replay(bag, run_dir, output, *player_args, idle_timeout=10.0):
     """The analysis node started alone, then the bag played into it, as a user would
     with `ros2 bag play`; returns the analysis node's metrics.json."""
-    from fullcar_sim.results import read_metrics
-    from fullcar_sim.runner import node_environment
+    from fullcar_sim.io.results import read_metrics
+    from fullcar_sim.app.runner import node_environment
     log = open(output.parent / f'{output.name}.log', 'wb')
     analysis = subprocess.Popen(
-        [sys.executable, '-m', 'fullcar_sim.analysis', '--ros-args', '--params-file',
+        [sys.executable, '-m', 'fullcar_sim.nodes.analysis', '--ros-args', '--params-file',
          str(run_dir / 'params.yaml'), '-p', f'output_dir:={output}', '-p',
          f'idle_timeout:={idle_timeout}'], stdout=log, stderr=subprocess.STDOUT,
         env=node_environment())
@@ -214,9 +214,9 @@ LATE_READER = Path(__file__).resolve().parent / 'late_reader.py'
 def test_a_late_reader_loses_early_samples_only_with_rosbag2s_default_depth(tmp_path):
     # What `ros2 bag record` showed in a namespaced run: a reader that joins late gets
     # the writers' history (transient-local) into its own keep-last queue, and
-    # rosbag2's default of 10 keeps only the newest of that burst.  A depth of the
-    # writers' history (config/record_qos.yaml) gets everything.
-    from fullcar_sim.runner import node_environment
+    # rosbag2's default of 10 keeps only the newest of what it has not yet taken.
+    # A depth of the writers' history (config/record_qos.yaml) keeps everything.
+    from fullcar_sim.app.runner import node_environment
     readers = {depth: subprocess.Popen(
         [sys.executable, str(LATE_READER), '/car2', '--after', '0.3', '--depth', str(depth),
          '--until', '1.5'], stdout=subprocess.PIPE, text=True, env=node_environment())
@@ -227,4 +227,4 @@ def test_a_late_reader_loses_early_samples_only_with_rosbag2s_default_depth(tmp_
                 for depth, reader in readers.items()}
     every = list(range(0, 1_500_000_001, 10_000_000))
     assert received[1100] == every
-    assert received[10][0] > 0 and set(received[10]) < set(every)
+    assert received[10] == every[-10:]   # only the newest ten of everything it was sent

@@ -3,12 +3,12 @@
 import numpy as np
 import pytest
 
-from fullcar_sim import linear
-from fullcar_sim.batch import prepare, simulate_batch, sweep_metrics
-from fullcar_sim.contract import samples_from_record
-from fullcar_sim.integrator import Simulation, simulate
-from fullcar_sim.metrics import compute_metrics, step_info
-from fullcar_sim.schema import ParameterError, defaults
+from fullcar_sim.core import linear
+from fullcar_sim.core.batch import prepare, simulate_batch, sweep_metrics
+from fullcar_sim.core.contract import samples_from_record
+from fullcar_sim.core.integrator import Simulation, simulate
+from fullcar_sim.core.metrics import compute_metrics, step_info
+from fullcar_sim.core.schema import ParameterError, defaults
 
 
 def params(**changes):
@@ -110,7 +110,7 @@ def test_batch_refuses_variants_that_cannot_share_a_run():
 
 
 def test_the_studys_motor_mass_sweep_is_one_metrics_table():
-    from fullcar_sim.study import motor_mass_sweep
+    from fullcar_sim.app.study import motor_mass_sweep
     tables = motor_mass_sweep(params(duration=3.0), masses=(0.0, 30.0, 60.0))
     rigid, damped = tables['rigid'], tables['dynamic_damper']
     for table in (rigid, damped):
@@ -125,7 +125,7 @@ def test_the_studys_motor_mass_sweep_is_one_metrics_table():
 def test_the_sweep_command_writes_a_table_a_csv_and_a_plot(tmp_path, capsys):
     import json
 
-    from fullcar_sim.cli import main, sweep_values
+    from fullcar_sim.app.cli import main, sweep_values
     assert sweep_values(['0:60:4', '75.0']) == [0.0, 20.0, 40.0, 60.0, 75.0]
     assert sweep_values(['30']) == [30]  # an integer, as -p would type it
     status = main(['sweep', 'spring_rate_front', '20000.0', '40000.0', '-p', 'duration:=2.0',

@@ -3,12 +3,12 @@
 import numpy as np
 import pytest
 
-from fullcar_sim.integrator import (Simulation, interpolate_road, road_length, road_samples,
+from fullcar_sim.core.integrator import (Simulation, interpolate_road, road_length, road_samples,
                                     simulate)
-from fullcar_sim.model import N_BASE_Q, N_XH
-from fullcar_sim.reference import reference_states
-from fullcar_sim.road import build_profile
-from fullcar_sim.schema import ParameterError, defaults
+from fullcar_sim.core.model import N_BASE_Q, N_XH
+from fullcar_sim.core.reference import reference_states
+from fullcar_sim.core.road import build_profile
+from fullcar_sim.core.schema import ParameterError, defaults
 
 
 def params(**changes):

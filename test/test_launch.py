@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from fullcar_sim.launch_plan import ARGUMENTS, launch_nodes, pipeline_plan
-from fullcar_sim.schema import ParameterError, defaults
+from fullcar_sim.app.launch_plan import ARGUMENTS, launch_nodes, pipeline_plan
+from fullcar_sim.core.schema import ParameterError, defaults
 
 LAUNCH_FILE = Path(__file__).resolve().parent.parent / 'launch' / 'fullcar.launch.py'
 

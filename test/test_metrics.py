@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from fullcar_sim.metrics import (METRIC_UNITS, Samples, compute_metrics, step_response,
+from fullcar_sim.core.metrics import (METRIC_UNITS, Samples, compute_metrics, step_response,
                                  wk_filter, wk_gain)
 
 

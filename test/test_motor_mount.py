@@ -7,15 +7,15 @@ import numpy as np
 import pytest
 from scipy import linalg
 
-from fullcar_sim.batch import sweep_metrics
-from fullcar_sim.cli import main as cli_main
-from fullcar_sim.contract import samples_from_record
-from fullcar_sim.integrator import Simulation, simulate
-from fullcar_sim.metrics import MOTOR_METRICS, compute_metrics, wk_gain
-from fullcar_sim.model import CORNERS, den_hartog_mount
-from fullcar_sim.modes import modes
-from fullcar_sim.road import ISO8608_BAND, iso8608_psd
-from fullcar_sim.schema import SPECS, ParameterError, defaults, validate
+from fullcar_sim.core.batch import sweep_metrics
+from fullcar_sim.app.cli import main as cli_main
+from fullcar_sim.core.contract import samples_from_record
+from fullcar_sim.core.integrator import Simulation, simulate
+from fullcar_sim.core.metrics import MOTOR_METRICS, compute_metrics, wk_gain
+from fullcar_sim.core.model import CORNERS, den_hartog_mount
+from fullcar_sim.core.modes import modes
+from fullcar_sim.core.road import ISO8608_BAND, iso8608_psd
+from fullcar_sim.core.schema import SPECS, ParameterError, defaults, validate
 
 DAMPED = {'motor_mass': 30.0, 'motor_mount': 'dynamic_damper'}
 
@@ -90,7 +90,7 @@ def test_mount_tuning_prints_a_parameter_file_that_runs(tmp_path, capsys):
     assert cli_main(['mount-tuning', '-p', 'motor_mass:=40.0']) == 0
     path = tmp_path / 'tuned.yaml'
     path.write_text(capsys.readouterr().out)
-    from fullcar_sim.schema import resolve
+    from fullcar_sim.core.schema import resolve
     tuned = resolve([path])
     assert tuned['motor_mount'] == 'dynamic_damper' and tuned['motor_mass'] == 40.0
     expected = den_hartog_mount(params(motor_mass=40.0))
@@ -335,7 +335,7 @@ def test_the_mount_may_change_its_damping_during_a_run_but_nothing_else():
 
 
 def test_the_corner_names_of_motor_travel_follow_the_axles():
-    from fullcar_sim.model import vehicle_from_params
+    from fullcar_sim.core.model import vehicle_from_params
     rear = vehicle_from_params(params(**DAMPED, motor_axles='rear'))
     assert [CORNERS[i] for i in rear.layout.motors] == ['rear_left', 'rear_right']
     assert rear.layout.n_xv == 18

@@ -10,9 +10,9 @@ pytestmark = pytest.mark.ros
 rclpy = pytest.importorskip('rclpy')
 from rclpy.parameter import Parameter  # noqa: E402
 
-from fullcar_sim.contract import samples_from_record  # noqa: E402
-from fullcar_sim.integrator import simulate  # noqa: E402
-from fullcar_sim.schema import SCHEMA, ParameterError, resolve  # noqa: E402
+from fullcar_sim.core.contract import samples_from_record  # noqa: E402
+from fullcar_sim.core.integrator import simulate  # noqa: E402
+from fullcar_sim.core.schema import SCHEMA, ParameterError, resolve  # noqa: E402
 
 
 @pytest.fixture
@@ -21,7 +21,7 @@ def make():
     them, then the context.  A node left alive would go on serving its
     transient-local history (outputs, clock) to the nodes of later tests in
     the same ROS domain."""
-    from fullcar_sim import analysis, road_profile, simulator
+    from fullcar_sim.nodes import analysis, road_profile, simulator
     classes = {'simulator': simulator.SimulatorNode,
                'road_profile': road_profile.RoadProfileNode,
                'analysis': analysis.AnalysisNode}
@@ -95,7 +95,7 @@ def test_bad_startup_values_fail_with_the_schema_message(make, overrides, expect
 
 
 def test_unknown_override_fails_startup():
-    from fullcar_sim.simulator import SimulatorNode
+    from fullcar_sim.nodes.simulator import SimulatorNode
     ctx = rclpy.Context()
     rclpy.init(context=ctx, args=['--ros-args', '-p', 'motor_mas:=30.0'])
     try:
@@ -106,7 +106,7 @@ def test_unknown_override_fails_startup():
 
 
 def test_in_process_pipeline_equals_the_core():
-    from fullcar_sim.testing import run
+    from fullcar_sim.app.testing import run
     overrides = {'duration': 2.0, 'real_time_factor': 0.0, 'profile': 'iso8608',
                  'manoeuvre': 'sine_steer'}
     result = run(overrides, processes=False)
@@ -119,9 +119,9 @@ def test_in_process_pipeline_equals_the_core():
 
 
 def test_a_divergence_inside_a_long_call_still_publishes_what_came_before(make):
-    from fullcar_sim.integrator import DivergenceError
-    from fullcar_sim.model import CORNERS
-    from fullcar_sim.simulator import DIVERGED
+    from fullcar_sim.core.integrator import DivergenceError
+    from fullcar_sim.core.model import CORNERS
+    from fullcar_sim.nodes.simulator import DIVERGED
     node = make('simulator', real_time_factor=0.0, duration=1.0)
     sim = node.sim
     advance = sim.advance

@@ -13,12 +13,12 @@ import pytest
 pytestmark = pytest.mark.ros
 pytest.importorskip('rclpy')
 
-from fullcar_sim.contract import samples_from_record  # noqa: E402
-from fullcar_sim.integrator import simulate  # noqa: E402
-from fullcar_sim.results import read_samples  # noqa: E402
-from fullcar_sim.runner import PipelineError, run_pipeline  # noqa: E402
-from fullcar_sim.schema import resolve  # noqa: E402
-from fullcar_sim.testing import run  # noqa: E402
+from fullcar_sim.core.contract import samples_from_record  # noqa: E402
+from fullcar_sim.core.integrator import simulate  # noqa: E402
+from fullcar_sim.io.results import read_samples  # noqa: E402
+from fullcar_sim.app.runner import PipelineError, run_pipeline  # noqa: E402
+from fullcar_sim.core.schema import resolve  # noqa: E402
+from fullcar_sim.app.testing import run  # noqa: E402
 
 BIN = Path(sys.executable).parent
 
@@ -55,8 +55,8 @@ def test_processes_under_load_give_exactly_the_core_samples(tmp_path):
 
 
 def test_motors_on_damper_mounts_publish_their_travel_and_are_recorded(tmp_path):
-    from fullcar_sim.bags import read_run
-    from fullcar_sim.resources import config_file
+    from fullcar_sim.io.bags import read_run
+    from fullcar_sim.io.resources import config_file
     params = resolve([config_file('in_wheel_motor_damped.yaml')], ['motor_axles:=front'],
                      {'duration': 2.0, 'real_time_factor': 0.0, 'profile': 'iso8608'})
     result = run_pipeline(params, tmp_path / 'run', record=tmp_path / 'bag', timeout=240)
@@ -84,7 +84,7 @@ def test_real_time_mode_loses_nothing_and_collects_every_road_sample():
 
 
 def test_start_order_does_not_matter(tmp_path):
-    from fullcar_sim import runner
+    from fullcar_sim.app import runner
     params = resolve([], [], {'duration': 1.0, 'real_time_factor': 0.0, 'profile': 'step',
                               'ack_consumers': 1, 'output_dir': str(tmp_path)})
     params_file = runner.write_params_file(tmp_path / 'params.yaml', params)

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from fullcar_sim.schema import markdown_table
+from fullcar_sim.core.schema import markdown_table
 
 REPO = Path(__file__).resolve().parent.parent
 README = (REPO / 'README.md').read_text()

@@ -8,8 +8,8 @@ import yaml
 pytestmark = pytest.mark.ros
 pytest.importorskip('rclpy')
 
-from fullcar_sim.messages import OUTPUT_TOPICS, ROAD_TOPIC  # noqa: E402
-from fullcar_sim.ros_common import DATA_DEPTH, DATA_QOS  # noqa: E402
+from fullcar_sim.nodes.messages import OUTPUT_TOPICS, ROAD_TOPIC  # noqa: E402
+from fullcar_sim.nodes.ros_common import DATA_DEPTH, DATA_QOS  # noqa: E402
 
 
 def test_the_overrides_cover_the_data_topics_with_the_writers_history():

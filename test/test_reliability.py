@@ -14,9 +14,9 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from fullcar_sim.integrator import DivergenceError, Simulation, simulate
-from fullcar_sim.contract import samples_from_record
-from fullcar_sim.schema import SCHEMA, SPECS, ParameterError, defaults, resolve, validate
+from fullcar_sim.core.integrator import DivergenceError, Simulation, simulate
+from fullcar_sim.core.contract import samples_from_record
+from fullcar_sim.core.schema import SCHEMA, SPECS, ParameterError, defaults, resolve, validate
 
 BIN = Path(sys.executable).parent
 NUMERIC = [s for s in SCHEMA if s.kind in (float, int)]
@@ -115,9 +115,9 @@ class TestNodes:
         from rclpy.parameter import Parameter
         from sensor_msgs.msg import JointState
 
-        from fullcar_sim.messages import road_message
-        from fullcar_sim.ros_common import DATA_QOS, make_executor
-        from fullcar_sim.simulator import SimulatorNode
+        from fullcar_sim.nodes.messages import road_message
+        from fullcar_sim.nodes.ros_common import DATA_QOS, make_executor
+        from fullcar_sim.nodes.simulator import SimulatorNode
 
         context = rclpy.Context()
         rclpy.init(context=context)
@@ -175,7 +175,7 @@ class TestNodes:
     def test_a_refused_update_leaves_the_run_identical(self):
         from rclpy.parameter import Parameter
 
-        from fullcar_sim.testing import Pipeline
+        from fullcar_sim.app.testing import Pipeline
         overrides = {'duration': 2.0, 'real_time_factor': 0.0, 'profile': 'iso8608'}
         with Pipeline(overrides, processes=False) as pipeline:
             simulator = pipeline.node('simulator')
@@ -190,7 +190,7 @@ class TestNodes:
         np.testing.assert_array_equal(result.samples.heave, core.heave)
 
     def test_killing_and_restarting_the_road_node_changes_nothing(self, tmp_path):
-        from fullcar_sim.testing import Pipeline
+        from fullcar_sim.app.testing import Pipeline
         overrides = {'duration': 6.0, 'real_time_factor': 0.0, 'profile': 'iso8608'}
         with Pipeline(overrides, output_dir=tmp_path) as pipeline:
             assert pipeline.collector.wait_for_samples(150, timeout=120)
@@ -203,7 +203,7 @@ class TestNodes:
 
     @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
     def test_every_node_stops_within_two_seconds_and_writes_complete_files(self, tmp_path, sig):
-        from fullcar_sim.runner import start_nodes, write_params_file
+        from fullcar_sim.app.runner import start_nodes, write_params_file
         params = resolve([], [], {'duration': 20.0, 'real_time_factor': 1.0,
                                   'ack_consumers': 1, 'output_dir': str(tmp_path)})
         children = start_nodes(write_params_file(tmp_path / 'params.yaml', params),
@@ -237,7 +237,7 @@ class TestNodes:
 def test_soak_ten_minutes_memory_flat_and_every_sample_accounted_for(tmp_path):
     """make soak: 10 min of sim time as fast as possible."""
     pytest.importorskip('rclpy')
-    from fullcar_sim.testing import Pipeline
+    from fullcar_sim.app.testing import Pipeline
     overrides = {'duration': 600.0, 'real_time_factor': 0.0, 'profile': 'iso8608'}
 
     def rss_kib(pid):

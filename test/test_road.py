@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from fullcar_sim.integrator import road_samples
-from fullcar_sim.road import (ISO8608_GD0, BumpRoad, SineRoad, StepRoad, build_profile,
+from fullcar_sim.core.integrator import road_samples
+from fullcar_sim.core.road import (ISO8608_GD0, BumpRoad, SineRoad, StepRoad, build_profile,
                               corner_heights, random_road, read_profile_csv)
-from fullcar_sim.schema import defaults
+from fullcar_sim.core.schema import defaults
 
 
 def test_step_bump_sine_shapes():

@@ -5,8 +5,8 @@ import math
 import pytest
 import yaml
 
-from fullcar_sim.resources import config_file
-from fullcar_sim.schema import (SCHEMA, SPECS, ParameterError, defaults, load_yaml,
+from fullcar_sim.io.resources import config_file
+from fullcar_sim.core.schema import (SCHEMA, SPECS, ParameterError, defaults, load_yaml,
                                 markdown_table, parse_override, resolve, validate)
 
 

@@ -6,10 +6,10 @@ from pathlib import Path
 
 import pytest
 
-from fullcar_sim.bags import BagError, compare_bags, read_run
-from fullcar_sim.cli import main
-from fullcar_sim.metrics import compute_metrics, step_info
-from fullcar_sim.resources import config_file
+from fullcar_sim.io.bags import BagError, compare_bags, read_run
+from fullcar_sim.app.cli import main
+from fullcar_sim.core.metrics import compute_metrics, step_info
+from fullcar_sim.io.resources import config_file
 
 SHARED = Path(__file__).resolve().parents[2] / 'shared' / 'testdata'
 #: Each bag, with the parameters of its run that `ros2 bag record` does not store

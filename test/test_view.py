@@ -10,8 +10,8 @@ import threading
 import numpy as np
 import pytest
 
-from fullcar_sim.scene import primitives, scene
-from fullcar_sim.schema import defaults, validate
+from fullcar_sim.core.scene import primitives, scene
+from fullcar_sim.core.schema import defaults, validate
 
 DAMPED = {'motor_mass': 30.0, 'motor_mount': 'dynamic_damper'}
 
@@ -98,7 +98,7 @@ def test_foxglove_serves_the_runs_pitch_live(tmp_path):
     pytest.importorskip('rclpy')
     pytest.importorskip('foxglove')
     pytest.importorskip('websockets')
-    from fullcar_sim.runner import run_pipeline
+    from fullcar_sim.app.runner import run_pipeline
     port = free_port()
     params = validate({**defaults(), 'duration': 4.0, 'real_time_factor': 1.0,
                        'profile': 'iso8608', 'foxglove_port': port})
@@ -129,7 +129,7 @@ def test_foxglove_serves_the_runs_pitch_live(tmp_path):
 def test_the_visualizer_draws_at_its_rate_and_the_run_loses_nothing():
     pytest.importorskip('rclpy')
     import time
-    from fullcar_sim.testing import Pipeline
+    from fullcar_sim.app.testing import Pipeline
     overrides = {**DAMPED, 'duration': 2.0, 'real_time_factor': 1.0, 'profile': 'iso8608',
                  'visualization_rate': 10.0}
     with Pipeline(overrides, processes=False, view=True) as pipeline:

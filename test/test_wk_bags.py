@@ -8,8 +8,8 @@ import pytest
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
-from fullcar_sim.cli import main
-from fullcar_sim.model import CORNERS, GRAVITY
+from fullcar_sim.app.cli import main
+from fullcar_sim.core.model import CORNERS, GRAVITY
 
 STORE = get_typestore(Stores.ROS2_JAZZY)
 T = STORE.types

@@ -15,14 +15,14 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from .contract import vertical_accel
+from ..core.contract import vertical_accel
 from .files import atomic_write_bytes, atomic_write_csv, atomic_write_json
-from .metrics import METRIC_UNITS, Samples
-from .model import CORNERS, vehicle_from_params
-from .schema import Value
+from ..core.metrics import METRIC_UNITS, Samples
+from ..core.model import CORNERS, vehicle_from_params
+from ..core.schema import Value
 
 #: The simulator's output topics (relative names), in the order of their types in
-#: :data:`fullcar_sim.messages.OUTPUT_TOPICS`.
+#: :data:`fullcar_sim.nodes.messages.OUTPUT_TOPICS`.
 OUTPUT_TOPIC_NAMES = ('body/odom', 'body/imu', 'body/attitude', 'suspension/travel',
                       'tire/deflection', 'motor/travel')
 #: Published only by a car whose motors hang on dynamic-damper mounts.

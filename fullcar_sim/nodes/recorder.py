@@ -14,7 +14,7 @@ The recorder is a consumer: it acknowledges every output sample, so the
 simulator never outruns it and the bag holds every sample.  On Ctrl-C or
 SIGTERM the bag is closed and its ``metadata.yaml`` written last; a recorder
 killed outright leaves a bag without ``metadata.yaml``, which
-:func:`fullcar_sim.bags.read_run` refuses with a message saying so.
+:func:`fullcar_sim.io.bags.read_run` refuses with a message saying so.
 """
 
 from __future__ import annotations
@@ -30,12 +30,12 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 from sensor_msgs.msg import JointState
 
-from .bags import BAG_VERSION, PARAMS_KEY, offered_qos
+from ..io.bags import BAG_VERSION, PARAMS_KEY, offered_qos
 from .consumer import ConsumerNode
 from .messages import OUTPUT_TOPICS, ROAD_TOPIC
-from .results import output_topic_names
+from ..io.results import output_topic_names
 from .ros_common import LATEST_QOS, from_time, run_node
-from .schema import ParameterError
+from ..core.schema import ParameterError
 
 #: Topics recorded by default, with their types.
 CONTRACT_TOPICS: dict[str, type] = {**OUTPUT_TOPICS, ROAD_TOPIC: JointState, '/clock': Clock,

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Any, Mapping, Sequence
 
-from .scene import Primitive
+from ..core.scene import Primitive
 
 #: The scene's channel, and its frame.
 SCENE_TOPIC = '/visualization/scene'
@@ -40,7 +40,7 @@ class FoxgloveView:
                                   **values}, log_time=int(stamp_ns))
 
     def log_scene(self, stamp_ns: int, shapes: Sequence[Primitive]) -> None:
-        """The car's shapes (:func:`fullcar_sim.scene.primitives`) as one scene entity."""
+        """The car's shapes (:func:`fullcar_sim.core.scene.primitives`) as one scene entity."""
         from foxglove.messages import (Color, CubePrimitive, CylinderPrimitive, Pose,
                                        Quaternion, SceneEntity, SceneUpdate, Timestamp,
                                        Vector3)

@@ -23,8 +23,8 @@ from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from .results import stamp_of
-from .schema import (SCHEMA, SPECS, ParameterError, ParamSpec, Value, check_run_time_change,
+from ..io.results import stamp_of
+from ..core.schema import (SCHEMA, SPECS, ParameterError, ParamSpec, Value, check_run_time_change,
                      load_yaml, validate)
 
 #: Road samples the road node may publish ahead of the simulator's clock.
@@ -112,7 +112,7 @@ def parameter_guard(node: Node,
 
     ``apply`` gets the changes to schema parameters and raises
     :class:`ParameterError` to refuse them; by default it only checks them
-    (:func:`~fullcar_sim.schema.check_run_time_change`).  The reason goes back
+    (:func:`~fullcar_sim.core.schema.check_run_time_change`).  The reason goes back
     to ``ros2 param set``, and a refusal changes nothing.
     """
     def on_set(parameters: Iterable[Parameter]) -> SetParametersResult:

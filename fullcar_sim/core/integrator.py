@@ -4,7 +4,7 @@
 fed road samples interval by interval and returns output samples.
 :func:`simulate` runs a whole configuration through the very same object, so
 the in-process core and the ROS pipeline produce identical samples.
-:mod:`fullcar_sim.batch` runs many parameter variants at once.
+:mod:`fullcar_sim.core.batch` runs many parameter variants at once.
 """
 
 from __future__ import annotations
@@ -98,7 +98,7 @@ def stamp_ns(step_index: int, physics_rate: int) -> int:
 class Record:
     """Output samples of a run: ``rows`` (n, N_OUT) at times ``stamps_ns``.
 
-    Columns are named by :data:`fullcar_sim.model.OUTPUT_FIELDS`; ``record[name]``
+    Columns are named by :data:`fullcar_sim.core.model.OUTPUT_FIELDS`; ``record[name]``
     returns one.  ``off_time`` is each wheel's time off the road (s), counted
     at the physics rate.
     """
@@ -155,7 +155,7 @@ class Simulation:
     def update(self, changes: Mapping[str, Value]) -> None:
         """Apply parameter changes at the current instant, or refuse all of them.
 
-        The rule is :func:`~fullcar_sim.schema.check_run_time_change`; a
+        The rule is :func:`~fullcar_sim.core.schema.check_run_time_change`; a
         refusal changes nothing.
         """
         check_run_time_change(changes)

@@ -1,6 +1,6 @@
 """The ``analysis`` node: turns every output sample into the run's metrics.
 
-A :class:`~fullcar_sim.consumer.ConsumerNode`: it sees every sample, in
+A :class:`~fullcar_sim.nodes.consumer.ConsumerNode`: it sees every sample, in
 order.  When the run ends, or on Ctrl-C, it writes ``metrics.json``,
 ``metrics.csv`` and ``samples.npz`` atomically into ``output_dir`` and
 publishes the metrics on ``/diagnostics``; running values go out every
@@ -19,8 +19,8 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
 
 from .consumer import ConsumerNode
-from .metrics import compute_metrics, step_info
-from .results import samples_from_table, write_results
+from ..core.metrics import compute_metrics, step_info
+from ..io.results import samples_from_table, write_results
 from .ros_common import flush, run_node, to_time
 
 #: Running metrics are published every this many samples.

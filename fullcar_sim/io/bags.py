@@ -18,10 +18,10 @@ import numpy as np
 import yaml
 
 from .files import atomic_write_text
-from .metrics import Samples, compute_metrics, step_info
+from ..core.metrics import Samples, compute_metrics, step_info
 from .results import (OUTPUT_TOPIC_NAMES, SAMPLE_FIELDS, output_topic_names, sample_values,
                       samples_from_table, stamp_of, write_results)
-from .schema import Value, load_yaml, parse_override, validate
+from ..core.schema import Value, load_yaml, parse_override, validate
 
 #: rosbag2 metadata version written (Jazzy's).
 BAG_VERSION = 9
@@ -168,7 +168,7 @@ def analyze_bag(path: Path, output: Path, params_files: Sequence[Path] = (),
                 overrides: Sequence[str] = (), namespace: Optional[str] = None
                 ) -> dict[str, float]:
     """Metrics and plots of a recorded run, written like the analysis node's."""
-    from .study import plot_cases
+    from ..app.study import plot_cases
     run = read_run(path, params_files, overrides, namespace)
     metrics = compute_metrics(run.samples, step_info(run.params))
     expected = int(round(float(run.params['duration']) * int(run.params['publish_rate']))) + 1
@@ -181,7 +181,7 @@ def compare_bags(path_a: Path, path_b: Path, output: Path,
                  overrides: Sequence[str] = (), namespace: Optional[str] = None) -> str:
     """The % change table and overlaid plots of two recorded runs (of the car in
     ``namespace`` in both)."""
-    from .study import change_table, plot_cases
+    from ..app.study import change_table, plot_cases
     label_a, label_b = Path(path_a).name, Path(path_b).name
     if label_a == label_b:
         label_a, label_b = f'A: {label_a}', f'B: {label_b}'

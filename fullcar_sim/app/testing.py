@@ -24,20 +24,20 @@ import numpy as np
 import rclpy
 from rclpy.node import Node
 
-from .consumer import ConsumerNode
-from .metrics import Samples
-from .results import SAMPLE_FIELDS, read_metrics, samples_from_table
-from .ros_common import make_executor
+from ..nodes.consumer import ConsumerNode
+from ..core.metrics import Samples
+from ..io.results import SAMPLE_FIELDS, read_metrics, samples_from_table
+from ..nodes.ros_common import make_executor
 from .launch_plan import pipeline_plan
 from .runner import (PipelineError, log_tail, start_nodes, stop_nodes, write_params_file)
-from .schema import Value, resolve
+from ..core.schema import Value, resolve
 
 
 @dataclass
 class RunResult:
     """What a pipeline run produced, as arrays.
 
-    ``columns`` maps each of :data:`~fullcar_sim.results.SAMPLE_FIELDS` (and
+    ``columns`` maps each of :data:`~fullcar_sim.io.results.SAMPLE_FIELDS` (and
     ``time``, s, and ``arrival``, the monotonic wall time it arrived, s) to an
     array over the output samples; ``road`` (k, 4) holds
     every road sample the road node published, ``road_stamps_ns`` their
@@ -117,10 +117,10 @@ class Pipeline:
                 self._children = start_nodes(params_file, self.output_dir / 'logs',
                                              names=self.names)
             else:
-                from .analysis import AnalysisNode
-                from .road_profile import RoadProfileNode
-                from .simulator import SimulatorNode
-                from .visualizer import VisualizerNode
+                from ..nodes.analysis import AnalysisNode
+                from ..nodes.road_profile import RoadProfileNode
+                from ..nodes.simulator import SimulatorNode
+                from ..nodes.visualizer import VisualizerNode
                 classes = {'simulator': SimulatorNode, 'road_profile': RoadProfileNode,
                            'analysis': AnalysisNode, 'visualizer': VisualizerNode}
                 self._nodes += [classes[name](context=self.context) for name in self.names]

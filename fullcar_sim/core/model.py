@@ -2,8 +2,8 @@
 in-wheel motor) and 3-DOF horizontal, parameters explicit.
 
 The equations are derived in ``doc/model.md``; this module turns validated
-parameters (:mod:`fullcar_sim.schema`) into the matrices and the packed
-parameter vector that the integrator (:mod:`fullcar_sim.kernel`) uses.
+parameters (:mod:`fullcar_sim.core.schema`) into the matrices and the packed
+parameter vector that the integrator (:mod:`fullcar_sim.core.kernel`) uses.
 
 Conventions (REP-103): x forward, y left, z up.  Roll is about x (positive:
 left side up), pitch about y (positive: nose down), yaw about z.  Corners are

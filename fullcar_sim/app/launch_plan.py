@@ -1,5 +1,5 @@
 """Which nodes a run starts, and each one's parameters: one plan for the launch
-file (``launch/fullcar.launch.py``) and for ``fullcar-sim run`` (:mod:`fullcar_sim.runner`).
+file (``launch/fullcar.launch.py``) and for ``fullcar-sim run`` (:mod:`fullcar_sim.app.runner`).
 
 Pure functions, no ROS: the launch file is a thin wrapper over
 :func:`launch_nodes`, and the runner calls :func:`pipeline_plan`.
@@ -11,8 +11,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Mapping, Optional
 
-from .resources import config_file
-from .schema import Value, parse_override, resolve, validate
+from ..io.resources import config_file
+from ..core.schema import Value, parse_override, resolve, validate
 
 #: The pipeline's nodes, in start order.
 PIPELINE = ('simulator', 'road_profile', 'analysis')

@@ -15,12 +15,12 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import Imu, JointState
 from visualization_msgs.msg import Marker, MarkerArray
 
-from .contract import quaternion, specific_force
-from .model import (COL, CORNERS, O_AXY, O_LOAD, O_MFORCE, O_MTRAVEL, O_MTRAVEL_RATE,
+from ..core.contract import quaternion, specific_force
+from ..core.model import (COL, CORNERS, O_AXY, O_LOAD, O_MFORCE, O_MTRAVEL, O_MTRAVEL_RATE,
                     O_ROAD_RATE, O_SFORCE, O_TDEFL, O_TRAVEL, O_TRAVEL_RATE)
-from .results import MOTOR_TOPIC, OUTPUT_TOPIC_NAMES
+from ..io.results import MOTOR_TOPIC, OUTPUT_TOPIC_NAMES
 from .ros_common import to_time
-from .scene import Primitive
+from ..core.scene import Primitive
 
 #: Output topics of the simulator (relative names) and their types.
 OUTPUT_TOPICS: dict[str, type] = dict(zip(
@@ -64,7 +64,7 @@ def output_messages(stamp_ns: int, row: np.ndarray, motors: Sequence[int] = ()
     """The output messages of one output sample (a kernel output row).
 
     ``motors`` are the corners whose motor hangs on a mount (the vehicle's
-    :attr:`~fullcar_sim.model.Layout.motors`); with any, ``motor/travel`` is one
+    :attr:`~fullcar_sim.core.model.Layout.motors`); with any, ``motor/travel`` is one
     of the messages, with those corners alone.
     """
     roll, pitch, yaw = (float(row[COL[n]]) for n in ('roll', 'pitch', 'yaw'))
@@ -126,7 +126,7 @@ def output_messages(stamp_ns: int, row: np.ndarray, motors: Sequence[int] = ()
 def scene_markers(stamp_ns: int, shapes: Sequence[Primitive],
                   namespace: str = 'car') -> MarkerArray:
     """``visualization/markers`` (frame ``odom``) of the car's shapes
-    (:func:`fullcar_sim.scene.primitives`)."""
+    (:func:`fullcar_sim.core.scene.primitives`)."""
     stamp = to_time(stamp_ns)
     kinds = {'cube': Marker.CUBE, 'cylinder': Marker.CYLINDER}
     markers = []

@@ -9,8 +9,8 @@ second-order) on the same predictor.  Both share one predictor, so the
 coupling is evaluated consistently at the start and end of every step.
 
 Everything here works on flat float arrays so that numba can compile it;
-:mod:`fullcar_sim.integrator` is the friendly interface.  The vertical
-state's size is the vehicle's (:class:`fullcar_sim.model.Layout`): it is read
+:mod:`fullcar_sim.core.integrator` is the friendly interface.  The vertical
+state's size is the vehicle's (:class:`fullcar_sim.core.model.Layout`): it is read
 off the arrays, never assumed.
 """
 
@@ -124,7 +124,7 @@ def workspace(n_xv):
 
 @njit
 def write_output(row, xv, xh, road, road_rate, steer, torque, a_body, b_body, p, work):
-    """Fill one output sample (columns: :data:`fullcar_sim.model.OUTPUT_FIELDS`).
+    """Fill one output sample (columns: :data:`fullcar_sim.core.model.OUTPUT_FIELDS`).
 
     A corner without a motor body (``p[P_MOTOR + i]`` < 0) reports a mount
     travel, rate and force of 0.
@@ -289,7 +289,7 @@ def _sparse(values, indptr, indices, constant, args, out):
 @njit
 def _road_at(z, n_x, fraction, out):
     """Road heights a ``fraction`` into an interval whose ends are in ``z``,
-    joined as :func:`fullcar_sim.integrator.interpolate_road` joins them."""
+    joined as :func:`fullcar_sim.core.integrator.interpolate_road` joins them."""
     for i in range(4):
         out[i] = z[n_x + i] + (z[n_x + 4 + i] - z[n_x + i]) * fraction
 
@@ -335,7 +335,7 @@ def linear_batch(step_map, state_maps, load_maps, load_slack, load_values, load_
                  out_constant, columns, phi, g_road0, g_road1, g_force0, g_force1, a_body,
                  b_body, p, speed, step, out_every, road_of, roads, out_interval,
                  out_substep, rows, off_time):
-    """Run :mod:`fullcar_sim.linear`'s recursion for each car (first axis).
+    """Run :mod:`fullcar_sim.core.linear`'s recursion for each car (first axis).
 
     Per road interval ``m`` the argument is ``z = [x_m, road_m, road_m+1]``
     with car ``c``'s road ``roads[road_of[c]]``: ``step_map[c]`` (n_xv, n_arg)

@@ -54,7 +54,7 @@ def quaternion(roll: float, pitch: float, yaw: float) -> tuple[float, float, flo
             float(cr * cp * sy - sr * sp * cy), float(cr * cp * cy + sr * sp * sy))
 
 
-#: The output columns (:data:`fullcar_sim.model.OUTPUT_FIELDS`) the metrics read.
+#: The output columns (:data:`fullcar_sim.core.model.OUTPUT_FIELDS`) the metrics read.
 METRIC_COLUMNS: tuple[str, ...] = (
     ('heave', 'heave_rate', 'heave_acc', 'pitch', 'pitch_rate')
     + tuple(f'{kind}_{corner}' for kind in ('susp_travel', 'tire_defl', 'tire_load',

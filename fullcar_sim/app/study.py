@@ -16,14 +16,14 @@ from typing import Callable, Mapping, Optional, Sequence
 
 import numpy as np
 
-from .contract import samples_from_record
-from .files import ProgressBar, atomic_save_figure, atomic_write_json, atomic_write_text
-from .batch import sweep_metrics
-from .integrator import Progress, simulate
-from .metrics import METRIC_UNITS, Samples, compute_metrics, step_info
-from .model import den_hartog_mount
-from .resources import config_file
-from .schema import SPECS, Value, resolve, validate
+from ..core.contract import samples_from_record
+from ..io.files import ProgressBar, atomic_save_figure, atomic_write_json, atomic_write_text
+from ..core.batch import sweep_metrics
+from ..core.integrator import Progress, simulate
+from ..core.metrics import METRIC_UNITS, Samples, compute_metrics, step_info
+from ..core.model import den_hartog_mount
+from ..io.resources import config_file
+from ..core.schema import SPECS, Value, resolve, validate
 
 #: Scenario overrides on top of the case's configuration.
 SCENARIOS: dict[str, dict[str, Value]] = {
@@ -54,7 +54,7 @@ def in_process(params: Mapping[str, Value], label: str) -> Samples:
 
 def through_pipeline(output: Path) -> Runner:
     """A runner that runs each configuration as three ROS processes under ``output``."""
-    from .results import read_samples
+    from ..io.results import read_samples
     from .runner import run_pipeline
 
     def run(params: Mapping[str, Value], label: str) -> Samples:
@@ -164,7 +164,7 @@ def parameter_sweep(base: Mapping[str, Value], name: str, values: Sequence[Value
                     progress: Optional[Progress] = None) -> dict[str, list]:
     """Every metric of ``base`` with parameter ``name`` set to each of ``values``.
 
-    One batch run (:func:`fullcar_sim.batch.sweep_metrics`); returns a table of
+    One batch run (:func:`fullcar_sim.core.batch.sweep_metrics`); returns a table of
     columns: ``name`` first, then one list per metric.
     """
     return _table(name, values, sweep_metrics([{**base, name: value} for value in values],
@@ -189,7 +189,7 @@ def motor_mass_sweep(base: Mapping[str, Value], masses: Sequence[float] = SWEEP_
                      ) -> dict[str, dict[str, list]]:
     """Metrics of the ISO 8608 scenario against ``motor_mass``, one batch run, for
     two mounts: ``rigid``, and ``dynamic_damper`` retuned by Den Hartog's rule at
-    each mass (:func:`fullcar_sim.model.den_hartog_mount`), as an engineer would."""
+    each mass (:func:`fullcar_sim.core.model.den_hartog_mount`), as an engineer would."""
     scenario = validate({**base, **SCENARIOS['iso8608']})
     variants = {
         'rigid': [{**scenario, 'motor_mass': m, 'motor_mount': 'rigid'} for m in masses],

@@ -20,11 +20,11 @@ from rclpy.task import Future
 from visualization_msgs.msg import MarkerArray
 
 from .messages import BODY_FRAME, MARKER_TOPIC, ODOM_FRAME, OUTPUT_TOPICS, scene_markers
-from .model import CORNERS, vehicle_from_params
-from .results import output_topic_names, stamp_of
+from ..core.model import CORNERS, vehicle_from_params
+from ..io.results import output_topic_names, stamp_of
 from .ros_common import declare_schema, parameter_guard, run_node, to_time, with_sim_time
-from .scene import primitives, scene
-from .schema import check_run_time_change
+from ..core.scene import primitives, scene
+from ..core.schema import check_run_time_change
 
 #: What a view needs: the newest samples; a slow view drops, it never holds up.
 VIEW_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5,
@@ -85,7 +85,7 @@ class VisualizerNode(Node):
         port = int(self.params['foxglove_port'])
         if not port:
             return None
-        from .foxglove_view import FoxgloveView
+        from ..io.foxglove_view import FoxgloveView
         view = FoxgloveView(str(self.params['foxglove_host']), port,
                             [self.resolve_topic_name(t) for t in self.topics])
         self.get_logger().info(f'Foxglove: ws://{self.params["foxglove_host"]}:{view.port}')

@@ -1,10 +1,10 @@
 """A node that consumes every output sample and paces the simulator.
 
 It assembles the output messages of each stamp into one sample (values
-in the order of :data:`~fullcar_sim.results.SAMPLE_FIELDS`) and acknowledges
+in the order of :data:`~fullcar_sim.io.results.SAMPLE_FIELDS`) and acknowledges
 it on ``sim/ack``, the credit without which the simulator does not run more
 than ``ack_window`` samples ahead.  The analysis node and the test collector
-of :mod:`fullcar_sim.testing` are consumers.
+of :mod:`fullcar_sim.app.testing` are consumers.
 """
 
 from __future__ import annotations
@@ -19,10 +19,10 @@ from sensor_msgs.msg import JointState, TimeReference
 import numpy as np
 
 from .messages import ACK_TOPIC, OUTPUT_TOPICS, ROAD_TOPIC
-from .results import SAMPLE_FIELDS, output_topic_names, sample_values
+from ..io.results import SAMPLE_FIELDS, output_topic_names, sample_values
 from .ros_common import (ACK_QOS, DATA_QOS, declare_schema, from_time, parameter_guard, to_time,
                          with_sim_time)
-from .schema import ParameterError
+from ..core.schema import ParameterError
 
 #: Most samples a consumer keeps (10^6: 2.8 h at 100 Hz, 144 MB).
 MAX_SAMPLES = 1_000_000

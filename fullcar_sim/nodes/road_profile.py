@@ -2,9 +2,9 @@
 
 Sample k is the road at sim time ``k / road_rate``, with the car moving at the
 constant ``speed``.  The node publishes against the simulator's ``sim/clock``:
-never more than :data:`~fullcar_sim.ros_common.ROAD_WINDOW` samples ahead of
+never more than :data:`~fullcar_sim.nodes.ros_common.ROAD_WINDOW` samples ahead of
 it, so no sample can be lost in a reliable history of
-:data:`~fullcar_sim.ros_common.DATA_DEPTH`.  A restarted node resumes at the
+:data:`~fullcar_sim.nodes.ros_common.DATA_DEPTH`.  A restarted node resumes at the
 clock; the simulator ignores what it already has.
 """
 
@@ -17,13 +17,13 @@ from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from .integrator import road_length, road_samples
+from ..core.integrator import road_length, road_samples
 from .messages import CREDIT_TOPIC, ROAD_TOPIC, road_message
-from .model import vehicle_from_params
-from .road import build_profile
+from ..core.model import vehicle_from_params
+from ..core.road import build_profile
 from .ros_common import (DATA_QOS, LATEST_QOS, ROAD_WINDOW, declare_schema, from_time,
                          parameter_guard, run_node, with_sim_time)
-from .schema import ParameterError
+from ..core.schema import ParameterError
 
 
 class RoadProfileNode(Node):

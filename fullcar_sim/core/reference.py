@@ -1,7 +1,7 @@
 """The same model as continuous equations, for reference solutions and comparisons.
 
 :class:`ContinuousModel` gives ``dstate/dt`` with exactly the inputs
-:func:`fullcar_sim.integrator.simulate` uses (road samples joined by straight
+:func:`fullcar_sim.core.integrator.simulate` uses (road samples joined by straight
 lines, the manoeuvre's steering angle, constant torques), so any ODE solver
 can be run on it and compared.  :func:`reference_states` is the tight
 reference: DOP853 at rtol 1e-10, one road interval at a time because the road

@@ -2,7 +2,7 @@
 
 Every parameter of every node and of the in-process core is listed once in
 :data:`SCHEMA`, with its default, unit, allowed range and description.  The
-ROS parameter declarations (:mod:`fullcar_sim.ros_params`), the YAML loader,
+ROS parameter declarations (:mod:`fullcar_sim.nodes.ros_common`), the YAML loader,
 the validation and the README's parameter table are all generated from it.
 
 Types follow ROS 2 parameter semantics strictly, so that a value that works in

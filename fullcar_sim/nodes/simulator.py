@@ -22,16 +22,16 @@ from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState, TimeReference
 
-from .integrator import DivergenceError, Simulation, stamp_ns
+from ..core.integrator import DivergenceError, Simulation, stamp_ns
 from .messages import (ACK_TOPIC, COMMAND_TOPIC, CREDIT_TOPIC, OUTPUT_TOPICS, ROAD_TOPIC,
                        output_messages)
-from .metrics import period_errors_ms
-from .model import CORNERS
-from .results import output_topic_names
-from .road_input import RoadInput
+from ..core.metrics import period_errors_ms
+from ..core.model import CORNERS
+from ..io.results import output_topic_names
+from ..core.road_input import RoadInput
 from .ros_common import (ACK_QOS, DATA_QOS, LATEST_QOS, declare_schema, flush, from_time,
                          parameter_guard, run_node, to_time)
-from .schema import Value
+from ..core.schema import Value
 
 #: Exit status of a run stopped by divergence.
 DIVERGED = 3

@@ -2,7 +2,7 @@
 
 Variants share the run's timing, manoeuvre and speed, and may differ in any
 vehicle or road parameter.  On a straight run at constant speed they are run
-by :mod:`fullcar_sim.linear`, at the road rate and as the kernel would run
+by :mod:`fullcar_sim.core.linear`, at the road rate and as the kernel would run
 them; with any other manoeuvre, by the kernel on all cores.
 :func:`simulate_batch` returns every output; :func:`sweep_metrics` keeps only
 the metrics, so that its memory stays small however many variants it runs.
@@ -61,7 +61,7 @@ class Batch:
 
     @property
     def linear_applies(self) -> bool:
-        """Whether :mod:`fullcar_sim.linear` may run these variants."""
+        """Whether :mod:`fullcar_sim.core.linear` may run these variants."""
         return linear.applies(self.first)
 
     @cached_property
@@ -160,7 +160,7 @@ def _kernel_rows(batch: Batch, which: np.ndarray) -> tuple[np.ndarray, np.ndarra
 def _linear_rows(batch: Batch, which: np.ndarray, columns: np.ndarray,
                  maps: dict[int, linear.IntervalMaps], out: Optional[np.ndarray] = None
                  ) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`fullcar_sim.linear.run_linear` for the variants ``which``; ``maps``
+    """:func:`fullcar_sim.core.linear.run_linear` for the variants ``which``; ``maps``
     caches each vehicle's interval maps, ``out`` is a buffer for the rows."""
     first = batch.first
     ratio = int(first['physics_rate']) // int(first['road_rate'])
@@ -176,9 +176,9 @@ def _linear_rows(batch: Batch, which: np.ndarray, columns: np.ndarray,
 
 def simulate_batch(variants: Sequence[Mapping[str, Value]],
                    profiles: Optional[Sequence[RoadProfile]] = None) -> list[Record]:
-    """Run every variant and return each one's :class:`~fullcar_sim.integrator.Record`.
+    """Run every variant and return each one's :class:`~fullcar_sim.core.integrator.Record`.
 
-    The results are those of :func:`fullcar_sim.integrator.simulate` for each
+    The results are those of :func:`fullcar_sim.core.integrator.simulate` for each
     variant, to rounding.
     """
     batch = prepare(variants, profiles)
@@ -196,7 +196,7 @@ def simulate_batch(variants: Sequence[Mapping[str, Value]],
 def sweep_metrics(variants: Sequence[Mapping[str, Value]],
                   profiles: Optional[Sequence[RoadProfile]] = None,
                   progress: Optional[Progress] = None) -> list[dict[str, float]]:
-    """The metrics (:data:`fullcar_sim.metrics.METRIC_UNITS`) of every variant.
+    """The metrics (:data:`fullcar_sim.core.metrics.METRIC_UNITS`) of every variant.
 
     Variants are run :data:`CHUNK` at a time and only the outputs the metrics
     read are kept, so memory stays small for any number of variants.

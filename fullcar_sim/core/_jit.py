@@ -1,6 +1,6 @@
 """Optional numba compilation of the integrator's inner loop.
 
-The kernels in :mod:`fullcar_sim.kernel` are written in the subset of Python
+The kernels in :mod:`fullcar_sim.core.kernel` are written in the subset of Python
 that numba compiles.  Where numba is not installed (a ROS install without
 ``python3-numba``) the very same functions run as plain Python: the results
 are the same, only slower.
@@ -8,7 +8,7 @@ are the same, only slower.
 Compiled, they follow numpy's error model: a division by zero would give an
 infinity or NaN, which the integrator refuses as a divergence, instead of
 raising.  Python's model costs a check on every division, and made
-:func:`fullcar_sim.kernel.nonlinear_forces` about four times slower.
+:func:`fullcar_sim.core.kernel.nonlinear_forces` about four times slower.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """The kernel's result on a straight run, computed at the road rate.
 
 On a straight run at constant speed without drive torque the nonlinear part
-of the model (:func:`fullcar_sim.kernel.nonlinear_forces`) is zero as long as
+of the model (:func:`fullcar_sim.core.kernel.nonlinear_forces`) is zero as long as
 every tire load is positive: there is no slip, no longitudinal force, no load
 transfer and no lift-off correction.  One physics step of the kernel is then
 the affine map ``x' = phi x + g_road0 r0 + g_road1 (r1 - r0)``, and because the
@@ -53,7 +53,7 @@ def output_map(discretization: Discretization, speed: float) -> tuple[np.ndarray
     """The kernel's output row as an affine function of ``[xv, road, road_rate]``.
 
     Returns ``(coefficients (N_OUT, n_xv + 8), constant (N_OUT,))`` at zero
-    horizontal position.  :func:`fullcar_sim.kernel.write_output` is affine
+    horizontal position.  :func:`fullcar_sim.core.kernel.write_output` is affine
     there while every tire is loaded, so its differences over small probes
     give the coefficients exactly up to rounding, and there is no second
     copy of the output equations to keep in step with it.

@@ -1,7 +1,7 @@
 """``fullcar-sim``: the command line without ROS launch files.
 
-Subcommands are thin adapters over plain functions (:mod:`fullcar_sim.study`,
-:mod:`fullcar_sim.batch`, :mod:`fullcar_sim.schema`).  Errors in the user's
+Subcommands are thin adapters over plain functions (:mod:`fullcar_sim.app.study`,
+:mod:`fullcar_sim.core.batch`, :mod:`fullcar_sim.core.schema`).  Errors in the user's
 input print one clear line and exit with status 2; nothing is left
 half-written.
 """
@@ -16,8 +16,8 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from .bags import BagError
-from .schema import SPECS, ParameterError, markdown_table, parse_override
+from ..io.bags import BagError
+from ..core.schema import SPECS, ParameterError, markdown_table, parse_override
 
 
 def _add_params(parser: argparse.ArgumentParser) -> None:
@@ -41,9 +41,9 @@ def _study(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from .files import ProgressBar
+    from ..io.files import ProgressBar
     from .runner import PipelineError, run_pipeline
-    from .schema import resolve
+    from ..core.schema import resolve
     extra = {} if args.duration is None else {'duration': args.duration}
     if args.foxglove is not None:
         extra.update(foxglove_port=args.foxglove, foxglove_host=args.foxglove_host)
@@ -64,7 +64,7 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _record(args: argparse.Namespace) -> int:
-    from .recorder import main as recorder_main
+    from ..nodes.recorder import main as recorder_main
     ros_args = ['--ros-args', '-p', f'bag_path:={args.bag}', '-p', f'storage:={args.storage}']
     for path in args.params_file:
         ros_args += ['--params-file', str(path)]
@@ -76,7 +76,7 @@ def _record(args: argparse.Namespace) -> int:
 
 
 def _analyze(args: argparse.Namespace) -> int:
-    from .bags import analyze_bag
+    from ..io.bags import analyze_bag
     metrics = analyze_bag(args.bag, args.output, args.params_file, args.overrides,
                           args.namespace)
     print(f'wrote {args.output}/metrics.json, metrics.csv, samples.npz and plots/')
@@ -86,7 +86,7 @@ def _analyze(args: argparse.Namespace) -> int:
 
 
 def _compare(args: argparse.Namespace) -> int:
-    from .bags import compare_bags
+    from ..io.bags import compare_bags
     print(compare_bags(args.bag_a, args.bag_b, args.output, args.overrides, args.namespace))
     print(f'wrote {args.output}/compare.md and plots/')
     return 0
@@ -108,8 +108,8 @@ def sweep_values(tokens: Sequence[str]) -> list:
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from .files import ProgressBar, atomic_write_csv, atomic_write_json
-    from .schema import resolve
+    from ..io.files import ProgressBar, atomic_write_csv, atomic_write_json
+    from ..core.schema import resolve
     from .study import parameter_sweep, plot_sweep, road_title
     base = resolve(args.params_file, args.overrides)
     table = parameter_sweep(base, args.name, sweep_values(args.values),
@@ -129,15 +129,15 @@ def _params(args: argparse.Namespace) -> int:
 
 
 def _modes(args: argparse.Namespace) -> int:
-    from .modes import modes, modes_table
-    from .schema import resolve
+    from ..core.modes import modes, modes_table
+    from ..core.schema import resolve
     print(modes_table(modes(resolve(args.params_file, args.overrides)), shown=args.shares))
     return 0
 
 
 def _mount_tuning(args: argparse.Namespace) -> int:
-    from .model import den_hartog_mount
-    from .schema import resolve
+    from ..core.model import den_hartog_mount
+    from ..core.schema import resolve
     params = resolve(args.params_file, args.overrides)
     if float(params['motor_mass']) <= 0.0:
         raise ParameterError([f"motor_mass={params['motor_mass']!r}: there is no motor to "

@@ -22,10 +22,10 @@ from typing import Callable, Mapping, Optional, Sequence
 
 import yaml
 
-from .files import atomic_write_text
+from ..io.files import atomic_write_text
 from .launch_plan import PIPELINE, pipeline_plan
-from .results import read_metrics
-from .schema import Value
+from ..io.results import read_metrics
+from ..core.schema import Value
 #: How long the nodes get to stop after a request, before they are killed (s).
 STOP_TIMEOUT = 5.0
 _PROGRESS = re.compile(r'progress (\d+)%')
@@ -68,7 +68,7 @@ def start_nodes(params_file: Path, log_dir: Path, names: Sequence[str] = PIPELIN
     for name in names:
         with open(log_dir / f'{name}.log', 'wb') as log:
             processes[name] = subprocess.Popen(
-                [sys.executable, '-m', f'fullcar_sim.{name}', '--ros-args', '--params-file',
+                [sys.executable, '-m', f'fullcar_sim.nodes.{name}', '--ros-args', '--params-file',
                  str(params_file), *remap],
                 stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
                 env=node_environment(env), preexec_fn=_die_with_parent)

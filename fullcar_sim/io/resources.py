@@ -25,7 +25,7 @@ def share_directories() -> list[Path]:
             pass
     except ImportError:
         pass
-    candidates.append(Path(__file__).resolve().parent.parent)
+    candidates.append(Path(__file__).resolve().parents[2])
     candidates.append(Path(sys.prefix) / 'share' / PACKAGE)
     return candidates
 
