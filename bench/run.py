@@ -27,7 +27,7 @@ from fullcar_sim.io.files import atomic_write_json
 from fullcar_sim.core.batch import simulate_batch, sweep_metrics
 from fullcar_sim.core.integrator import simulate
 from fullcar_sim.core.metrics import period_errors_ms
-from fullcar_sim.core.model import N_BASE_Q, N_XH
+from fullcar_sim.core.model import N_BASE_Q, N_HORIZONTAL
 from fullcar_sim.core.reference import ContinuousModel, reference_states
 from fullcar_sim.core.schema import defaults
 
@@ -81,7 +81,7 @@ def core_speed(duration: float) -> dict:
 
     ours_time = best_time(lambda: simulate(params))
     record = simulate(params)
-    ours = record.rows[:, :2 * N_BASE_Q + N_XH]  # the rigid car's state
+    ours = record.rows[:, :2 * N_BASE_Q + N_HORIZONTAL]  # the rigid car's state
     ours_error = float(np.max(np.abs(ours[:, 0] - reference[::stride, 0])))
 
     def ivp() -> np.ndarray:

@@ -31,6 +31,16 @@
     track_width: 1.082  # [m] Table 1, L_w
     cg_height: 0.59  # [m] Table 1, h_f = h_r
     wheel_radius: 0.365  # [m] Table 1, r_eff
+    # --- suspension control (ASSUMPTIONS: README "Parameter sources")
+    suspension_control: 'passive'
+    skyhook_damping: 4000.0  # [N s/m]
+    groundhook_damping: 2000.0  # [N s/m]
+    damping_min_front: 1500.0  # [N s/m]
+    damping_max_front: 6000.0  # [N s/m]
+    damping_min_rear: 1100.0  # [N s/m]
+    damping_max_rear: 4500.0  # [N s/m]
+    actuator_force_limit: 3000.0  # [N]
+    actuator_time_constant: 0.0  # [s] 0: no lag
     # --- tire
     friction_coefficient: 1.0  # ASSUMPTION: dry asphalt
     cornering_stiffness_max: 70000.0  # [N/rad] ASSUMPTION, see README

@@ -88,7 +88,8 @@ def test_a_sweep_gives_each_variants_metrics():
                                        step_info(variant))
             assert metrics.keys() == expected.keys()
             for name, value in expected.items():
-                assert metrics[name] == pytest.approx(value, rel=1e-7, abs=1e-12, nan_ok=True), name
+                assert metrics[name] == pytest.approx(value, rel=1e-7, abs=1e-12,
+                                                      nan_ok=True), name
 
 
 def test_a_sweep_larger_than_a_chunk_reports_progress_up_to_one():

@@ -5,7 +5,7 @@ import pytest
 
 from fullcar_sim.core.integrator import (Simulation, interpolate_road, road_length, road_samples,
                                     simulate)
-from fullcar_sim.core.model import N_BASE_Q, N_XH
+from fullcar_sim.core.model import N_BASE_Q, N_HORIZONTAL
 from fullcar_sim.core.reference import reference_states
 from fullcar_sim.core.road import build_profile
 from fullcar_sim.core.schema import ParameterError, defaults
@@ -20,8 +20,10 @@ def params(**changes):
 def max_error(case, physics_rate):
     record = simulate({**case, 'physics_rate': physics_rate})
     times, reference = reference_states(case)
-    # The rigid car: its state is the output row's first columns.
-    ours = record.rows[:, :2 * N_BASE_Q + N_XH]
+    # The rigid passive car: its state is the output row's first columns (the
+    # actuator lags, last in the reference's state, are not outputs).
+    width = 2 * N_BASE_Q + N_HORIZONTAL
+    ours, reference = record.rows[:, :width], reference[:, :width]
     stride = int(case['road_rate']) // int(case['publish_rate'])
     scale = np.maximum(np.max(np.abs(reference), axis=0), 1e-6)
     return np.max(np.abs(ours - reference[::stride]) / scale)

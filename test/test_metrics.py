@@ -67,7 +67,8 @@ def make_samples(accel, rate=1000.0, heave=None):
                    heave_rate=np.zeros(n), body_accel=accel, pitch=np.zeros(n),
                    pitch_rate=np.zeros(n), susp_travel=zeros4, tire_defl=zeros4,
                    tire_load=np.full((n, 4), 3000.0), static_tire_load=np.full(4, 3000.0),
-                   motor_travel=zeros4, motor_mounted=np.zeros(4, bool))
+                   motor_travel=zeros4, motor_mounted=np.zeros(4, bool),
+                   actuator_force=zeros4, susp_rate=zeros4)
 
 
 def vdv_of_a_sine(amplitude, frequency, seconds):

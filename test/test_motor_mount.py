@@ -11,11 +11,11 @@ from fullcar_sim.core.batch import sweep_metrics
 from fullcar_sim.app.cli import main as cli_main
 from fullcar_sim.core.contract import samples_from_record
 from fullcar_sim.core.integrator import Simulation, simulate
-from fullcar_sim.core.metrics import MOTOR_METRICS, compute_metrics, wk_gain
+from fullcar_sim.core.metrics import MOTOR_METRICS, compute_metrics
 from fullcar_sim.core.model import CORNERS, den_hartog_mount
 from fullcar_sim.core.modes import modes
-from fullcar_sim.core.road import ISO8608_BAND, iso8608_psd
 from fullcar_sim.core.schema import SPECS, ParameterError, defaults, validate
+from frequency_domain import matrices, random_road_rms
 
 DAMPED = {'motor_mass': 30.0, 'motor_mount': 'dynamic_damper'}
 
@@ -102,35 +102,10 @@ def test_mount_tuning_prints_a_parameter_file_that_runs(tmp_path, capsys):
 
 # --- modes -------------------------------------------------------------------------
 
-def undamped_matrices(p):
-    """M and K of the body, four wheels and four motor bodies, written out here."""
-    lf, lr, half = p['cg_to_front_axle'], p['cg_to_rear_axle'], 0.5 * p['track_width']
-    x = np.array([lf, lf, -lr, -lr])
-    y = np.array([half, -half, half, -half])
-    axle = lambda front, rear: np.array([front, front, rear, rear])  # noqa: E731
-    k_s = axle(p['spring_rate_front'], p['spring_rate_rear'])
-    k_t = axle(p['tire_stiffness_front'], p['tire_stiffness_rear'])
-    k_m = axle(p['motor_mount_stiffness_front'], p['motor_mount_stiffness_rear'])
-    mass = np.concatenate(([p['sprung_mass'], p['roll_inertia'], p['pitch_inertia']],
-                           axle(p['unsprung_mass_front'], p['unsprung_mass_rear']),
-                           np.full(4, p['motor_mass'])))
-    stiffness = np.zeros((11, 11))
-    for i in range(4):
-        # spring between the body's corner (z + y phi - x theta) and wheel i
-        spring = np.zeros(11)
-        spring[[0, 1, 2, 3 + i]] = [-1.0, -y[i], x[i], 1.0]
-        stiffness += k_s[i] * np.outer(spring, spring)
-        stiffness[3 + i, 3 + i] += k_t[i]
-        mount = np.zeros(11)
-        mount[[3 + i, 7 + i]] = [1.0, -1.0]
-        stiffness += k_m[i] * np.outer(mount, mount)
-    return np.diag(mass), stiffness
-
-
 def test_modes_match_an_independent_eigen_analysis_and_the_wheel_modes_split():
     p = params(**DAMPED, damping_front=0.0, damping_rear=0.0, motor_mount_damping_front=0.0,
                motor_mount_damping_rear=0.0)
-    mass, stiffness = undamped_matrices(p)
+    mass, _, stiffness, _ = matrices(p)
     expected = np.sqrt(linalg.eigh(stiffness, mass, eigvals_only=True)) / (2 * np.pi)
     found = modes(p)
     np.testing.assert_allclose([m.frequency for m in found], expected, rtol=1e-9)
@@ -201,65 +176,9 @@ def test_free_vibration_never_gains_energy(damped):
 
 # --- a random road against the frequency domain ---------------------------------------
 
-def frequency_domain_rms(p, sample_rate):
-    """RMS of the Wk-weighted body acceleration and of the front and rear dynamic tire
-    loads of the linear model on an ISO 8608 road, from its transfer functions.
-
-    The simulator's road is the road's samples joined by straight lines: the samples'
-    spectrum (periodic in the sample rate), times sinc^4 of the hold.
-    """
-    mass, stiffness = undamped_matrices(p)
-    damping = np.zeros_like(stiffness)
-    lf, lr, half = p['cg_to_front_axle'], p['cg_to_rear_axle'], 0.5 * p['track_width']
-    x = np.array([lf, lf, -lr, -lr])
-    y = np.array([half, -half, half, -half])
-    c_s = np.array([p['damping_front']] * 2 + [p['damping_rear']] * 2)
-    c_m = np.array([p['motor_mount_damping_front']] * 2 + [p['motor_mount_damping_rear']] * 2)
-    k_t = np.array([p['tire_stiffness_front']] * 2 + [p['tire_stiffness_rear']] * 2)
-    for i in range(4):
-        spring = np.zeros(11)
-        spring[[0, 1, 2, 3 + i]] = [-1.0, -y[i], x[i], 1.0]
-        damping += c_s[i] * np.outer(spring, spring)
-        mount = np.zeros(11)
-        mount[[3 + i, 7 + i]] = [1.0, -1.0]
-        damping += c_m[i] * np.outer(mount, mount)
-    forcing = np.zeros((11, 4))
-    forcing[3:7] = np.diag(k_t)
-    speed = p['speed']
-    frequency = np.arange(0.01, 300.0, 0.005)
-    omega = 2 * np.pi * frequency
-    dynamic = (-omega[:, None, None] ** 2 * mass + 1j * omega[:, None, None] * damping
-               + stiffness)
-    response = np.linalg.solve(dynamic, np.broadcast_to(forcing, (omega.size, 11, 4)))
-    accel = -omega[:, None] ** 2 * response[:, 0, :] * wk_gain(frequency)[:, None]
-    tire = k_t * (np.eye(4) - response[:, 3:7, :])            # (f, load i, input j)
-
-    def two_sided(f):
-        n = np.abs(f) / speed
-        inside = (n >= ISO8608_BAND[0]) & (n <= ISO8608_BAND[1])
-        return np.where(inside, iso8608_psd(np.maximum(n, 1e-9), p['road_class']), 0.0) / (
-            2 * speed)
-
-    hold = np.sinc(frequency / sample_rate) ** 4
-    road = hold * sum(two_sided(frequency - m * sample_rate) for m in range(-3, 4))
-    delay = np.exp(-1j * omega * p['wheelbase_time'])
-    variance = {'wk': 0.0, 'front': 0.0, 'rear': 0.0}
-    for front, rear in ((0, 2), (1, 3)):   # each track: a front wheel, then its rear wheel
-        track_accel = accel[:, front] + accel[:, rear] * delay
-        variance['wk'] += 2 * np.trapezoid(np.abs(track_accel) ** 2 * road, frequency)
-        track_tire = tire[:, :, front] + tire[:, :, rear] * delay[:, None]
-        loads = np.abs(track_tire) ** 2 * road[:, None]
-        variance['front'] += np.trapezoid(loads[:, :2].sum(axis=1), frequency)
-        variance['rear'] += np.trapezoid(loads[:, 2:].sum(axis=1), frequency)
-    # the mean over an axle's two corners: (2 variance one-sided) / 2
-    return {name: math.sqrt(v) for name, v in variance.items()}
-
-
 def test_the_damped_car_on_a_random_road_agrees_with_the_frequency_domain():
     p = params(**DAMPED, profile='iso8608', road_class='C', speed=20.0, duration=200.0)
-    expected = frequency_domain_rms(
-        {**p, 'wheelbase_time': (p['cg_to_front_axle'] + p['cg_to_rear_axle']) / p['speed']},
-        float(p['road_rate']))
+    expected = random_road_rms(p)
     found = metrics_of(p)
     assert found['wheel_off_ground_fraction'] < 1e-3   # the linear model applies
     assert found['rms_body_accel_wk'] == pytest.approx(expected['wk'], rel=0.05)

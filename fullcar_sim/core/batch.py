@@ -21,16 +21,16 @@ from .contract import METRIC_COLUMNS, samples_from_rows
 from .integrator import (Discretization, Progress, Record, Simulation, check_stability,
                          discretize, interpolate_road, road_length, road_samples, stamp_ns)
 from .metrics import compute_metrics, step_info
-from .model import COL, N_OUT, Vehicle, vehicle_from_params
+from .model import COL, N_OUT, XH_ACT, Vehicle, vehicle_from_params
 from .road import RoadProfile, build_profile
 from .schema import SCHEMA, ParameterError, Value, validate
 
 #: Parameters every variant of a batch must share.
 SHARED = ('physics_rate', 'road_rate', 'publish_rate', 'duration', 'manoeuvre',
           'road_speed_source', 'drive_torque', 'driven_axles', 'steer_amplitude',
-          'steer_start', 'steer_frequency', 'speed')
+          'steer_start', 'steer_frequency', 'speed', 'suspension_control')
 #: What a vehicle's discretisation depends on: variants equal in these share it.
-_VEHICLE_KEY = tuple(s.name for s in SCHEMA if s.group in ('vehicle', 'tire')) + (
+_VEHICLE_KEY = tuple(s.name for s in SCHEMA if s.group in ('vehicle', 'control', 'tire')) + (
     'physics_rate', 'road_rate', 'speed')
 #: What a road depends on, and the wheelbase that places the rear wheels on it.
 _ROAD_KEY = tuple(s.name for s in SCHEMA if s.group == 'road') + (
@@ -148,6 +148,7 @@ def _kernel_rows(batch: Batch, which: np.ndarray) -> tuple[np.ndarray, np.ndarra
     count = len(which)
     xv = np.zeros((count, first.xv.size))
     xh = np.tile(first.xh, (count, 1))
+    xh[:, XH_ACT:] = [batch.vehicles[batch.vehicle_of[i]].initial_lag for i in which]
     off = np.zeros((count, 4))
     out = np.empty((count, batch.instants.size, N_OUT))
     kernel.integrate_batch(xv, xh, off, roads, steer, torque, stack('phi'), stack('g_road0'),

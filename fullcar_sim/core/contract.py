@@ -58,7 +58,8 @@ def quaternion(roll: float, pitch: float, yaw: float) -> tuple[float, float, flo
 METRIC_COLUMNS: tuple[str, ...] = (
     ('heave', 'heave_rate', 'heave_acc', 'pitch', 'pitch_rate')
     + tuple(f'{kind}_{corner}' for kind in ('susp_travel', 'tire_defl', 'tire_load',
-                                            'motor_travel') for corner in CORNERS))
+                                            'motor_travel', 'actuator_force', 'susp_rate')
+            for corner in CORNERS))
 
 
 def samples_from_rows(time: np.ndarray, rows: np.ndarray, columns: Sequence[str],
@@ -81,7 +82,8 @@ def samples_from_rows(time: np.ndarray, rows: np.ndarray, columns: Sequence[str]
         body_accel=column('heave_acc'), pitch=column('pitch'), pitch_rate=column('pitch_rate'),
         susp_travel=corners('susp_travel'), tire_defl=corners('tire_defl'),
         tire_load=corners('tire_load'), static_tire_load=static_tire_load,
-        motor_travel=corners('motor_travel'), motor_mounted=motor_mounted)
+        motor_travel=corners('motor_travel'), motor_mounted=motor_mounted,
+        actuator_force=corners('actuator_force'), susp_rate=corners('susp_rate'))
 
 
 def samples_from_record(record: Record, params: Mapping[str, object]) -> Samples:

@@ -9,6 +9,7 @@ the in-process core and the ROS pipeline produce identical samples.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Callable, Mapping, Optional
 
@@ -17,7 +18,7 @@ from scipy.linalg import expm
 
 from . import kernel
 from .manoeuvre import steering_angle, wheel_torques
-from .model import COL, N_OUT, N_XH, Vehicle, vehicle_from_params
+from .model import COL, LAW_PASSIVE, N_OUT, N_XH, XH_ACT, Vehicle, vehicle_from_params
 from .road import RoadProfile, build_profile, corner_heights
 from .schema import ParameterError, Value, check_run_time_change, validate
 
@@ -143,6 +144,7 @@ class Simulation:
         self.xv = np.zeros(self.vehicle.layout.n_xv)
         self.xh = np.zeros(N_XH)
         self.xh[3] = float(self.params['speed'])
+        self.xh[XH_ACT:] = self.vehicle.initial_lag
         self.off_time = np.zeros(4)
         self.step_index = 0
         self._torque = wheel_torques(self.params)
@@ -223,9 +225,19 @@ class DivergenceError(RuntimeError):
 
 def stable_rate(params: Mapping[str, Value]) -> float:
     """The lowest physics rate (Hz) at which the explicit part stays well inside
-    its stability limit: 4x the fastest natural frequency in rad/s, rounded up."""
+    its stability limit: 4x the fastest natural frequency in rad/s, rounded up.
+
+    A control law's force is explicit too: the fastest mode is also sought with
+    the strongest damper the law can reach (a semi-active damper's highest
+    coefficient; the passive damper plus the skyhook gain for the active law).
+    """
     vehicle = vehicle_from_params(params)
     fastest = float(vehicle.natural_frequencies()[-1]) * 2.0 * np.pi
+    if vehicle.control_law != LAW_PASSIVE:
+        strongest = (vehicle.damping_max if vehicle.semi_active
+                     else vehicle.damping + vehicle.skyhook_gain)
+        a = dataclasses.replace(vehicle, damping=strongest).state_space()[0]
+        fastest = max(fastest, float(np.max(np.abs(np.linalg.eigvals(a)))))
     return max(4.0 * fastest, 10.0)
 
 

@@ -21,25 +21,76 @@ import math
 import numpy as np
 
 from ._jit import dot_njit, inline_njit, njit, parallel_njit, prange
-from .model import (N_BASE_Q, N_NL, N_OUT, N_XH, O_ACC, O_AXY, O_LOAD, O_MFORCE, O_MTRAVEL,
+from .model import (LAW_ACTIVE_SKYHOOK, LAW_GROUNDHOOK, LAW_PASSIVE, LAW_SKYHOOK,
+                    N_BASE_Q, N_HORIZONTAL, N_NL, N_OUT, N_XH, O_ACC, O_ACT, O_AXY, O_COEF,
+                    O_LOAD, O_MFORCE, O_MTRAVEL,
                     O_MTRAVEL_RATE, O_RATES, O_ROAD, O_ROAD_RATE, O_SFORCE, O_TDEFL,
                     O_TRAVEL, O_TRAVEL_RATE, P_C, P_C1, P_C2, P_CM, P_CT, P_FM0, P_FS0,
                     P_FT0, P_HCG, P_IZ, P_K, P_KM, P_KT, P_MASS, P_MOTOR, P_MU, P_RW,
-                    P_SHAPE, P_X, P_Y, WHEEL_Q)
+                    P_SHAPE, P_X, P_Y, WHEEL_Q, P_LAW, P_SKY, P_GND, P_FMAX, P_TAU, P_CMIN,
+                    P_CMAX, XH_ACT)
 
 #: Below this wheel speed (m/s) slip angles and brake forces are regularised,
 #: so that a car at rest has no slip singularity and a brake never pushes back.
 SLOW_SPEED = 1.0
 
 
+@inline_njit
+def _actuators(xv, xh, p, law, forces, rates, act, coef):
+    """Add each corner's controlled force to ``forces`` (doc/model.md, "Suspension
+    control"): ``act`` gets the force u (N, + pushes the body up), ``coef`` the
+    semi-active damper's coefficient (N s/m; 0 for the active law), and ``rates``
+    the actuator lags' derivatives.  Only the part beyond the linear model's
+    damper (the lowest coefficient, for a semi-active law) is added."""
+    n_q = xv.shape[0] // 2
+    lag = p[P_TAU]
+    for i in range(4):
+        body = xv[n_q] + p[P_Y + i] * xv[n_q + 1] - p[P_X + i] * xv[n_q + 2]
+        wheel = xv[n_q + WHEEL_Q + i]
+        rate = wheel - body
+        if law == LAW_ACTIVE_SKYHOOK:
+            target = -p[P_SKY] * body
+            target = min(max(target, -p[P_FMAX]), p[P_FMAX])
+        else:
+            low = p[P_CMIN + i]
+            target = low
+            # The coefficient that gives the wanted force where the damper can
+            # give it at all; the test of the product keeps rate away from 0.
+            if law == LAW_SKYHOOK and body * rate < 0.0:
+                target = -p[P_SKY] * body / rate
+            elif law == LAW_GROUNDHOOK and wheel * rate > 0.0:
+                target = p[P_GND] * wheel / rate
+            target = min(max(target, low), p[P_CMAX + i])
+        value = target
+        rates[XH_ACT + i] = 0.0
+        if lag > 0.0:
+            value = xh[XH_ACT + i]
+            rates[XH_ACT + i] = (target - value) / lag
+        if law == LAW_ACTIVE_SKYHOOK:
+            force = value
+            extra = value
+            coef[i] = 0.0
+        else:
+            force = value * rate
+            extra = (value - p[P_CMIN + i]) * rate
+            coef[i] = value
+        act[i] = force
+        forces[0] += extra
+        forces[1] += p[P_Y + i] * extra
+        forces[2] -= p[P_X + i] * extra
+        forces[3 + i] -= extra
+
+
 @njit
 def nonlinear_forces(xv, xh, road, road_rate, steer, torque, p, forces, rates, loads,
-                     accel):
+                     accel, act, coef):
     """Evaluate the nonlinear part of the model at one instant.
 
     Writes the generalised forces ``forces`` (heave, roll, pitch, four tire
-    corrections), the horizontal state derivative ``rates``, the absolute
-    tire loads ``loads`` and the horizontal accelerations ``accel`` (ax, ay).
+    corrections), the explicit states' derivative ``rates``, the absolute
+    tire loads ``loads``, the horizontal accelerations ``accel`` (ax, ay), and
+    each corner's controlled force ``act`` and damper coefficient ``coef``
+    (zeros when passive).
     """
     n_q = xv.shape[0] // 2
     sum_fx = 0.0
@@ -103,12 +154,20 @@ def nonlinear_forces(xv, xh, road, road_rate, steer, torque, p, forces, rates, l
     rates[4] = ay - vx * yaw_rate
     rates[5] = yaw_moment / p[P_IZ]
     rates[6] = math.sqrt(vx * vx + vy * vy)
+    law = int(p[P_LAW])
+    if law == LAW_PASSIVE:
+        for i in range(4):
+            act[i] = 0.0
+            coef[i] = 0.0
+            rates[XH_ACT + i] = 0.0
+    else:
+        _actuators(xv, xh, p, law, forces, rates, act, coef)
 
 
 #: Rows of a :func:`workspace`, each one scratch vector of at most the state's size.
 (_W_FORCES0, _W_FORCES1, _W_FORCE_CHANGE, _W_RATES0, _W_RATES1, _W_LOADS, _W_ACCEL,
  _W_ROAD_RATE, _W_ROAD_CHANGE, _W_PREDICTED, _W_PREDICTED_H, _W_OUT_FORCES, _W_OUT_RATES,
- _W_OUT_LOADS, _W_OUT_ACCEL, N_WORK) = range(16)
+ _W_OUT_LOADS, _W_OUT_ACCEL, _W_ACT, _W_COEF, _W_OUT_ACT, _W_OUT_COEF, N_WORK) = range(20)
 
 
 @njit
@@ -127,7 +186,8 @@ def write_output(row, xv, xh, road, road_rate, steer, torque, a_body, b_body, p,
     """Fill one output sample (columns: :data:`fullcar_sim.core.model.OUTPUT_FIELDS`).
 
     A corner without a motor body (``p[P_MOTOR + i]`` < 0) reports a mount
-    travel, rate and force of 0.
+    travel, rate and force of 0.  The suspension force is the corner's whole
+    force: spring, damper and the controlled force.
     """
     n_xv = xv.shape[0]
     n_q = n_xv // 2
@@ -135,11 +195,15 @@ def write_output(row, xv, xh, road, road_rate, steer, torque, a_body, b_body, p,
     rates = work[_W_OUT_RATES, :N_XH]
     loads = work[_W_OUT_LOADS, :4]
     accel = work[_W_OUT_ACCEL, :2]
-    nonlinear_forces(xv, xh, road, road_rate, steer, torque, p, forces, rates, loads, accel)
+    act = work[_W_OUT_ACT, :4]
+    coef = work[_W_OUT_COEF, :4]
+    nonlinear_forces(xv, xh, road, road_rate, steer, torque, p, forces, rates, loads, accel,
+                     act, coef)
     for k in range(N_BASE_Q):
         row[k] = xv[k]
         row[O_RATES + k] = xv[n_q + k]
-    row[O_RATES + N_BASE_Q:O_RATES + N_BASE_Q + N_XH] = xh
+    row[O_RATES + N_BASE_Q:O_RATES + N_BASE_Q + N_HORIZONTAL] = xh[:N_HORIZONTAL]
+    semi_active = int(p[P_LAW]) == LAW_SKYHOOK or int(p[P_LAW]) == LAW_GROUNDHOOK
     for j in range(3):
         total = 0.0
         for k in range(n_xv):
@@ -159,7 +223,11 @@ def write_output(row, xv, xh, road, road_rate, steer, torque, a_body, b_body, p,
         row[O_LOAD + i] = loads[i]
         row[O_TRAVEL + i] = travel
         row[O_TRAVEL_RATE + i] = travel_rate
-        row[O_SFORCE + i] = p[P_FS0 + i] + p[P_K + i] * travel + p[P_C + i] * travel_rate
+        # a semi-active damper's whole force is act; the linear model has its lowest part
+        damper = act[i] if semi_active else p[P_C + i] * travel_rate + act[i]
+        row[O_SFORCE + i] = p[P_FS0 + i] + p[P_K + i] * travel + damper
+        row[O_ACT + i] = act[i]
+        row[O_COEF + i] = coef[i]
         row[O_TDEFL + i] = road[i] - xv[WHEEL_Q + i]
         motor = int(p[P_MOTOR + i])
         mount = 0.0
@@ -212,6 +280,13 @@ def integrate(xv, xh, off_time, first_step, road, steer, torque, phi, g_road0, g
     road_change = work[_W_ROAD_CHANGE, :4]
     predicted = work[_W_PREDICTED, :n_xv]
     predicted_h = work[_W_PREDICTED_H, :N_XH]
+    act = work[_W_ACT, :4]
+    coef = work[_W_COEF, :4]
+    law = int(p[P_LAW])
+    # Without a lag the lag states just follow the law, so that a lag set later
+    # starts from where the damper or actuator is.
+    follow = law != LAW_PASSIVE and p[P_TAU] == 0.0
+    semi_active = law == LAW_SKYHOOK or law == LAW_GROUNDHOOK
     rows = 0
     if emit_first:
         for i in range(4):
@@ -224,7 +299,7 @@ def integrate(xv, xh, off_time, first_step, road, steer, torque, phi, g_road0, g
             road_change[i] = road[k + 1, i] - road[k, i]
             road_rate[i] = road_change[i] / step
         nonlinear_forces(xv, xh, road[k], road_rate, steer[k], torque[k], p, forces0,
-                         rates0, loads, accel)
+                         rates0, loads, accel, act, coef)
         for i in range(4):
             if loads[i] == 0.0:
                 off_time[i] += step
@@ -238,7 +313,7 @@ def integrate(xv, xh, off_time, first_step, road, steer, torque, phi, g_road0, g
         for r in range(N_XH):
             predicted_h[r] = xh[r] + step * rates0[r]
         nonlinear_forces(predicted, predicted_h, road[k + 1], road_rate, steer[k], torque[k],
-                         p, forces1, rates1, loads, accel)
+                         p, forces1, rates1, loads, accel, act, coef)
         for j in range(N_NL):
             force_change[j] = forces1[j] - forces0[j]
         for j in range(N_NL):
@@ -249,6 +324,9 @@ def integrate(xv, xh, off_time, first_step, road, steer, torque, phi, g_road0, g
             xv[r] = predicted[r]
         for r in range(N_XH):
             xh[r] = xh[r] + 0.5 * step * (rates0[r] + rates1[r])
+        if follow:
+            for i in range(4):
+                xh[XH_ACT + i] = coef[i] if semi_active else act[i]
         if (first_step + k + 1) % out_every == 0:
             write_output(out[rows], xv, xh, road[k + 1], road_rate, steer[k], torque[k],
                          a_body, b_body, p, work)

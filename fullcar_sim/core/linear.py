@@ -36,10 +36,12 @@ _PROBE = 1e-3
 def applies(params: Mapping[str, object]) -> bool:
     """True when the nonlinear terms vanish while the tires are loaded.
 
-    That is a straight run at constant speed with no drive or brake torque.
+    That is a straight run at constant speed with no drive or brake torque, and
+    a passive suspension (a control law is nonlinear: its variants go through
+    the kernel).
     """
     return (params['manoeuvre'] == 'straight' and params['road_speed_source'] == 'constant'
-            and not np.any(wheel_torques(params)))
+            and not np.any(wheel_torques(params)) and params['suspension_control'] == 'passive')
 
 
 def arguments(discretization: Discretization) -> tuple[int, slice, slice]:

@@ -39,6 +39,12 @@ METRIC_UNITS: dict[str, str] = {
     'rms_motor_travel_rear': 'm',
     'peak_motor_travel_front': 'm',
     'peak_motor_travel_rear': 'm',
+    'rms_actuator_force_front': 'N',
+    'rms_actuator_force_rear': 'N',
+    'peak_actuator_force_front': 'N',
+    'peak_actuator_force_rear': 'N',
+    'actuator_energy': 'J',
+    'actuator_power_mean': 'W',
     'settling_time': 's',
     'overshoot': '%',
 }
@@ -65,8 +71,10 @@ class Samples:
     from static); corner arrays are (n, 4) in the order front_left,
     front_right, rear_left, rear_right; ``static_tire_load`` (4) is in N.
     ``motor_travel`` is each motor mount's compression (m), meaningful only
-    where ``motor_mounted`` (4 booleans, shared by all runs) is true.  Every
-    array but ``time`` and ``motor_mounted`` may carry a leading axis of runs.
+    where ``motor_mounted`` (4 booleans, shared by all runs) is true.
+    ``actuator_force`` is each corner's controlled force u (N, 0 when passive)
+    and ``susp_rate`` its suspension's compression rate (m/s).  Every array
+    but ``time`` and ``motor_mounted`` may carry a leading axis of runs.
     """
 
     time: np.ndarray
@@ -81,6 +89,8 @@ class Samples:
     static_tire_load: np.ndarray
     motor_travel: np.ndarray
     motor_mounted: np.ndarray
+    actuator_force: np.ndarray
+    susp_rate: np.ndarray
 
 
 def _wk_sections() -> dict[str, tuple[list[float], list[float]]]:
@@ -272,6 +282,16 @@ def compute_metrics(samples: Samples,
         'min_tire_load_ratio': np.min(lowest_load_ratio, axis=-1),
         'wheel_off_ground_fraction': np.mean(samples.tire_load <= 0.0, axis=corners),
     }
+    for name, reduce in (('rms', _rms), ('peak', _peak)):
+        for axle, where in (('front', front), ('rear', rear)):
+            values[f'{name}_actuator_force_{axle}'] = reduce(samples.actuator_force[..., where],
+                                                             corners)
+    # The power the actuators put into the car is -sum(u * ds/dt); a damper's is
+    # never positive.
+    power = -np.einsum('...ij,...ij->...i', samples.actuator_force, samples.susp_rate)
+    duration = time.size / rate
+    values['actuator_energy'] = np.sum(np.maximum(power, 0.0), axis=-1) / rate
+    values['actuator_power_mean'] = values['actuator_energy'] / duration
     undefined = np.full(samples.heave.shape[:-1], math.nan)
     for name, reduce in (('rms', _rms), ('peak', _peak)):
         for axle, where in (('front', front), ('rear', rear)):

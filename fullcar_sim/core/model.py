@@ -12,10 +12,11 @@ coordinate is a deviation from the static equilibrium under gravity.
 
 Vertical state ``xv``: the coordinates ``q`` of the vehicle's :class:`Layout`
 (``heave, roll, pitch``, the four wheels, then one motor body per corner whose
-motor hangs on a dynamic-damper mount), then ``dq/dt``.  Horizontal state
-``xh`` (7): ``[x, y, yaw, vx, vy, yaw_rate, distance]`` with x, y, yaw in the
-``odom`` frame, vx, vy in the body frame and ``distance`` the path length
-travelled.
+motor hangs on a dynamic-damper mount), then ``dq/dt``.  Explicit state
+``xh`` (11), integrated by Heun's method: the horizontal model ``[x, y, yaw,
+vx, vy, yaw_rate, distance]`` with x, y, yaw in the ``odom`` frame, vx, vy in
+the body frame and ``distance`` the path length travelled, then each
+corner's actuator lag (the semi-active coefficient or the active force).
 """
 
 from __future__ import annotations
@@ -35,7 +36,13 @@ BASE_COORDINATES = ('heave', 'roll', 'pitch') + tuple(f'wheel_{c}' for c in CORN
 N_BASE_Q = len(BASE_COORDINATES)
 #: Index of the first wheel coordinate.
 WHEEL_Q = 3
-N_XH = 7
+#: The horizontal model's states, then one actuator lag per corner.
+N_HORIZONTAL = 7
+XH_ACT = N_HORIZONTAL
+N_XH = N_HORIZONTAL + 4
+#: The suspension-control laws, by their code in the packed parameters.
+CONTROL_LAWS = ('passive', 'skyhook', 'groundhook', 'active_skyhook')
+LAW_PASSIVE, LAW_SKYHOOK, LAW_GROUNDHOOK, LAW_ACTIVE_SKYHOOK = range(4)
 #: Generalised forces the nonlinear part adds: heave force, roll moment,
 #: pitch moment, then the four tire lift-off corrections (on the wheels).
 N_NL = 7
@@ -46,7 +53,11 @@ P_MU, P_C1, P_C2, P_SHAPE, P_RW, P_HCG, P_MASS, P_IZ = range(32, 40)
 #: Per corner: the motor mount's stiffness, damping and static force (the
 #: motor's weight), and the coordinate of the motor body (-1: none).
 P_KM, P_CM, P_FM0, P_MOTOR = (40 + 4 * i for i in range(4))
-N_P = 56
+#: The control law's code, its gains, force limit and lag, and the semi-active
+#: damper's bounds per corner.
+P_LAW, P_SKY, P_GND, P_FMAX, P_TAU = range(56, 61)
+P_CMIN, P_CMAX = 61, 65
+N_P = 69
 
 #: Columns of one output sample, as written by the kernel.  Groups of four
 #: are per corner.  The first ``2 * N_BASE_Q`` are the base coordinates and
@@ -63,6 +74,8 @@ OUTPUT_FIELDS: tuple[str, ...] = (
     + tuple(f'motor_travel_{c}' for c in CORNERS)
     + tuple(f'motor_travel_rate_{c}' for c in CORNERS)
     + tuple(f'motor_force_{c}' for c in CORNERS)
+    + tuple(f'actuator_force_{c}' for c in CORNERS)
+    + tuple(f'damper_coefficient_{c}' for c in CORNERS)
 )
 COL = {name: i for i, name in enumerate(OUTPUT_FIELDS)}
 N_OUT = len(OUTPUT_FIELDS)
@@ -79,6 +92,8 @@ O_TDEFL = COL['tire_defl_front_left']
 O_MTRAVEL = COL['motor_travel_front_left']
 O_MTRAVEL_RATE = COL['motor_travel_rate_front_left']
 O_MFORCE = COL['motor_force_front_left']
+O_ACT = COL['actuator_force_front_left']
+O_COEF = COL['damper_coefficient_front_left']
 
 
 @dataclass(frozen=True)
@@ -123,7 +138,10 @@ class Vehicle:
     rear_right).  ``unsprung_mass`` is the mass that moves with each wheel:
     a rigidly mounted motor included.  ``motor_body_mass`` is that of a motor
     hung on its own mount (0 where there is none), joined to the wheel by
-    ``mount_stiffness`` and ``mount_damping``.
+    ``mount_stiffness`` and ``mount_damping``.  ``control_law`` indexes
+    :data:`CONTROL_LAWS`; with a semi-active law ``damping`` is the damper's
+    lowest coefficient (the law adds the rest), with the others the passive
+    damper's.
     """
 
     sprung_mass: float
@@ -146,6 +164,23 @@ class Vehicle:
     motor_body_mass: np.ndarray
     mount_stiffness: np.ndarray
     mount_damping: np.ndarray
+    control_law: int
+    skyhook_gain: float
+    groundhook_gain: float
+    force_limit: float
+    time_constant: float
+    damping_min: np.ndarray
+    damping_max: np.ndarray
+
+    @property
+    def semi_active(self) -> bool:
+        """Whether the law varies a damper's coefficient (skyhook, groundhook)."""
+        return self.control_law in (LAW_SKYHOOK, LAW_GROUNDHOOK)
+
+    @property
+    def initial_lag(self) -> np.ndarray:
+        """Each corner's actuator lag at rest: the lowest coefficient, or no force."""
+        return self.damping_min.copy() if self.semi_active else np.zeros(4)
 
     @cached_property
     def layout(self) -> Layout:
@@ -255,7 +290,8 @@ class Vehicle:
                               (P_CT, self.tire_damping), (P_FS0, self.static_spring_force),
                               (P_K, self.spring_rate), (P_C, self.damping),
                               (P_KM, self.mount_stiffness), (P_CM, self.mount_damping),
-                              (P_FM0, self.motor_body_mass * GRAVITY), (P_MOTOR, motor)):
+                              (P_FM0, self.motor_body_mass * GRAVITY), (P_MOTOR, motor),
+                              (P_CMIN, self.damping_min), (P_CMAX, self.damping_max)):
             packed[start:start + 4] = values
         packed[P_MU] = self.friction
         packed[P_C1] = self.cornering_c1
@@ -265,6 +301,11 @@ class Vehicle:
         packed[P_HCG] = self.cg_height
         packed[P_MASS] = self.total_mass
         packed[P_IZ] = self.inertia_yaw
+        packed[P_LAW] = self.control_law
+        packed[P_SKY] = self.skyhook_gain
+        packed[P_GND] = self.groundhook_gain
+        packed[P_FMAX] = self.force_limit
+        packed[P_TAU] = self.time_constant
         return packed
 
     def natural_frequencies(self) -> np.ndarray:
@@ -306,7 +347,15 @@ def vehicle_from_params(params: Mapping[str, object]) -> Vehicle:
     motors = float(p['motor_mass']) * axle_mask(str(p['motor_axles']))
     hung = p['motor_mount'] == 'dynamic_damper'
     unsprung = per_axle(p['unsprung_mass_front'], p['unsprung_mass_rear'])
+    law = CONTROL_LAWS.index(str(p['suspension_control']))
+    damping_min = per_axle(p['damping_min_front'], p['damping_min_rear'])
+    semi_active = law in (LAW_SKYHOOK, LAW_GROUNDHOOK)
     return Vehicle(
+        control_law=law, skyhook_gain=float(p['skyhook_damping']),
+        groundhook_gain=float(p['groundhook_damping']),
+        force_limit=float(p['actuator_force_limit']),
+        time_constant=float(p['actuator_time_constant']), damping_min=damping_min,
+        damping_max=per_axle(p['damping_max_front'], p['damping_max_rear']),
         motor_body_mass=motors if hung else np.zeros(4),
         mount_stiffness=per_axle(p['motor_mount_stiffness_front'],
                                  p['motor_mount_stiffness_rear']),
@@ -319,7 +368,7 @@ def vehicle_from_params(params: Mapping[str, object]) -> Vehicle:
         corner_y=np.array([half_track, -half_track, half_track, -half_track]),
         unsprung_mass=unsprung if hung else unsprung + motors,
         spring_rate=per_axle(p['spring_rate_front'], p['spring_rate_rear']),
-        damping=per_axle(p['damping_front'], p['damping_rear']),
+        damping=damping_min if semi_active else per_axle(p['damping_front'], p['damping_rear']),
         tire_stiffness=per_axle(p['tire_stiffness_front'], p['tire_stiffness_rear']),
         tire_damping=np.full(4, float(p['tire_damping'])),
         cg_height=float(p['cg_height']),

@@ -18,7 +18,7 @@ from scipy.integrate import solve_ivp
 from .integrator import road_length, road_samples
 from .kernel import nonlinear_forces
 from .manoeuvre import steering_angle, wheel_torques
-from .model import N_NL, N_XH, vehicle_from_params
+from .model import N_NL, N_XH, XH_ACT, vehicle_from_params
 from .road import build_profile
 from .schema import Value, validate
 
@@ -42,11 +42,14 @@ class ContinuousModel:
         self._horizontal = np.empty(N_XH)
         self._loads = np.empty(4)
         self._accel = np.empty(2)
+        self._act = np.empty(4)
+        self._coef = np.empty(4)
 
     def initial_state(self) -> np.ndarray:
         """Static equilibrium, moving at ``speed``."""
         state = np.zeros(self.n_xv + N_XH)
         state[self.n_xv + 3] = float(self.params['speed'])
+        state[self.n_xv + XH_ACT:] = self.vehicle.initial_lag
         return state
 
     def road_at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
@@ -61,7 +64,8 @@ class ContinuousModel:
         steer = float(steering_angle(self.params, np.array([t]), self.vehicle.wheelbase)[0])
         xv, xh = state[:self.n_xv], state[self.n_xv:]
         nonlinear_forces(xv, xh, heights, slope, steer, self.torque, self.packed,
-                         self._forces, self._horizontal, self._loads, self._accel)
+                         self._forces, self._horizontal, self._loads, self._accel, self._act,
+                         self._coef)
         return np.concatenate((self.a @ xv + self.b_height @ heights + self.b_rate @ slope
                                + self.b_force @ self._forces, self._horizontal))
 

@@ -23,8 +23,8 @@ import yaml
 Value = Union[float, int, str, bool]
 
 #: Groups a parameter can belong to; the README table is ordered by them.
-GROUPS = ('vehicle', 'tire', 'road', 'manoeuvre', 'simulator', 'recorder', 'analysis',
-          'visualizer')
+GROUPS = ('vehicle', 'control', 'tire', 'road', 'manoeuvre', 'simulator', 'recorder',
+          'analysis', 'visualizer')
 
 
 class ParameterError(ValueError):
@@ -192,6 +192,33 @@ SCHEMA: tuple[ParamSpec, ...] = (
     _p('wheel_radius', 0.365, 'm', 'vehicle',
        'Effective rolling radius, r_eff: drive torque / radius = tire force',
        maximum=2.0, **_POSITIVE, live=False),
+    # Suspension control: the gains and bounds are assumptions (README "Parameter sources").
+    _p('suspension_control', 'passive', '', 'control',
+       'Where the controlled force between body and wheel comes from: none (passive), the '
+       'semi-active laws (skyhook, groundhook: a damper whose coefficient varies within '
+       'damping_min/max) or an ideal actuator beside the passive spring and damper '
+       '(active_skyhook)', choices=('passive', 'skyhook', 'groundhook', 'active_skyhook'),
+       live=False),
+    _p('skyhook_damping', 4000.0, 'N s/m', 'control',
+       'Skyhook gain: the force asked for is -skyhook_damping x the body\'s absolute '
+       'vertical velocity at the corner', minimum=0.0, maximum=1e6),
+    _p('groundhook_damping', 2000.0, 'N s/m', 'control',
+       'Groundhook gain: the force asked for is groundhook_damping x the wheel\'s vertical '
+       'velocity', minimum=0.0, maximum=1e6),
+    _p('damping_min_front', 1500.0, 'N s/m', 'control',
+       'Lowest coefficient of a front semi-active damper', minimum=0.0, maximum=1e6),
+    _p('damping_max_front', 6000.0, 'N s/m', 'control',
+       'Highest coefficient of a front semi-active damper', minimum=0.0, maximum=1e6),
+    _p('damping_min_rear', 1100.0, 'N s/m', 'control',
+       'Lowest coefficient of a rear semi-active damper', minimum=0.0, maximum=1e6),
+    _p('damping_max_rear', 4500.0, 'N s/m', 'control',
+       'Highest coefficient of a rear semi-active damper', minimum=0.0, maximum=1e6),
+    _p('actuator_force_limit', 3000.0, 'N', 'control',
+       'Largest force of an active actuator, either way', maximum=1e6, **_POSITIVE),
+    _p('actuator_time_constant', 0.0, 's', 'control',
+       'First-order lag of the semi-active coefficient or the active force (real dampers '
+       'and actuators: 5-20 ms); 0 is none. At least 2 physics steps', minimum=0.0,
+       maximum=10.0),
     # Tire (horizontal): assumptions, see README.
     _p('friction_coefficient', 1.0, '', 'tire',
        'Peak tire-road friction coefficient (dry asphalt)', maximum=3.0, **_POSITIVE),
@@ -364,6 +391,15 @@ def cross_check(values: Mapping[str, Value]) -> list[str]:
         if physics % rate:
             problems.append(f'{name}={rate} must divide physics_rate={physics} '
                             f'(allowed: a divisor of {physics} Hz)')
+    for axle in ('front', 'rear'):
+        low, high = values[f'damping_min_{axle}'], values[f'damping_max_{axle}']
+        if low > high:
+            problems.append(f'damping_min_{axle}={low!r} is above damping_max_{axle}={high!r} '
+                            f'(allowed: damping_min_{axle} <= damping_max_{axle})')
+    lag, step = float(values['actuator_time_constant']), 1.0 / physics
+    if 0.0 < lag < 2.0 * step:
+        problems.append(f'actuator_time_constant={lag!r} is shorter than 2 physics steps '
+                        f'(allowed: 0, or [{2.0 * step:g}, 10] s at physics_rate={physics})')
     if values['profile'] == 'file' and not values['profile_file']:
         problems.append("profile='file' needs profile_file, the path of a CSV file")
     return problems

@@ -24,19 +24,24 @@ from ..core.schema import Value
 #: The simulator's output topics (relative names), in the order of their types in
 #: :data:`fullcar_sim.nodes.messages.OUTPUT_TOPICS`.
 OUTPUT_TOPIC_NAMES = ('body/odom', 'body/imu', 'body/attitude', 'suspension/travel',
-                      'tire/deflection', 'motor/travel')
+                      'tire/deflection', 'motor/travel', 'suspension/actuator')
 #: Published only by a car whose motors hang on dynamic-damper mounts.
 MOTOR_TOPIC = 'motor/travel'
+#: Published only by a car with a suspension-control law.
+ACTUATOR_TOPIC = 'suspension/actuator'
 #: The per-sample values kept of each output sample, in column order.
 SAMPLE_FIELDS = ('heave', 'heave_rate', 'body_accel', 'roll', 'pitch', 'pitch_rate') + tuple(
-    f'{kind}_{corner}' for kind in ('susp_travel', 'tire_defl', 'tire_load', 'motor_travel')
+    f'{kind}_{corner}' for kind in ('susp_travel', 'tire_defl', 'tire_load', 'motor_travel',
+                                    'actuator_force', 'susp_rate')
     for corner in CORNERS)
 
 
 def output_topic_names(params: Mapping[str, Value]) -> tuple[str, ...]:
     """The output topics a car of ``params`` publishes, each one per sample."""
     mounted = vehicle_from_params(params).layout.motors
-    return tuple(t for t in OUTPUT_TOPIC_NAMES if t != MOTOR_TOPIC or mounted)
+    controlled = params['suspension_control'] != 'passive'
+    return tuple(t for t in OUTPUT_TOPIC_NAMES
+                 if (t != MOTOR_TOPIC or mounted) and (t != ACTUATOR_TOPIC or controlled))
 _COLUMN = {name: i for i, name in enumerate(SAMPLE_FIELDS)}
 
 
@@ -50,7 +55,8 @@ def sample_values(messages: Mapping[str, Any]) -> list[float]:
 
     Works on rclpy messages and on messages deserialised from a bag alike.  A
     corner that is not on ``motor/travel`` (or a car without it) has a motor
-    travel of 0: its motor, if any, moves with the wheel.
+    travel of 0: its motor, if any, moves with the wheel; a car without
+    ``suspension/actuator`` has no controlled force.
     """
     odom, imu = messages['body/odom'], messages['body/imu']
     attitude = messages['body/attitude'].vector
@@ -59,10 +65,14 @@ def sample_values(messages: Mapping[str, Any]) -> list[float]:
     deflection = messages['tire/deflection']
     motor = messages.get(MOTOR_TOPIC)
     mounts = dict(zip(motor.name, motor.position)) if motor is not None else {}
+    actuator = messages.get(ACTUATOR_TOPIC)
+    travel = messages['suspension/travel']
     return ([odom.pose.pose.position.z, odom.twist.twist.linear.z, float(accel), attitude.x,
              attitude.y, odom.twist.twist.angular.y]
-            + list(messages['suspension/travel'].position) + list(deflection.position)
-            + list(deflection.effort) + [float(mounts.get(c, 0.0)) for c in CORNERS])
+            + list(travel.position) + list(deflection.position)
+            + list(deflection.effort) + [float(mounts.get(c, 0.0)) for c in CORNERS]
+            + (list(actuator.effort) if actuator is not None else [0.0] * 4)
+            + list(travel.velocity))
 
 
 def samples_from_table(stamps_ns: np.ndarray, values: np.ndarray,
@@ -81,7 +91,8 @@ def samples_from_table(stamps_ns: np.ndarray, values: np.ndarray,
                    pitch=column('pitch'), pitch_rate=column('pitch_rate'),
                    susp_travel=corners('susp_travel'), tire_defl=corners('tire_defl'),
                    tire_load=corners('tire_load'), static_tire_load=vehicle.static_tire_load,
-                   motor_travel=corners('motor_travel'), motor_mounted=vehicle.layout.mounted)
+                   motor_travel=corners('motor_travel'), motor_mounted=vehicle.layout.mounted,
+                   actuator_force=corners('actuator_force'), susp_rate=corners('susp_rate'))
 
 
 def write_results(directory: Path, metrics: Mapping[str, float], stamps_ns: np.ndarray,

@@ -16,15 +16,17 @@ from sensor_msgs.msg import Imu, JointState
 from visualization_msgs.msg import Marker, MarkerArray
 
 from ..core.contract import quaternion, specific_force
-from ..core.model import (COL, CORNERS, O_AXY, O_LOAD, O_MFORCE, O_MTRAVEL, O_MTRAVEL_RATE,
-                    O_ROAD_RATE, O_SFORCE, O_TDEFL, O_TRAVEL, O_TRAVEL_RATE)
-from ..io.results import MOTOR_TOPIC, OUTPUT_TOPIC_NAMES
+from ..core.model import (COL, CORNERS, O_ACT, O_AXY, O_COEF, O_LOAD, O_MFORCE, O_MTRAVEL,
+                          O_MTRAVEL_RATE,
+                          O_ROAD_RATE, O_SFORCE, O_TDEFL, O_TRAVEL, O_TRAVEL_RATE)
+from ..io.results import ACTUATOR_TOPIC, MOTOR_TOPIC, OUTPUT_TOPIC_NAMES
 from .ros_common import to_time
 from ..core.scene import Primitive
 
 #: Output topics of the simulator (relative names) and their types.
 OUTPUT_TOPICS: dict[str, type] = dict(zip(
-    OUTPUT_TOPIC_NAMES, (Odometry, Imu, Vector3Stamped, JointState, JointState, JointState)))
+    OUTPUT_TOPIC_NAMES, (Odometry, Imu, Vector3Stamped, JointState, JointState, JointState,
+                         JointState)))
 _WHEEL_RATE = COL['wheel_rate_front_left']
 ROAD_TOPIC = 'road/heights'
 COMMAND_TOPIC = 'control/command'
@@ -59,13 +61,14 @@ def road_message(stamp_ns: int, heights: np.ndarray, rates: np.ndarray) -> Joint
     return _joint_state(stamp_ns, heights, rates, np.zeros(4))
 
 
-def output_messages(stamp_ns: int, row: np.ndarray, motors: Sequence[int] = ()
-                    ) -> dict[str, Any]:
+def output_messages(stamp_ns: int, row: np.ndarray, motors: Sequence[int] = (),
+                    controlled: bool = False) -> dict[str, Any]:
     """The output messages of one output sample (a kernel output row).
 
     ``motors`` are the corners whose motor hangs on a mount (the vehicle's
     :attr:`~fullcar_sim.core.model.Layout.motors`); with any, ``motor/travel`` is one
-    of the messages, with those corners alone.
+    of the messages, with those corners alone.  With ``controlled`` (a control
+    law) ``suspension/actuator`` is one too.
     """
     roll, pitch, yaw = (float(row[COL[n]]) for n in ('roll', 'pitch', 'yaw'))
     rates = (float(row[COL['roll_rate']]), float(row[COL['pitch_rate']]),
@@ -120,6 +123,9 @@ def output_messages(stamp_ns: int, row: np.ndarray, motors: Sequence[int] = ()
             stamp_ns, row[O_MTRAVEL:O_MTRAVEL + 4][corners],
             row[O_MTRAVEL_RATE:O_MTRAVEL_RATE + 4][corners], row[O_MFORCE:O_MFORCE + 4][corners],
             [CORNERS[i] for i in corners])
+    if controlled:
+        messages[ACTUATOR_TOPIC] = _joint_state(stamp_ns, row[O_COEF:O_COEF + 4], np.zeros(4),
+                                                row[O_ACT:O_ACT + 4])
     return messages
 
 

@@ -25,7 +25,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from ..io.results import stamp_of
 from ..core.schema import (SCHEMA, SPECS, ParameterError, ParamSpec, Value, check_run_time_change,
-                     load_yaml, validate)
+                           load_yaml, validate)
 
 #: Road samples the road node may publish ahead of the simulator's clock.
 ROAD_WINDOW = 100

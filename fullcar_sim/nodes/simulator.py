@@ -63,6 +63,7 @@ class SimulatorNode(Node):
         self.outputs = {topic: self.create_publisher(OUTPUT_TOPICS[topic], topic, DATA_QOS)
                         for topic in output_topic_names(params)}
         self.motors = self.sim.vehicle.layout.motors
+        self.controlled = params['suspension_control'] != 'passive'
         self.clock = self.create_publisher(Clock, '/clock', LATEST_QOS)
         self.credit = self.create_publisher(Clock, CREDIT_TOPIC, LATEST_QOS)
         self.diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
@@ -188,7 +189,8 @@ class SimulatorNode(Node):
             self.done.set_result(DIVERGED)
             return
         for stamp, row in zip(record.stamps_ns, record.rows):
-            for topic, message in output_messages(int(stamp), row, self.motors).items():
+            for topic, message in output_messages(int(stamp), row, self.motors,
+                                                  self.controlled).items():
                 self.outputs[topic].publish(message)
             self.published += 1
             self.publish_times.append(time.monotonic())
