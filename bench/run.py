@@ -155,6 +155,24 @@ def motor_mount_speed(duration: float, size: int) -> dict:
     return results
 
 
+def control_law_speed(duration: float, size: int) -> dict:
+    """Each built-in control law beside the passive car, in one run: one car's
+    real-time factor (ISO C, straight, 30 kg motors) and a batch of ``size`` road
+    seeds (car-seconds per second; a law runs in the kernel, the passive car on
+    the road-rate recursion)."""
+    results = {}
+    for law in ('passive', 'skyhook', 'groundhook', 'active_skyhook'):
+        single = case(duration=duration, manoeuvre='straight', motor_mass=30.0,
+                      suspension_control=law)
+        seconds = best_time(lambda: simulate(single))
+        variants = [{**single, 'seed': seed} for seed in range(size)]
+        sweep_metrics(variants[:2])
+        batch = best_time(lambda: sweep_metrics(variants), repeats=1)
+        results[law] = {'real_time_factor': duration / seconds, 'variants': size,
+                        'batch_car_seconds_per_second': size * duration / batch}
+    return results
+
+
 class CpuWatch:
     """Polls each child's CPU time from /proc while a run is going on."""
 
@@ -343,6 +361,9 @@ def print_table(results: dict) -> None:
                   f"{row['end_lag_ms']:.2f} ms")
     for name, floor in results['machine_floor'].items():
         print(f"   machine floor: period error of a bare 10 ms {name} loop (ms) {floor}")
+    for law, row in results['control_laws'].items():
+        print(f"7. {law}: one car {row['real_time_factor']:.0f} x real time, "
+              f"batch of {row['variants']} {row['batch_car_seconds_per_second']:.0f} car-s per s")
     for mount, row in results['motor_mount'].items():
         print(f"6. {mount} motor mount: one car {row['real_time_factor']:.0f} x real time, "
               f"batch of {row['variants']} {row['batch_car_seconds_per_second']:.0f} car-s per s")
@@ -401,6 +422,13 @@ def markdown(results: dict) -> str:
     cars = ', '.join(f"{k}: {v['wall_seconds_per_car_sim_second']:.3f}"
                      for k, v in results['scaling_cars'].items())
     lines.append(f'| 5 | pipeline wall s per car sim-s, 1 to 4 cars at once | {cars} | |')
+    passive = results['control_laws']['passive']['real_time_factor']
+    for law, row in results['control_laws'].items():
+        lines.append(f"| 7 | {law}: one car's real-time factor, ratio to passive; batch of "
+                     f"{row['variants']} (ISO C, straight) | {row['real_time_factor']:.0f}x, "
+                     f"{row['real_time_factor'] / passive:.2f}; "
+                     f"{row['batch_car_seconds_per_second']:.0f} car-s/s | "
+                     + ('' if law == 'passive' else '>= 0.75') + ' |')
     for mount, row in results['motor_mount'].items():
         lines.append(f"| 6 | 30 kg motors, {mount} mount: one car's real-time factor; "
                      f"batch of {row['variants']} (ISO C, straight) | "
@@ -429,6 +457,8 @@ def main() -> int:
                                                                'single_threaded')),
              ('motor_mount', lambda: motor_mount_speed(2.0 if quick else 20.0,
                                                        8 if quick else 200)),
+             ('control_laws', lambda: control_law_speed(2.0 if quick else 20.0,
+                                                        8 if quick else 200)),
              ('scaling_rate', lambda: scaling_rates(1.0 if quick else 10.0)),
              ('scaling_cars', lambda: scaling_cars(2.0 if quick else 20.0,
                                                    [1, 2] if quick else [1, 2, 3, 4]))]

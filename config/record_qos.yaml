@@ -13,3 +13,4 @@
 /suspension/travel: {history: keep_last, depth: 1100, reliability: reliable, durability: transient_local}
 /tire/deflection: {history: keep_last, depth: 1100, reliability: reliable, durability: transient_local}
 /motor/travel: {history: keep_last, depth: 1100, reliability: reliable, durability: transient_local}
+/suspension/actuator: {history: keep_last, depth: 1100, reliability: reliable, durability: transient_local}

@@ -33,10 +33,17 @@ SCENARIOS: dict[str, dict[str, Value]] = {
 #: Each case's parameter files, on top of ``fullcar.yaml``; the first is the baseline.
 CASE_FILES: dict[str, tuple[str, ...]] = {
     'standard': (), 'in_wheel': ('in_wheel_motor.yaml',),
-    'in_wheel_damped': ('in_wheel_motor_damped.yaml',)}
+    'in_wheel_damped': ('in_wheel_motor_damped.yaml',),
+    'in_wheel_skyhook': ('in_wheel_skyhook.yaml',),
+    'in_wheel_active': ('in_wheel_active.yaml',)}
 CASES = tuple(CASE_FILES)
 #: How each case is drawn in the overlaid figures.
-CASE_STYLES = {'standard': '-', 'in_wheel': '--', 'in_wheel_damped': ':'}
+CASE_STYLES = {'standard': '-', 'in_wheel': '--', 'in_wheel_damped': ':',
+               'in_wheel_skyhook': '-.', 'in_wheel_active': (0, (1, 3))}
+#: The remedies table's columns: comfort, road holding, and what it costs.
+REMEDY_METRICS = ('rms_body_accel_wk', 'vdv', 'rms_pitch', 'rms_dyn_tire_load_front',
+                  'rms_dyn_tire_load_rear', 'wheel_off_ground_fraction', 'actuator_energy',
+                  'rms_motor_travel_front', 'rms_motor_travel_rear')
 SWEEP_MASSES = tuple(float(m) for m in range(0, 61, 5))
 #: Metrics the sweep plots: comfort on the left, road holding on the right.
 SWEEP_METRICS = (('rms_body_accel_wk', 'vdv', 'rms_pitch'),
@@ -117,6 +124,51 @@ def markdown_summary(summary: Mapping[str, Mapping[str, Mapping[str, float]]]) -
     return '\n'.join(lines)
 
 
+def remedies_table(summary: Mapping[str, Mapping[str, Mapping[str, float]]],
+                   scenario: str = 'iso8608') -> list[str]:
+    """Markdown rows: each case's comfort, road holding and cost on ``scenario``, with
+    the change against ``standard`` and against ``in_wheel`` (rigid motors)."""
+    lines = ['| case | ' + ' | '.join(f'`{m}` ({METRIC_UNITS[m]})' for m in REMEDY_METRICS)
+             + ' |', '|---|' + '---|' * len(REMEDY_METRICS)]
+    standard, rigid = summary['standard'][scenario], summary['in_wheel'][scenario]
+    for case, runs in summary.items():
+        cells = []
+        for metric in REMEDY_METRICS:
+            value = runs[scenario][metric]
+            text = _value(value)
+            if case not in ('standard', 'in_wheel') and text != 'n/a':
+                changes = [percent_change(base[metric], value) for base in (standard, rigid)]
+                text += ' (' + ', '.join('n/a' if c is None else f'{c:+.0f} %'
+                                         for c in changes) + ')'
+            cells.append(text)
+        lines.append(f'| {case} | ' + ' | '.join(cells) + ' |')
+    return lines
+
+
+def plot_remedies(summary: Mapping[str, Mapping[str, Mapping[str, float]]], path: Path,
+                  scenario: str = 'iso8608') -> Path:
+    """Comfort against road holding, one point per case: lower left is better."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    figure, axis = plt.subplots(figsize=(7, 5.5))
+    for case, runs in summary.items():
+        metrics = runs[scenario]
+        holding = 0.5 * (metrics['rms_dyn_tire_load_front'] + metrics['rms_dyn_tire_load_rear'])
+        axis.plot(metrics['rms_body_accel_wk'], holding, 'o', markersize=9)
+        axis.annotate(case, (metrics['rms_body_accel_wk'], holding), textcoords='offset points',
+                      xytext=(7, 5))
+    axis.set_xlabel('comfort: Wk-weighted body acceleration RMS (m/s^2)')
+    axis.set_ylabel('road holding: dynamic tire load RMS, mean of axles (N)')
+    axis.set_title(f'The remedies for unsprung mass ({scenario}): lower left is better')
+    axis.grid(True, alpha=0.3)
+    figure.tight_layout()
+    atomic_save_figure(path, lambda stream: figure.savefig(stream, format='png', dpi=110))
+    plt.close(figure)
+    return path
+
+
 def plot_cases(samples: Mapping[str, Samples], scenario: str, directory: Path) -> list[Path]:
     """The paper's figures 5-11 for one scenario, both cases overlaid."""
     import matplotlib
@@ -146,8 +198,8 @@ def plot_cases(samples: Mapping[str, Samples], scenario: str, directory: Path) -
             values = select(case_samples)
             for column, corner in enumerate(corners):
                 label = f'{case} {corner}'.strip()
-                axes.plot(case_samples.time, values[:, column], CASE_STYLES.get(case, '-'),
-                          label=label, linewidth=1.0)
+                axes.plot(case_samples.time, values[:, column],
+                          linestyle=CASE_STYLES.get(case, '-'), label=label, linewidth=1.0)
         axes.set_title(f'{title}: {scenario}')
         axes.set_xlabel('time (s)')
         axes.grid(True, alpha=0.3)
@@ -247,7 +299,11 @@ def run_study(output: Path, runner: Runner = in_process, base_files: Sequence[Pa
             summary[case][scenario] = compute_metrics(samples[case], step_info(params))
         plot_cases(samples, scenario, output / 'plots' / scenario)
     atomic_write_json(output / 'summary.json', summary)
-    atomic_write_text(output / 'summary.md', markdown_summary(summary))
+    atomic_write_text(output / 'summary.md', markdown_summary(summary) + '\n'.join(
+        ['', '## Remedies on iso8608', '',
+         'Each remedy against standard, then against in_wheel (rigid motors).', '']
+        + remedies_table(summary)) + '\n')
+    plot_remedies(summary, output / 'plots' / 'remedies.png')
     if sweep:
         print('motor-mass sweep: 0 to 60 kg, rigid and retuned damper mounts, one batch '
               'run ...', flush=True)
