@@ -37,6 +37,7 @@ setup(
             'analysis = fullcar_sim.nodes.analysis:main',
             'recorder = fullcar_sim.nodes.recorder:main',
             'visualizer = fullcar_sim.nodes.visualizer:main',
+            'suspension_controller = fullcar_sim.nodes.suspension_controller:main',
         ],
     },
 )

@@ -41,6 +41,9 @@
     damping_max_rear: 4500.0  # [N s/m]
     actuator_force_limit: 3000.0  # [N]
     actuator_time_constant: 0.0  # [s] 0: no lag
+    controller_in_loop: true  # external: lockstep with the controller node
+    controller_timeout: 0.5  # [s] external without lockstep: fall back to no force
+    controller_law: 'skyhook'  # the example suspension_controller's law
     # --- tire
     friction_coefficient: 1.0  # ASSUMPTION: dry asphalt
     cornering_stiffness_max: 70000.0  # [N/rad] ASSUMPTION, see README

@@ -36,11 +36,12 @@ def cpu_load(processes=2):
             burner.wait()
 
 
-def assert_same_as_core(samples, params):
-    core = samples_from_record(simulate(params), params)
+def assert_same_as_core(samples, params, controller=None):
+    core = samples_from_record(simulate(params, controller=controller), params)
     assert samples.time.shape == core.time.shape
     for field in ('time', 'heave', 'heave_rate', 'body_accel', 'pitch', 'pitch_rate',
-                  'susp_travel', 'tire_defl', 'tire_load', 'motor_travel'):
+                  'susp_travel', 'tire_defl', 'tire_load', 'motor_travel', 'actuator_force',
+                  'susp_rate'):
         np.testing.assert_allclose(getattr(samples, field), getattr(core, field), rtol=0,
                                    atol=1e-9, err_msg=field)
 

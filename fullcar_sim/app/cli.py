@@ -52,7 +52,8 @@ def _run(args: argparse.Namespace) -> int:
         print(f'Foxglove: open ws://{args.foxglove_host}:{args.foxglove} in the Foxglove app')
     try:
         result = run_pipeline(params, args.output, progress=ProgressBar('pipeline'),
-                              record=args.record, namespace=args.namespace, view=args.view)
+                              record=args.record, namespace=args.namespace, view=args.view,
+                              controller=args.controller)
     except PipelineError as error:
         print(f'fullcar-sim: {error}', file=sys.stderr)
         return 1
@@ -179,6 +180,9 @@ def build_parser() -> argparse.ArgumentParser:
                      help='also record the run into a rosbag2 bag at DIR (must not exist)')
     run.add_argument('--namespace', metavar='NS',
                      help='run the car in namespace NS (e.g. /car2), beside other cars')
+    run.add_argument('--controller', metavar='EXE',
+                     help='start EXE as the suspension controller, in lockstep '
+                          '(suspension_control:=external), e.g. suspension_controller')
     run.add_argument('--view', action='store_true',
                      help='start the visualizer: visualization/markers (and /tf) for RViz')
     run.add_argument('--foxglove', type=int, nargs='?', const=8765, metavar='PORT',

@@ -28,8 +28,13 @@ ARGUMENTS: dict[str, tuple[str, str]] = {
        for name in OVERRIDES},
     'namespace': ('', 'namespace of the car, e.g. /car2'),
     'record': ('', 'bag directory to record into (must not exist); empty: no recorder'),
+    'controller': ('', 'executable to start as the suspension controller (e.g. '
+                       'suspension_controller); sets suspension_control:=external and '
+                       'controller_in_loop:=true'),
     'view': ('false', 'start the visualizer (markers for RViz)'),
 }
+#: The package's own nodes, started as ``python -m fullcar_sim.nodes.<name>``.
+PACKAGE_NODES = PIPELINE + ('recorder', 'visualizer', 'suspension_controller')
 
 
 @dataclass(frozen=True)
@@ -42,16 +47,21 @@ class NodeLaunch:
 
 
 def pipeline_plan(params: Mapping[str, Value], record: Optional[Path] = None,
-                  view: bool = False) -> tuple[dict[str, Value], tuple[str, ...]]:
+                  view: bool = False, controller: Optional[str] = None,
+                  lockstep: bool = True) -> tuple[dict[str, Value], tuple[str, ...]]:
     """The parameters every node of a run gets, and the nodes to start.
 
     The analysis node, and the recorder with ``record`` (the bag's path), pace the
     simulator, so ``ack_consumers`` counts them; the visualizer does not pace it.
+    A ``controller`` (an executable) sets the external law, in lockstep with
+    the simulator unless ``lockstep`` is false.
     """
     names = PIPELINE + (('recorder',) if record is not None else ()) + (
-        ('visualizer',) if view else ())
+        ('visualizer',) if view else ()) + ((controller,) if controller else ())
     consumers = sum(name in PACING for name in names)
-    extra = {} if record is None else {'bag_path': str(Path(record).resolve())}
+    extra: dict[str, Value] = {} if record is None else {'bag_path': str(Path(record).resolve())}
+    if controller:
+        extra.update(suspension_control='external', controller_in_loop=lockstep)
     shared = validate({**params, **extra,
                        'ack_consumers': max(consumers, int(params.get('ack_consumers', 0)))})
     return shared, names
@@ -66,5 +76,5 @@ def launch_nodes(arguments: Mapping[str, str]) -> list[NodeLaunch]:
     params = resolve([params_file], overrides)
     view = parse_override(f"view:={values['view']}")[1] is True
     record = Path(values['record']) if values['record'] else None
-    shared, names = pipeline_plan(params, record, view)
+    shared, names = pipeline_plan(params, record, view, values['controller'] or None)
     return [NodeLaunch(name, values['namespace'], dict(shared)) for name in names]

@@ -23,7 +23,7 @@ from typing import Callable, Mapping, Optional, Sequence
 import yaml
 
 from ..io.files import atomic_write_text
-from .launch_plan import PIPELINE, pipeline_plan
+from .launch_plan import PACKAGE_NODES, PIPELINE, pipeline_plan
 from ..io.results import read_metrics
 from ..core.schema import Value
 #: How long the nodes get to stop after a request, before they are killed (s).
@@ -61,18 +61,26 @@ def write_params_file(path: Path, params: Mapping[str, Value]) -> Path:
 def start_nodes(params_file: Path, log_dir: Path, names: Sequence[str] = PIPELINE,
                 env: Optional[Mapping[str, str]] = None,
                 namespace: Optional[str] = None) -> dict[str, subprocess.Popen]:
-    """Start each node as ``python -m fullcar_sim.<name>``, logging to ``log_dir``."""
+    """Start each node, logging to ``log_dir``: the package's as ``python -m
+    fullcar_sim.nodes.<name>``, any other (a user's controller) as its executable
+    (a ``.py`` script with this Python)."""
     remap = [] if not namespace else ['-r', f'__ns:={namespace}']
     log_dir.mkdir(parents=True, exist_ok=True)
     processes = {}
     for name in names:
-        with open(log_dir / f'{name}.log', 'wb') as log:
+        command = ([sys.executable, '-m', f'fullcar_sim.nodes.{name}'] if name in PACKAGE_NODES
+                   else [sys.executable, name] if name.endswith('.py') else [name])
+        with open(log_path(log_dir, name), 'wb') as log:
             processes[name] = subprocess.Popen(
-                [sys.executable, '-m', f'fullcar_sim.nodes.{name}', '--ros-args', '--params-file',
-                 str(params_file), *remap],
+                [*command, '--ros-args', '--params-file', str(params_file), *remap],
                 stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
                 env=node_environment(env), preexec_fn=_die_with_parent)
     return processes
+
+
+def log_path(log_dir: Path, name: str) -> Path:
+    """The log file of the node ``name`` (an executable's file name, for a path)."""
+    return Path(log_dir) / f'{Path(name).name}.log'
 
 
 def stop_nodes(processes: Mapping[str, subprocess.Popen], timeout: float = STOP_TIMEOUT) -> None:
@@ -111,18 +119,19 @@ def run_pipeline(params: Mapping[str, Value], output: Path,
                  timeout: Optional[float] = None,
                  env: Optional[Mapping[str, str]] = None,
                  record: Optional[Path] = None, namespace: Optional[str] = None,
-                 view: bool = False) -> dict:
+                 view: bool = False, controller: Optional[str] = None) -> dict:
     """Run the pipeline on ``params`` into ``output``; return its ``metrics.json``.
 
     The analysis node (and the recorder, with ``record``: the bag's path)
     pace the simulator, so no sample is lost.  ``namespace`` (``/car2``) runs
     the car beside others in one ROS graph; ``view`` starts the visualizer
-    too (with a Foxglove server where ``foxglove_port`` is set).  Raises
+    too (with a Foxglove server where ``foxglove_port`` is set), and
+    ``controller`` (an executable) a suspension controller in lockstep.  Raises
     :class:`PipelineError` when a node fails or ``timeout`` (s) passes.
     """
     output = Path(output)
     params, names = pipeline_plan({**params, 'output_dir': str(output.resolve())}, record,
-                                  view or bool(params.get('foxglove_port')))
+                                  view or bool(params.get('foxglove_port')), controller)
     if record is not None and Path(record).exists():
         raise PipelineError(f'bag path {str(record)!r} already exists; refusing to overwrite it')
     params_file = write_params_file(output / 'params.yaml', params)
@@ -137,7 +146,7 @@ def run_pipeline(params: Mapping[str, Value], output: Path,
             if failed:
                 name = failed[0]
                 raise PipelineError(f'node {name} exited with status {codes[name]}:\n'
-                                    + log_tail(output / 'logs' / f'{name}.log'))
+                                    + log_tail(log_path(output / 'logs', name)))
             if all(c == 0 for c in codes.values()):
                 break
             # Done once the outputs are complete on disk: a node that is slow to

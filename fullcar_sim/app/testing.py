@@ -29,7 +29,8 @@ from ..core.metrics import Samples
 from ..io.results import SAMPLE_FIELDS, read_metrics, samples_from_table
 from ..nodes.ros_common import make_executor
 from .launch_plan import pipeline_plan
-from .runner import (PipelineError, log_tail, start_nodes, stop_nodes, write_params_file)
+from .runner import (PipelineError, log_path, log_tail, start_nodes, stop_nodes,
+                     write_params_file)
 from ..core.schema import Value, resolve
 
 
@@ -86,7 +87,8 @@ class Pipeline:
 
     def __init__(self, overrides: Optional[Mapping[str, Value]] = None,
                  params_files: Sequence[Path] = (), processes: bool = True,
-                 output_dir: Optional[Path] = None, view: bool = False) -> None:
+                 output_dir: Optional[Path] = None, view: bool = False,
+                 controller: Optional[str] = None) -> None:
         self.processes = processes
         self._temporary = None if output_dir else tempfile.TemporaryDirectory(
             prefix='fullcar_sim_')
@@ -95,7 +97,8 @@ class Pipeline:
         consumers = int(base['ack_consumers']) + 2  # analysis and the collector
         self.params = resolve((), (), {**base, 'ack_consumers': consumers,
                                        'output_dir': str(self.output_dir.resolve())})
-        self.names = pipeline_plan(self.params, view=view)[1]
+        self.params, self.names = pipeline_plan(self.params, view=view, controller=controller,
+                                                lockstep=bool(base['controller_in_loop']))
         self._children: dict = {}
         self._nodes: list = []
         self._restarts = 0
@@ -120,9 +123,11 @@ class Pipeline:
                 from ..nodes.analysis import AnalysisNode
                 from ..nodes.road_profile import RoadProfileNode
                 from ..nodes.simulator import SimulatorNode
+                from ..nodes.suspension_controller import SuspensionControllerNode
                 from ..nodes.visualizer import VisualizerNode
                 classes = {'simulator': SimulatorNode, 'road_profile': RoadProfileNode,
-                           'analysis': AnalysisNode, 'visualizer': VisualizerNode}
+                           'analysis': AnalysisNode, 'visualizer': VisualizerNode,
+                           'suspension_controller': SuspensionControllerNode}
                 self._nodes += [classes[name](context=self.context) for name in self.names]
             self._thread = threading.Thread(target=self._spin, daemon=True)
             self._thread.start()
@@ -146,16 +151,20 @@ class Pipeline:
         raise KeyError(f'no node {name!r} in this process; there are: '
                        + ', '.join(n.get_name() for n in self._nodes))
 
+    def kill(self, name: str) -> None:
+        """Kill the node process ``name``, as a crash would; the run goes on without it."""
+        if name not in self._children:
+            raise KeyError(f'no node process {name!r}; there are: {", ".join(self._children)}')
+        process = self._children.pop(name)
+        process.kill()
+        process.wait()
+
     def restart(self, name: str) -> None:
         """Kill the node process ``name`` and start a new one with the same parameters.
 
         The new process logs to ``logs/restart<k>/<name>.log``.
         """
-        if name not in self._children:
-            raise KeyError(f'no node process {name!r}; there are: {", ".join(self._children)}')
-        process = self._children[name]
-        process.kill()
-        process.wait()
+        self.kill(name)
         self._restarts += 1
         log_dir = self.output_dir / 'logs' / f'restart{self._restarts}'
         self._children[name] = start_nodes(self.output_dir / 'params.yaml', log_dir,
@@ -175,7 +184,7 @@ class Pipeline:
             if failed:
                 name, code = next(iter(failed.items()))
                 raise PipelineError(f'node {name} exited with status {code}:\n'
-                                    + log_tail(self.output_dir / 'logs' / f'{name}.log'))
+                                    + log_tail(log_path(self.output_dir / 'logs', name)))
             return self._children['analysis'].poll() == 0
         return self.node('analysis').done.done()
 

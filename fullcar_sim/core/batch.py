@@ -151,7 +151,8 @@ def _kernel_rows(batch: Batch, which: np.ndarray) -> tuple[np.ndarray, np.ndarra
     xh[:, XH_ACT:] = [batch.vehicles[batch.vehicle_of[i]].initial_lag for i in which]
     off = np.zeros((count, 4))
     out = np.empty((count, batch.instants.size, N_OUT))
-    kernel.integrate_batch(xv, xh, off, roads, steer, torque, stack('phi'), stack('g_road0'),
+    kernel.integrate_batch(xv, xh, off, roads, steer, torque, np.zeros_like(torque),
+                           stack('phi'), stack('g_road0'),
                            stack('g_road1'), stack('g_force0'), stack('g_force1'),
                            stack('a_body'), stack('b_body'), stack('packed'),
                            first.discretization.step, first.out_every, out)

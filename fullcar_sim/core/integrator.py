@@ -18,7 +18,10 @@ from scipy.linalg import expm
 
 from . import kernel
 from .manoeuvre import steering_angle, wheel_torques
-from .model import COL, LAW_PASSIVE, N_OUT, N_XH, XH_ACT, Vehicle, vehicle_from_params
+from .commands import CommandInput
+from .controllers import Controller, observation_from_row
+from .model import (COL, CORNERS, LAW_PASSIVE, N_OUT, N_XH, XH_ACT, Vehicle,
+                    vehicle_from_params)
 from .road import RoadProfile, build_profile, corner_heights
 from .schema import ParameterError, Value, check_run_time_change, validate
 
@@ -179,24 +182,28 @@ class Simulation:
         return steer, np.tile(self._torque, (steps, 1))
 
     def advance(self, road_samples: np.ndarray, steer: Optional[np.ndarray] = None,
-                torque: Optional[np.ndarray] = None) -> Record:
+                torque: Optional[np.ndarray] = None,
+                command: Optional[np.ndarray] = None) -> Record:
         """Advance over the intervals between ``road_samples`` (k+1, 4).
 
         The first sample must be the road at the current instant.  ``steer``
         (rad) and ``torque`` (N m, per wheel) are given per physics step, or
-        taken from the built-in manoeuvre.  Returns the outputs that fall due,
-        including the initial sample on the first call.
+        taken from the built-in manoeuvre; ``command`` (N, per corner and step)
+        is an external controller's force, zero when not given.  Returns the
+        outputs that fall due, including the initial sample on the first call.
         """
         road = interpolate_road(np.asarray(road_samples, dtype=float), self.road_ratio)
         steps = road.shape[0] - 1
         default_steer, default_torque = self.inputs(steps)
         steer = default_steer if steer is None else np.asarray(steer, dtype=float)
         torque = default_torque if torque is None else np.asarray(torque, dtype=float)
+        command = np.zeros((steps, 4)) if command is None else np.asarray(command, dtype=float)
         first = self.step_index == 0
         out = np.empty((steps // self.out_every + 2, N_OUT))
         xv, xh, off = self.xv.copy(), self.xh.copy(), self.off_time.copy()
         d = self.discretization
-        rows = kernel.integrate(xv, xh, off, self.step_index, road, steer, torque, d.phi,
+        rows = kernel.integrate(xv, xh, off, self.step_index, road, steer, torque, command,
+                                d.phi,
                                 d.g_road0, d.g_road1, d.g_force0, d.g_force1, d.a_body,
                                 d.b_body, d.packed, d.step, self.out_every, first, out,
                                 kernel.workspace(xv.size))
@@ -275,15 +282,30 @@ def road_samples(profile: RoadProfile, params: Mapping[str, Value], first: int, 
 
 
 def simulate(params: Mapping[str, Value], profile: Optional[RoadProfile] = None,
-             progress: Optional[Progress] = None) -> Record:
-    """Run one car over the whole ``duration`` in process and return its outputs."""
+             progress: Optional[Progress] = None,
+             controller: Optional[Controller] = None) -> Record:
+    """Run one car over the whole ``duration`` in process and return its outputs.
+
+    ``controller`` (with ``suspension_control: external``) is called with the
+    :class:`~fullcar_sim.core.controllers.Observation` of each output sample and
+    returns the four corner forces, which act as the node's commands do
+    (:mod:`fullcar_sim.core.commands`): one publish period later, clipped to
+    the limit.
+    """
     sim = Simulation(params)
     params = sim.params
+    commands = None
+    if controller is not None:
+        if params['suspension_control'] != 'external':
+            raise ParameterError([f"a controller needs suspension_control='external' "
+                                  f"(it is {params['suspension_control']!r})"])
+        commands = CommandInput(sim.out_every, sim.physics_rate,
+                                float(params['actuator_force_limit']))
     profile = profile or build_profile(params, road_length(params))
     intervals = int(round(float(params['duration']) * int(params['road_rate'])))
     wheelbase = sim.vehicle.wheelbase
     vehicle_speed = params['road_speed_source'] == 'vehicle'
-    chunk = 1 if vehicle_speed else max(1, int(params['road_rate']))
+    chunk = 1 if vehicle_speed or commands else max(1, int(params['road_rate']))
     parts = []
     done = 0
     road_now = road_samples(profile, params, 0, 1, wheelbase)
@@ -296,7 +318,17 @@ def simulate(params: Mapping[str, Value], profile: Optional[RoadProfile] = None,
             road_next = corner_heights(profile, np.array([ahead]), wheelbase)
         else:
             road_next = road_samples(profile, params, done + 1, count, wheelbase)
-        parts.append(sim.advance(np.vstack((road_now, road_next))))
+        command = None if commands is None else commands.schedule(sim.step_index,
+                                                                  count * sim.road_ratio)
+        parts.append(sim.advance(np.vstack((road_now, road_next)), command=command))
+        if commands is not None:
+            for stamp, row in zip(parts[-1].stamps_ns, parts[-1].rows):
+                reason = commands.offer(int(stamp), CORNERS,
+                                        controller(observation_from_row(int(stamp), row)),
+                                        int(stamp))
+                if reason is not None:
+                    raise ParameterError([f'the controller\'s command for {int(stamp)} ns: '
+                                          f'{reason}'])
         road_now = road_next[-1:]
         done += count
         if progress is not None:

@@ -21,7 +21,8 @@ import math
 import numpy as np
 
 from ._jit import dot_njit, inline_njit, njit, parallel_njit, prange
-from .model import (LAW_ACTIVE_SKYHOOK, LAW_GROUNDHOOK, LAW_PASSIVE, LAW_SKYHOOK,
+from .model import (LAW_ACTIVE_SKYHOOK, LAW_EXTERNAL, LAW_GROUNDHOOK, LAW_PASSIVE,
+                    LAW_SKYHOOK,
                     N_BASE_Q, N_HORIZONTAL, N_NL, N_OUT, N_XH, O_ACC, O_ACT, O_AXY, O_COEF,
                     O_LOAD, O_MFORCE, O_MTRAVEL,
                     O_MTRAVEL_RATE, O_RATES, O_ROAD, O_ROAD_RATE, O_SFORCE, O_TDEFL,
@@ -36,7 +37,7 @@ SLOW_SPEED = 1.0
 
 
 @inline_njit
-def _actuators(xv, xh, p, law, forces, rates, act, coef):
+def _actuators(xv, xh, command, p, law, forces, rates, act, coef):
     """Add each corner's controlled force to ``forces`` (doc/model.md, "Suspension
     control"): ``act`` gets the force u (N, + pushes the body up), ``coef`` the
     semi-active damper's coefficient (N s/m; 0 for the active law), and ``rates``
@@ -48,7 +49,9 @@ def _actuators(xv, xh, p, law, forces, rates, act, coef):
         body = xv[n_q] + p[P_Y + i] * xv[n_q + 1] - p[P_X + i] * xv[n_q + 2]
         wheel = xv[n_q + WHEEL_Q + i]
         rate = wheel - body
-        if law == LAW_ACTIVE_SKYHOOK:
+        if law == LAW_EXTERNAL:
+            target = command[i]   # clipped to the limit when it was received
+        elif law == LAW_ACTIVE_SKYHOOK:
             target = -p[P_SKY] * body
             target = min(max(target, -p[P_FMAX]), p[P_FMAX])
         else:
@@ -66,7 +69,7 @@ def _actuators(xv, xh, p, law, forces, rates, act, coef):
         if lag > 0.0:
             value = xh[XH_ACT + i]
             rates[XH_ACT + i] = (target - value) / lag
-        if law == LAW_ACTIVE_SKYHOOK:
+        if law == LAW_ACTIVE_SKYHOOK or law == LAW_EXTERNAL:
             force = value
             extra = value
             coef[i] = 0.0
@@ -82,15 +85,16 @@ def _actuators(xv, xh, p, law, forces, rates, act, coef):
 
 
 @njit
-def nonlinear_forces(xv, xh, road, road_rate, steer, torque, p, forces, rates, loads,
-                     accel, act, coef):
+def nonlinear_forces(xv, xh, road, road_rate, steer, torque, command, p, forces, rates,
+                     loads, accel, act, coef):
     """Evaluate the nonlinear part of the model at one instant.
 
     Writes the generalised forces ``forces`` (heave, roll, pitch, four tire
     corrections), the explicit states' derivative ``rates``, the absolute
     tire loads ``loads``, the horizontal accelerations ``accel`` (ax, ay), and
     each corner's controlled force ``act`` and damper coefficient ``coef``
-    (zeros when passive).
+    (zeros when passive).  ``command`` is an external controller's force per
+    corner (N), used with the external law.
     """
     n_q = xv.shape[0] // 2
     sum_fx = 0.0
@@ -161,7 +165,7 @@ def nonlinear_forces(xv, xh, road, road_rate, steer, torque, p, forces, rates, l
             coef[i] = 0.0
             rates[XH_ACT + i] = 0.0
     else:
-        _actuators(xv, xh, p, law, forces, rates, act, coef)
+        _actuators(xv, xh, command, p, law, forces, rates, act, coef)
 
 
 #: Rows of a :func:`workspace`, each one scratch vector of at most the state's size.
@@ -182,7 +186,8 @@ def workspace(n_xv):
 
 
 @njit
-def write_output(row, xv, xh, road, road_rate, steer, torque, a_body, b_body, p, work):
+def write_output(row, xv, xh, road, road_rate, steer, torque, command, a_body, b_body, p,
+                 work):
     """Fill one output sample (columns: :data:`fullcar_sim.core.model.OUTPUT_FIELDS`).
 
     A corner without a motor body (``p[P_MOTOR + i]`` < 0) reports a mount
@@ -197,8 +202,8 @@ def write_output(row, xv, xh, road, road_rate, steer, torque, a_body, b_body, p,
     accel = work[_W_OUT_ACCEL, :2]
     act = work[_W_OUT_ACT, :4]
     coef = work[_W_OUT_COEF, :4]
-    nonlinear_forces(xv, xh, road, road_rate, steer, torque, p, forces, rates, loads, accel,
-                     act, coef)
+    nonlinear_forces(xv, xh, road, road_rate, steer, torque, command, p, forces, rates, loads,
+                     accel, act, coef)
     for k in range(N_BASE_Q):
         row[k] = xv[k]
         row[O_RATES + k] = xv[n_q + k]
@@ -255,13 +260,14 @@ def _affine(phi, x, g0, u0, g1, du, out):
 
 
 @njit
-def integrate(xv, xh, off_time, first_step, road, steer, torque, phi, g_road0, g_road1,
-              g_force0, g_force1, a_body, b_body, p, step, out_every, emit_first, out, work):
+def integrate(xv, xh, off_time, first_step, road, steer, torque, command, phi, g_road0,
+              g_road1, g_force0, g_force1, a_body, b_body, p, step, out_every, emit_first, out,
+              work):
     """Advance ``len(steer)`` physics steps in place; return the rows written.
 
     ``road`` holds the road heights at the physics grid points from the
-    current instant on (one more row than steps).  ``steer`` and ``torque``
-    are held over each step.  A row is written into ``out`` after every step
+    current instant on (one more row than steps).  ``steer``, ``torque`` and
+    an external controller's ``command`` (steps, 4) are held over each step.  A row is written into ``out`` after every step
     whose global index ``first_step + k + 1`` is a multiple of ``out_every``,
     and first of all for the current instant when ``emit_first``.
     ``off_time`` accumulates the time (s) each wheel spends off the road;
@@ -291,15 +297,15 @@ def integrate(xv, xh, off_time, first_step, road, steer, torque, phi, g_road0, g
     if emit_first:
         for i in range(4):
             road_rate[i] = (road[1, i] - road[0, i]) / step
-        write_output(out[0], xv, xh, road[0], road_rate, steer[0], torque[0],
+        write_output(out[0], xv, xh, road[0], road_rate, steer[0], torque[0], command[0],
                      a_body, b_body, p, work)
         rows = 1
     for k in range(n_steps):
         for i in range(4):
             road_change[i] = road[k + 1, i] - road[k, i]
             road_rate[i] = road_change[i] / step
-        nonlinear_forces(xv, xh, road[k], road_rate, steer[k], torque[k], p, forces0,
-                         rates0, loads, accel, act, coef)
+        nonlinear_forces(xv, xh, road[k], road_rate, steer[k], torque[k], command[k], p,
+                         forces0, rates0, loads, accel, act, coef)
         for i in range(4):
             if loads[i] == 0.0:
                 off_time[i] += step
@@ -313,7 +319,7 @@ def integrate(xv, xh, off_time, first_step, road, steer, torque, phi, g_road0, g
         for r in range(N_XH):
             predicted_h[r] = xh[r] + step * rates0[r]
         nonlinear_forces(predicted, predicted_h, road[k + 1], road_rate, steer[k], torque[k],
-                         p, forces1, rates1, loads, accel, act, coef)
+                         command[k], p, forces1, rates1, loads, accel, act, coef)
         for j in range(N_NL):
             force_change[j] = forces1[j] - forces0[j]
         for j in range(N_NL):
@@ -329,19 +335,19 @@ def integrate(xv, xh, off_time, first_step, road, steer, torque, phi, g_road0, g
                 xh[XH_ACT + i] = coef[i] if semi_active else act[i]
         if (first_step + k + 1) % out_every == 0:
             write_output(out[rows], xv, xh, road[k + 1], road_rate, steer[k], torque[k],
-                         a_body, b_body, p, work)
+                         command[k], a_body, b_body, p, work)
             rows += 1
     return rows
 
 
 @parallel_njit
-def integrate_batch(xv, xh, off_time, road, steer, torque, phi, g_road0, g_road1,
+def integrate_batch(xv, xh, off_time, road, steer, torque, command, phi, g_road0, g_road1,
                     g_force0, g_force1, a_body, b_body, p, step, out_every, out):
     """Run :func:`integrate` for each variant (first axis), spread over the cores."""
     for j in prange(xv.shape[0]):
-        integrate(xv[j], xh[j], off_time[j], 0, road[j], steer, torque, phi[j], g_road0[j],
-                  g_road1[j], g_force0[j], g_force1[j], a_body[j], b_body[j], p[j], step,
-                  out_every, True, out[j], workspace(xv.shape[1]))
+        integrate(xv[j], xh[j], off_time[j], 0, road[j], steer, torque, command, phi[j],
+                  g_road0[j], g_road1[j], g_force0[j], g_force1[j], a_body[j], b_body[j], p[j],
+                  step, out_every, True, out[j], workspace(xv.shape[1]))
 
 
 @dot_njit
@@ -491,7 +497,8 @@ def linear_batch(step_map, state_maps, load_maps, load_slack, load_values, load_
                 xh[3] = speed
                 xh[6] = xh[0]
                 written = integrate(xv, xh, off_c, m * ratio, road_block, no_steer, no_torque,
-                                    phi[c], g_road0[c], g_road1[c], g_force0[c], g_force1[c],
+                                    no_torque, phi[c], g_road0[c], g_road1[c], g_force0[c],
+                                    g_force1[c],
                                     a_body[c], b_body[c], p[c], step, out_every, m == 0,
                                     full_rows, work)
                 for q in range(written):

@@ -70,7 +70,7 @@ def output_map(discretization: Discretization, speed: float) -> tuple[np.ndarray
 
     def row(args: np.ndarray) -> np.ndarray:
         out = np.empty(N_OUT)
-        kernel.write_output(out, args[:n_xv], xh, args[start], args[end], 0.0, torque,
+        kernel.write_output(out, args[:n_xv], xh, args[start], args[end], 0.0, torque, torque,
                             d.a_body, d.b_body, d.packed, work)
         return out
 

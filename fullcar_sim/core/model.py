@@ -41,8 +41,8 @@ N_HORIZONTAL = 7
 XH_ACT = N_HORIZONTAL
 N_XH = N_HORIZONTAL + 4
 #: The suspension-control laws, by their code in the packed parameters.
-CONTROL_LAWS = ('passive', 'skyhook', 'groundhook', 'active_skyhook')
-LAW_PASSIVE, LAW_SKYHOOK, LAW_GROUNDHOOK, LAW_ACTIVE_SKYHOOK = range(4)
+CONTROL_LAWS = ('passive', 'skyhook', 'groundhook', 'active_skyhook', 'external')
+LAW_PASSIVE, LAW_SKYHOOK, LAW_GROUNDHOOK, LAW_ACTIVE_SKYHOOK, LAW_EXTERNAL = range(5)
 #: Generalised forces the nonlinear part adds: heave force, roll moment,
 #: pitch moment, then the four tire lift-off corrections (on the wheels).
 N_NL = 7

@@ -63,7 +63,7 @@ class ContinuousModel:
         heights, slope = self.road_at(t)
         steer = float(steering_angle(self.params, np.array([t]), self.vehicle.wheelbase)[0])
         xv, xh = state[:self.n_xv], state[self.n_xv:]
-        nonlinear_forces(xv, xh, heights, slope, steer, self.torque, self.packed,
+        nonlinear_forces(xv, xh, heights, slope, steer, self.torque, np.zeros(4), self.packed,
                          self._forces, self._horizontal, self._loads, self._accel, self._act,
                          self._coef)
         return np.concatenate((self.a @ xv + self.b_height @ heights + self.b_rate @ slope

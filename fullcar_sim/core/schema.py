@@ -197,8 +197,20 @@ SCHEMA: tuple[ParamSpec, ...] = (
        'Where the controlled force between body and wheel comes from: none (passive), the '
        'semi-active laws (skyhook, groundhook: a damper whose coefficient varies within '
        'damping_min/max) or an ideal actuator beside the passive spring and damper '
-       '(active_skyhook)', choices=('passive', 'skyhook', 'groundhook', 'active_skyhook'),
-       live=False),
+       '(active_skyhook), or an actuator beside them whose force a controller node sends '
+       'on control/suspension (external)',
+       choices=('passive', 'skyhook', 'groundhook', 'active_skyhook', 'external'), live=False),
+    _p('controller_in_loop', True, '', 'control',
+       'external: true runs in lockstep (the simulator waits for the command that answers '
+       'each sample: deterministic); false uses whatever command has arrived, as hardware '
+       'would', read_only=True),
+    _p('controller_timeout', 0.5, 's', 'control',
+       'external, not in lockstep: after this long (wall time) without a command the '
+       'actuators fall back to no force', maximum=60.0, **_POSITIVE),
+    _p('controller_law', 'skyhook', '', 'control',
+       'The law of the example suspension_controller node, with the gains above: skyhook '
+       '(a semi-active damper emulated by the actuator) or active_skyhook',
+       choices=('skyhook', 'active_skyhook'), read_only=True),
     _p('skyhook_damping', 4000.0, 'N s/m', 'control',
        'Skyhook gain: the force asked for is -skyhook_damping x the body\'s absolute '
        'vertical velocity at the corner', minimum=0.0, maximum=1e6),
@@ -396,6 +408,11 @@ def cross_check(values: Mapping[str, Value]) -> list[str]:
         if low > high:
             problems.append(f'damping_min_{axle}={low!r} is above damping_max_{axle}={high!r} '
                             f'(allowed: damping_min_{axle} <= damping_max_{axle})')
+    if values['suspension_control'] == 'external' and int(values['publish_rate']) > int(
+            values['road_rate']):
+        problems.append(f"suspension_control='external' needs publish_rate <= road_rate "
+                        f"(publish_rate={values['publish_rate']}, road_rate="
+                        f"{values['road_rate']}): commands change at output samples")
     lag, step = float(values['actuator_time_constant']), 1.0 / physics
     if 0.0 < lag < 2.0 * step:
         problems.append(f'actuator_time_constant={lag!r} is shorter than 2 physics steps '

@@ -31,6 +31,8 @@ _WHEEL_RATE = COL['wheel_rate_front_left']
 ROAD_TOPIC = 'road/heights'
 COMMAND_TOPIC = 'control/command'
 MARKER_TOPIC = 'visualization/markers'
+#: An external suspension controller's commands, to the simulator.
+SUSPENSION_TOPIC = 'control/suspension'
 ACK_TOPIC = 'sim/ack'
 #: The road node's credit: the simulator's sim time, in the car's namespace (``/clock``
 #: is global, so two cars in one graph would mix theirs).

@@ -42,6 +42,11 @@ DATA_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DATA_DEPTH,
 LATEST_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: Suspension commands: reliable and volatile (a volatile reader matches any
+#: writer), deep enough for a controller that answers in bursts.
+CONTROL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE)
 #: Acknowledgements: several consumers share the topic, so keep a few.
 ACK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=32,
                      reliability=ReliabilityPolicy.RELIABLE,

@@ -22,16 +22,17 @@ from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState, TimeReference
 
+from ..core.commands import ControllerLink
 from ..core.integrator import DivergenceError, Simulation, stamp_ns
-from .messages import (ACK_TOPIC, COMMAND_TOPIC, CREDIT_TOPIC, OUTPUT_TOPICS, ROAD_TOPIC,
-                       output_messages)
 from ..core.metrics import period_errors_ms
 from ..core.model import CORNERS
-from ..io.results import output_topic_names
 from ..core.road_input import RoadInput
-from .ros_common import (ACK_QOS, DATA_QOS, LATEST_QOS, declare_schema, flush, from_time,
-                         parameter_guard, run_node, to_time)
 from ..core.schema import Value
+from ..io.results import output_topic_names
+from .messages import (ACK_TOPIC, COMMAND_TOPIC, CREDIT_TOPIC, OUTPUT_TOPICS, ROAD_TOPIC,
+                       SUSPENSION_TOPIC, output_messages)
+from .ros_common import (ACK_QOS, CONTROL_QOS, DATA_QOS, LATEST_QOS, declare_schema, flush,
+                         from_time, parameter_guard, run_node, to_time)
 
 #: Exit status of a run stopped by divergence.
 DIVERGED = 3
@@ -70,6 +71,13 @@ class SimulatorNode(Node):
         self.create_subscription(JointState, ROAD_TOPIC, self._on_road, DATA_QOS)
         self.create_subscription(TimeReference, ACK_TOPIC, self._on_ack, ACK_QOS)
         self.create_subscription(JointState, COMMAND_TOPIC, self._on_command, 10)
+        self.controller: Optional[ControllerLink] = None
+        if params['suspension_control'] == 'external':
+            self.controller = ControllerLink(
+                self.sim.out_every, self.sim.physics_rate, float(params['actuator_force_limit']),
+                bool(params['controller_in_loop']), float(params['controller_timeout']))
+            self.create_subscription(JointState, SUSPENSION_TOPIC, self._on_suspension,
+                                     CONTROL_QOS)
         parameter_guard(self, apply=self._apply)
         self._tick = None
         self.create_timer(1.0, self._publish_diagnostics)
@@ -100,6 +108,16 @@ class SimulatorNode(Node):
                                       throttle_duration_sec=1.0)
             return
         self.command = (0.5 * (values[0] + values[1]), np.array(values[2:]))
+
+    def _on_suspension(self, message: JointState) -> None:
+        reason = self.controller.arrived(from_time(message.header.stamp), message.name,
+                                         message.effort, time.monotonic())
+        if reason is not None:
+            self.get_logger().warning(f'rejected suspension command '
+                                      f'({self.controller.input.rejected} so far): {reason}',
+                                      throttle_duration_sec=1.0)
+            return
+        self._pump()
 
     def _apply(self, changes: dict[str, Value]) -> None:
         self.sim.update(changes)
@@ -162,6 +180,8 @@ class SimulatorNode(Node):
             end_step = self.sim.step_index + (intervals + 1) * ratio
             if not self._consumers_allow(end_step):
                 break
+            if self.controller is not None and not self.controller.allows(end_step):
+                break
             # In real time, sim time starts with the wall clock when the first
             # interval could run.
             if self._rtf > 0.0 and self._wall_start is None:
@@ -176,8 +196,16 @@ class SimulatorNode(Node):
         if self.command is not None:
             steer = np.full(intervals * ratio, self.command[0])
             torque = np.tile(self.command[1], (intervals * ratio, 1))
+        command = None
+        if self.controller is not None:
+            command = self.controller.forces(self.sim.step_index, intervals * ratio,
+                                             time.monotonic())
+            if self.controller.fallen_back:
+                self.get_logger().warning('no suspension command for controller_timeout: the '
+                                          'actuators fall back to no force',
+                                          throttle_duration_sec=1.0)
         try:
-            record = self.sim.advance(road, steer, torque)
+            record = self.sim.advance(road, steer, torque, command)
         except DivergenceError as error:
             if intervals > 1:
                 # Nothing of the call was kept: publish the good intervals
@@ -194,6 +222,8 @@ class SimulatorNode(Node):
                 self.outputs[topic].publish(message)
             self.published += 1
             self.publish_times.append(time.monotonic())
+            if self.controller is not None:
+                self.controller.published(int(stamp), self.publish_times[-1])
         if self._rtf > 0.0 and self.sim.step_index >= self.final_step:
             self.end_lag_ms = ((time.monotonic() - self._wall_start)
                                - self.sim.stamp_ns * 1e-9 / self._rtf) * 1e3
@@ -209,10 +239,28 @@ class SimulatorNode(Node):
                   **{f'road_rejected_{k.replace(" ", "_")}': v
                      for k, v in self.road.rejections.items()},
                   **{f'time_off_ground_{c}': t for c, t in zip(CORNERS, self.sim.off_time)}}
+        message = 'finished' if self.sim.step_index >= self.final_step else 'running'
+        warn = bool(self.road.rejected)
+        if self.controller is not None:
+            link = self.controller
+            values.update({'commands_clipped': link.input.clipped,
+                           'commands_rejected': link.input.rejected,
+                           **{f'commands_rejected_{k.replace(" ", "_")}': v
+                              for k, v in link.input.rejections.items()},
+                           **{f'controller_latency_ms_{k}': v
+                              for k, v in (link.latency_ms() or {}).items()}})
+            if link.waiting and message == 'running':
+                message, warn = 'waiting for controller', True
+                self.get_logger().warning(
+                    f'waiting for controller: no command yet for the sample at '
+                    f'{link.published_ns * 1e-9:.3f} s (lockstep)', throttle_duration_sec=5.0)
+            elif link.fallen_back:
+                message, warn = 'no controller: actuators at no force', True
+            warn = warn or bool(link.input.rejected or link.input.clipped)
         status = DiagnosticStatus(
-            level=DiagnosticStatus.WARN if self.road.rejected else DiagnosticStatus.OK,
+            level=DiagnosticStatus.WARN if warn else DiagnosticStatus.OK,
             name=f'{self.get_fully_qualified_name()}: simulator', hardware_id='fullcar_sim',
-            message='finished' if self.sim.step_index >= self.final_step else 'running',
+            message=message,
             values=[KeyValue(key=k, value=repr(v)) for k, v in values.items()])
         array = DiagnosticArray(status=[status])
         array.header.stamp = to_time(self.sim.stamp_ns)
@@ -233,6 +281,10 @@ class SimulatorNode(Node):
                 f'{k} {v:.3f}' for k, v in errors.items()))
         if self.end_lag_ms is not None:
             self.get_logger().info(f'end lag ms: {self.end_lag_ms:.3f}')
+        latency = None if self.controller is None else self.controller.latency_ms()
+        if latency is not None:
+            self.get_logger().info('controller latency ms: ' + ' '.join(
+                f'{k} {v:.3f}' for k, v in latency.items()))
         self._publish_diagnostics()
         flush((*self.outputs.values(), self.clock, self.credit, self.diagnostics))
 

@@ -1,0 +1,123 @@
+"""An external suspension controller: the timing rule and the checks of its commands
+(no ROS), and any ROS node as the controller, in lockstep and deterministic."""
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fullcar_sim.core.commands import CommandInput, ControllerLink, schedule
+from fullcar_sim.core.controllers import skyhook_controller
+from fullcar_sim.core.integrator import simulate
+from fullcar_sim.core.schema import ParameterError, defaults, validate
+
+CORNERS = ('front_left', 'front_right', 'rear_left', 'rear_right')
+EXTERNAL = {'suspension_control': 'external', 'motor_mass': 30.0, 'profile': 'iso8608',
+            'duration': 3.0}
+
+
+def test_a_command_acts_one_publish_period_after_its_sample_and_is_held():
+    # 10 physics steps per sample: command 0 (sample at step 0) acts from step 10
+    forces = schedule({0: np.full(4, 1.0), 2: np.full(4, 3.0)}, 0, 40, 10)
+    assert np.all(forces[:10] == 0.0) and np.all(forces[10:30] == 1.0)
+    assert np.all(forces[30:] == 3.0)
+    np.testing.assert_array_equal(schedule({0: np.ones(4)}, 25, 5, 10), np.ones((5, 4)))
+
+
+def test_bad_commands_are_refused_and_counted_and_big_ones_clipped():
+    commands = CommandInput(out_every=10, physics_rate=1000, limit=100.0)
+    assert commands.offer(0, CORNERS, [1.0, 2.0, 3.0, 4.0], published_ns=0) is None
+    assert 'not finite' in commands.offer(10_000_000, CORNERS, [1.0, np.nan, 0.0, 0.0],
+                                          10_000_000)
+    assert 'rear_right' in commands.offer(10_000_000, CORNERS[:3], [1.0] * 3, 10_000_000)
+    assert 'answers no published' in commands.offer(20_000_000, CORNERS, [0.0] * 4,
+                                                    10_000_000)
+    assert 'answers no published' in commands.offer(15_000_000, CORNERS, [0.0] * 4,
+                                                    20_000_000)
+    assert commands.rejected == 4 and commands.latest == 0
+    assert commands.offer(10_000_000, CORNERS, [500.0, -500.0, 0.0, 0.0], 10_000_000) is None
+    assert commands.clipped == 1
+    np.testing.assert_array_equal(commands.commands[1], [100.0, -100.0, 0.0, 0.0])
+    # lockstep: the steps up to 20 need command 0 at most, those to 30 command 1
+    assert commands.answered(20) and commands.answered(30) and not commands.answered(31)
+
+
+def test_without_lockstep_a_silent_controller_falls_back_to_no_force():
+    link = ControllerLink(10, 1000, 100.0, lockstep=False, timeout=0.5)
+    link.published(0, wall=0.0)
+    assert link.arrived(0, CORNERS, [5.0] * 4, wall=0.01) is None
+    assert np.all(link.forces(10, 10, wall=0.2) == 5.0) and not link.fallen_back
+    assert link.allows(1000)                       # never held
+    assert np.all(link.forces(20, 10, wall=1.0) == 0.0) and link.fallen_back
+    assert link.latency_ms()['max'] == pytest.approx(10.0)
+
+
+def test_the_in_process_controller_needs_the_external_law():
+    params = validate({**defaults(), **EXTERNAL, 'suspension_control': 'skyhook'})
+    with pytest.raises(ParameterError, match="needs suspension_control='external'"):
+        simulate(params, controller=skyhook_controller(params, 'skyhook'))
+    with pytest.raises(ParameterError, match='publish_rate <= road_rate'):
+        validate({**EXTERNAL, 'publish_rate': 500, 'road_rate': 250})
+
+
+def test_a_delay_of_one_period_is_what_the_external_controller_costs():
+    external = validate({**defaults(), **EXTERNAL, 'actuator_force_limit': 1e5})
+    delayed = simulate(external, controller=skyhook_controller(external, 'active_skyhook'))
+    built_in = simulate(validate({**external, 'suspension_control': 'active_skyhook'}))
+    force = delayed.corners('actuator_force')
+    # the force at each sample is the built-in law's force one period earlier
+    # would be, were the states equal; they drift apart, but the first answers agree
+    assert np.all(force[:2] == 0.0) and np.any(force[2:] != 0.0)
+    assert not np.allclose(delayed.rows, built_in.rows)
+
+
+@pytest.mark.ros
+def test_a_controller_process_in_lockstep_gives_the_in_process_samples(tmp_path):
+    pytest.importorskip('rclpy')
+    from fullcar_sim.app.runner import run_pipeline
+    from fullcar_sim.io.results import read_samples
+    from test_pipeline import assert_same_as_core, cpu_load
+    params = validate({**defaults(), **EXTERNAL, 'real_time_factor': 0.0})
+    controller = str(Path(__file__).resolve().parent / 'slow_controller.py')
+    with cpu_load():
+        result = run_pipeline(params, tmp_path, timeout=240, controller=controller)
+    assert result['complete'] and result['samples'] == 301
+    shared = validate({**params, 'controller_in_loop': True})
+    assert_same_as_core(read_samples(tmp_path, shared), shared,
+                        controller=skyhook_controller(shared, 'skyhook'))
+
+
+@pytest.mark.ros
+def test_a_killed_controller_holds_the_lockstep_until_a_new_one_answers():
+    pytest.importorskip('rclpy')
+    from fullcar_sim.app.testing import Pipeline
+    from test_pipeline import assert_same_as_core
+    overrides = {**EXTERNAL, 'real_time_factor': 0.0, 'duration': 4.0}
+    with Pipeline(overrides, controller='suspension_controller') as pipeline:
+        assert pipeline.collector.wait_for_samples(100, timeout=120)
+        pipeline.restart('suspension_controller')   # killed, then a new one starts
+        result = pipeline.wait(timeout=120)
+        log = (pipeline.output_dir / 'logs' / 'simulator.log').read_text()
+    assert result.columns['time'].size == 401
+    assert 'waiting for controller' in log
+    assert_same_as_core(result.samples, result.params,
+                        controller=skyhook_controller(result.params, 'skyhook'))
+
+
+@pytest.mark.ros
+def test_without_lockstep_a_killed_controller_leaves_the_actuators_at_no_force():
+    pytest.importorskip('rclpy')
+    from fullcar_sim.app.testing import Pipeline
+    overrides = {**EXTERNAL, 'real_time_factor': 1.0, 'duration': 3.0,
+                 'controller_in_loop': False, 'controller_timeout': 0.2}
+    with Pipeline(overrides, controller='suspension_controller') as pipeline:
+        assert pipeline.collector.wait_for_samples(50, timeout=60)
+        pipeline.kill('suspension_controller')
+        result = pipeline.wait(timeout=60)
+        log = (pipeline.output_dir / 'logs' / 'simulator.log').read_text()
+    assert result.columns['time'].size == 301     # never held
+    assert 'fall back to no force' in log
+    force = result.samples.actuator_force
+    assert np.any(force[:50] != 0.0) and np.all(force[-50:] == 0.0)
+    assert 'controller latency ms' in log
