@@ -245,14 +245,17 @@ def machine_floor(seconds: float, period: float = 0.01) -> dict[str, dict[str, f
     return floors
 
 
-def pipeline_run(duration: float, rtf: float, executor: str, view: bool = False) -> dict:
-    """One pipeline run with the collector (and the visualizer, with ``view``):
-    timing, counts, period errors, CPU."""
+def pipeline_run(duration: float, rtf: float, executor: str, view: bool = False,
+                 controller: str = '') -> dict:
+    """One pipeline run with the collector (and the visualizer, with ``view``; a
+    suspension controller in lockstep, with ``controller``): timing, counts,
+    period errors, CPU."""
     from fullcar_sim.app.testing import Pipeline
     overrides = {**CORE_CASE, 'duration': duration, 'real_time_factor': rtf,
                  'executor': executor}
     with tempfile.TemporaryDirectory() as directory:
-        with Pipeline(overrides, output_dir=Path(directory), view=view) as pipeline:
+        with Pipeline(overrides, output_dir=Path(directory), view=view,
+                      controller=controller or None) as pipeline:
             watch = CpuWatch(pipeline.children)
             result = pipeline.wait(timeout=duration / max(rtf, 0.05) + 300)
             watch.stop()
@@ -345,6 +348,7 @@ def print_table(results: dict) -> None:
         print(f"   {name:58s} {row['car_seconds_per_second']:10.0f} car-s per s")
     for key, title in (('pipeline_fast', '3. Pipeline as fast as possible'),
                        ('pipeline_fast_view', '3. The same with the visualizer'),
+                       ('pipeline_fast_controller', '3. The same with a controller in lockstep'),
                        ('pipeline_realtime_events', '4. Pipeline in real time, EventsExecutor'),
                        ('pipeline_realtime_single', '4. Pipeline in real time, default '
                                                     'executor')):
@@ -404,6 +408,12 @@ def markdown(results: dict) -> str:
                  f"to without; samples lost | {view['real_time_factor']:.2f}x, "
                  f"{view['real_time_factor'] / fast['real_time_factor']:.2f}; {view['lost']} | "
                  ">= 0.90 |")
+    held = results['pipeline_fast_controller']
+    lines.append(f"| 3 | the same with the example suspension_controller in lockstep: "
+                 f"real-time factor, ratio to without; samples lost | "
+                 f"{held['real_time_factor']:.2f}x, "
+                 f"{held['real_time_factor'] / fast['real_time_factor']:.2f}; {held['lost']} | "
+                 ">= 0.5; 0 |")
     for key, label in (('pipeline_realtime_events', 'EventsExecutor'),
                        ('pipeline_realtime_single', 'default executor')):
         row = results[key]
@@ -450,6 +460,8 @@ def main() -> int:
              ('pipeline_fast', lambda: pipeline_run(2.0 if quick else 60.0, 0.0, 'events')),
              ('pipeline_fast_view', lambda: pipeline_run(2.0 if quick else 60.0, 0.0, 'events',
                                                          view=True)),
+             ('pipeline_fast_controller', lambda: pipeline_run(
+                 2.0 if quick else 60.0, 0.0, 'events', controller='suspension_controller')),
              ('machine_floor', lambda: machine_floor(4.0 if quick else 60.0)),
              ('pipeline_realtime_events', lambda: pipeline_run(2.0 if quick else 60.0, 1.0,
                                                                'events')),
