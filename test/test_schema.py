@@ -59,7 +59,8 @@ def test_non_finite_values_are_refused(value):
 
 
 def test_unknown_names_are_refused():
-    with pytest.raises(ParameterError, match="unknown parameter 'motor_mas'"):
+    with pytest.raises(ParameterError, match="unknown parameter 'motor_mas'; did you mean "
+                                             "motor_mass"):
         validate({'motor_mas': 30.0})
 
 

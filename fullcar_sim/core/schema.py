@@ -13,6 +13,7 @@ is never taken for a number.
 
 from __future__ import annotations
 
+import difflib
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -364,7 +365,7 @@ def validate(values: Mapping[str, Any], *, partial: bool = False) -> dict[str, V
     for name, value in values.items():
         spec = SPECS.get(name)
         if spec is None:
-            problems.append(f'unknown parameter {name!r}; known: {", ".join(SPECS)}')
+            problems.append(unknown_name(name))
             continue
         problem = spec.check(value)
         if problem:
@@ -375,6 +376,14 @@ def validate(values: Mapping[str, Any], *, partial: bool = False) -> dict[str, V
     if problems:
         raise ParameterError(problems)
     return merged
+
+
+def unknown_name(name: str) -> str:
+    """Why ``name`` is refused: it is no parameter; the closest names, if any."""
+    close = difflib.get_close_matches(str(name), SPECS, n=3, cutoff=0.6)
+    hint = (f'; did you mean {" or ".join(close)}?' if close
+            else '; `fullcar-sim params` lists them')
+    return f'unknown parameter {name!r}{hint}'
 
 
 def check_run_time_change(changes: Mapping[str, Any]) -> None:

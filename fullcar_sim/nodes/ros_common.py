@@ -25,7 +25,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from ..io.results import stamp_of
 from ..core.schema import (SCHEMA, SPECS, ParameterError, ParamSpec, Value, check_run_time_change,
-                           load_yaml, validate)
+                           load_yaml, unknown_name, validate)
 
 #: Road samples the road node may publish ahead of the simulator's clock.
 ROAD_WINDOW = 100
@@ -98,7 +98,7 @@ def declare_schema(node: Node) -> dict[str, Value]:
     # the schema's message (ROS would refuse it with a terser one).
     overrides = {name: parameter.value for name, parameter
                  in getattr(node, '_parameter_overrides', {}).items() if name != 'use_sim_time'}
-    problems = [f'unknown parameter {name!r}' for name in overrides if name not in SPECS]
+    problems = [unknown_name(name) for name in overrides if name not in SPECS]
     try:
         validate({k: v for k, v in overrides.items() if k in SPECS}, partial=True)
     except ParameterError as error:
