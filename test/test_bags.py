@@ -227,4 +227,6 @@ def test_a_late_reader_loses_early_samples_only_with_rosbag2s_default_depth(tmp_
                 for depth, reader in readers.items()}
     every = list(range(0, 1_500_000_001, 10_000_000))
     assert received[1100] == every
-    assert received[10] == every[-10:]   # only the newest ten of everything it was sent
+    # only the newest ten of everything it was sent (the middleware may hold one more
+    # that it had handed on before the queue filled)
+    assert received[10][-10:] == every[-10:] and len(received[10]) <= 11

@@ -149,3 +149,20 @@ def test_a_sweep_of_a_gain_runs_the_law_in_the_kernel():
                                                   nan_ok=True), name
     # the gain matters: the sky-hooked body pitches less
     assert swept[2]['rms_pitch'] < 0.9 * swept[0]['rms_pitch']
+
+
+@pytest.mark.ros
+def test_a_built_in_law_through_the_nodes_gives_the_core_samples(tmp_path):
+    pytest.importorskip('rclpy')
+    from fullcar_sim.app.runner import run_pipeline
+    from fullcar_sim.io.bags import read_run
+    from fullcar_sim.io.results import read_samples
+    from test_pipeline import assert_same_as_core
+    p = params(profile='iso8608', duration=2.0, real_time_factor=0.0, motor_mass=30.0,
+               suspension_control='skyhook', actuator_time_constant=0.01)
+    result = run_pipeline(p, tmp_path / 'run', record=tmp_path / 'bag', timeout=240)
+    assert result['complete'] and result['metrics']['rms_actuator_force_front'] > 0.0
+    samples = read_samples(tmp_path / 'run', p)
+    assert_same_as_core(samples, p)
+    recorded = read_run(tmp_path / 'bag')
+    assert recorded.counts['suspension/actuator'] == 201
