@@ -11,8 +11,12 @@ from fullcar_sim.core.commands import CommandInput, ControllerLink, schedule
 from fullcar_sim.core.controllers import skyhook_controller
 from fullcar_sim.core.integrator import simulate
 from fullcar_sim.core.schema import ParameterError, defaults, validate
+from fullcar_sim.io.results import SAMPLE_FIELDS
 
 CORNERS = ('front_left', 'front_right', 'rear_left', 'rear_right')
+#: Where a collected sample holds the four actuator forces.
+ACTUATOR_COLUMNS = [i for i, name in enumerate(SAMPLE_FIELDS)
+                    if name.startswith('actuator_force')]
 EXTERNAL = {'suspension_control': 'external', 'motor_mass': 30.0, 'profile': 'iso8608',
             'duration': 3.0}
 
@@ -88,6 +92,17 @@ def test_a_controller_process_in_lockstep_gives_the_in_process_samples(tmp_path)
                         controller=skyhook_controller(shared, 'skyhook'))
 
 
+def wait_for_line(path, text, timeout=60.0):
+    """Whether ``text`` appears in the log ``path`` within ``timeout`` s (polled)."""
+    import time
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if path.exists() and text in path.read_text(errors='replace'):
+            return True
+        time.sleep(0.1)   # polling a file for a condition, not a fixed wait
+    return False
+
+
 @pytest.mark.ros
 def test_a_killed_controller_holds_the_lockstep_until_a_new_one_answers():
     pytest.importorskip('rclpy')
@@ -96,11 +111,13 @@ def test_a_killed_controller_holds_the_lockstep_until_a_new_one_answers():
     overrides = {**EXTERNAL, 'real_time_factor': 0.0, 'duration': 4.0}
     with Pipeline(overrides, controller='suspension_controller') as pipeline:
         assert pipeline.collector.wait_for_samples(100, timeout=120)
-        pipeline.restart('suspension_controller')   # killed, then a new one starts
+        pipeline.kill('suspension_controller')
+        assert wait_for_line(pipeline.output_dir / 'logs' / 'simulator.log',
+                             'waiting for controller')
+        held = pipeline.collector.count
+        pipeline.start('suspension_controller')      # a new one picks up
         result = pipeline.wait(timeout=120)
-        log = (pipeline.output_dir / 'logs' / 'simulator.log').read_text()
-    assert result.columns['time'].size == 401
-    assert 'waiting for controller' in log
+    assert held < 401 and result.columns['time'].size == 401
     assert_same_as_core(result.samples, result.params,
                         controller=skyhook_controller(result.params, 'skyhook'))
 
@@ -112,12 +129,14 @@ def test_without_lockstep_a_killed_controller_leaves_the_actuators_at_no_force()
     overrides = {**EXTERNAL, 'real_time_factor': 1.0, 'duration': 3.0,
                  'controller_in_loop': False, 'controller_timeout': 0.2}
     with Pipeline(overrides, controller='suspension_controller') as pipeline:
-        assert pipeline.collector.wait_for_samples(50, timeout=60)
+        collector = pipeline.collector
+        while not np.any(collector.values[:, ACTUATOR_COLUMNS]):   # the controller is in
+            assert collector.wait_for_samples(collector.count + 5, timeout=60)
+        killed_at = collector.count
         pipeline.kill('suspension_controller')
         result = pipeline.wait(timeout=60)
         log = (pipeline.output_dir / 'logs' / 'simulator.log').read_text()
     assert result.columns['time'].size == 301     # never held
-    assert 'fall back to no force' in log
-    force = result.samples.actuator_force
-    assert np.any(force[:50] != 0.0) and np.all(force[-50:] == 0.0)
+    assert killed_at < 240 and 'fall back to no force' in log
+    assert np.all(result.samples.actuator_force[-50:] == 0.0)
     assert 'controller latency ms' in log

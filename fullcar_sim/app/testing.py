@@ -165,6 +165,13 @@ class Pipeline:
         The new process logs to ``logs/restart<k>/<name>.log``.
         """
         self.kill(name)
+        self.start(name)
+
+    def start(self, name: str) -> None:
+        """Start a node process ``name`` (one that was killed) with the run's parameters,
+        logging to ``logs/restart<k>/<name>.log``."""
+        if name in self._children:
+            raise KeyError(f'node process {name!r} is running already')
         self._restarts += 1
         log_dir = self.output_dir / 'logs' / f'restart{self._restarts}'
         self._children[name] = start_nodes(self.output_dir / 'params.yaml', log_dir,
