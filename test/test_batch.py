@@ -140,3 +140,15 @@ def test_the_sweep_command_writes_a_table_a_csv_and_a_plot(tmp_path, capsys):
     assert main(['sweep', 'motor_mass', '30', '--output', str(tmp_path / 'bad')]) == 2
     assert 'write 30.0' in capsys.readouterr().err
     assert not (tmp_path / 'bad' / 'sweep.json').exists()
+
+
+def test_a_sweep_of_a_parameter_that_cannot_act_is_refused_with_the_reason(capsys):
+    from fullcar_sim.app.cli import main
+    # as a new user tried: three road classes on the default step profile
+    assert main(['sweep', 'road_class', 'A', 'B', 'C', '-p', 'duration:=1.0']) == 2
+    assert "road_class has no effect here: it acts only with profile='iso8608'" in \
+        capsys.readouterr().err
+    assert main(['sweep', 'skyhook_damping', '0.0', '100.0', '-p', 'duration:=1.0']) == 2
+    assert 'acts only with a skyhook law' in capsys.readouterr().err
+    assert main(['sweep', 'motr_mass', '0.0', '-p', 'duration:=1.0']) == 2
+    assert 'did you mean motor_mass' in capsys.readouterr().err

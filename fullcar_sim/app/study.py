@@ -23,7 +23,7 @@ from ..core.integrator import Progress, simulate
 from ..core.metrics import METRIC_UNITS, Samples, compute_metrics, step_info
 from ..core.model import den_hartog_mount
 from ..io.resources import config_file
-from ..core.schema import SPECS, Value, resolve, validate
+from ..core.schema import SPECS, ParameterError, Value, irrelevant, resolve, validate
 
 #: Scenario overrides on top of the case's configuration.
 SCENARIOS: dict[str, dict[str, Value]] = {
@@ -217,8 +217,12 @@ def parameter_sweep(base: Mapping[str, Value], name: str, values: Sequence[Value
     """Every metric of ``base`` with parameter ``name`` set to each of ``values``.
 
     One batch run (:func:`fullcar_sim.core.batch.sweep_metrics`); returns a table of
-    columns: ``name`` first, then one list per metric.
+    columns: ``name`` first, then one list per metric.  A parameter that cannot
+    change the result under ``base`` is refused with the reason.
     """
+    reason = irrelevant(name, validate(base)) if name in SPECS else None
+    if reason is not None:
+        raise ParameterError([reason])
     return _table(name, values, sweep_metrics([{**base, name: value} for value in values],
                                               progress=progress))
 

@@ -386,6 +386,47 @@ def unknown_name(name: str) -> str:
     return f'unknown parameter {name!r}{hint}'
 
 
+#: Parameters that act only under a condition of the others: (names, condition, why).
+_RELEVANCE: tuple[tuple[tuple[str, ...], Any, str], ...] = (
+    (('step_height', 'step_distance'), lambda v: v['profile'] == 'step', "profile='step'"),
+    (('bump_height', 'bump_length', 'bump_distance'), lambda v: v['profile'] == 'bump',
+     "profile='bump'"),
+    (('sine_amplitude', 'sine_wavelength'), lambda v: v['profile'] == 'sine', "profile='sine'"),
+    (('road_class', 'seed', 'tracks_correlated'), lambda v: v['profile'] == 'iso8608',
+     "profile='iso8608'"),
+    (('profile_file',), lambda v: v['profile'] == 'file', "profile='file'"),
+    (('steer_amplitude', 'steer_start'),
+     lambda v: v['manoeuvre'] in ('step_steer', 'sine_steer'), 'a step or sine steer'),
+    (('steer_frequency',), lambda v: v['manoeuvre'] == 'sine_steer', "manoeuvre='sine_steer'"),
+    (('motor_axles', 'motor_mount'), lambda v: float(v['motor_mass']) > 0.0, 'motor_mass > 0'),
+    (('motor_mount_stiffness_front', 'motor_mount_stiffness_rear',
+      'motor_mount_damping_front', 'motor_mount_damping_rear'),
+     lambda v: v['motor_mount'] == 'dynamic_damper' and float(v['motor_mass']) > 0.0,
+     "motor_mount='dynamic_damper' with motor_mass > 0"),
+    (('damping_front', 'damping_rear'),
+     lambda v: v['suspension_control'] not in ('skyhook', 'groundhook'),
+     'a passive damper (a semi-active law replaces it by damping_min/max)'),
+    (('damping_min_front', 'damping_min_rear', 'damping_max_front', 'damping_max_rear'),
+     lambda v: v['suspension_control'] in ('skyhook', 'groundhook'), 'a semi-active law'),
+    (('skyhook_damping',),
+     lambda v: v['suspension_control'] in ('skyhook', 'active_skyhook'), 'a skyhook law'),
+    (('groundhook_damping',), lambda v: v['suspension_control'] == 'groundhook',
+     "suspension_control='groundhook'"),
+    (('actuator_force_limit',),
+     lambda v: v['suspension_control'] in ('active_skyhook', 'external'), 'an active law'),
+    (('actuator_time_constant',), lambda v: v['suspension_control'] != 'passive',
+     'a control law'),
+)
+
+
+def irrelevant(name: str, values: Mapping[str, Value]) -> Optional[str]:
+    """Why ``name`` cannot change the result under ``values`` (validated), or None."""
+    for names, condition, needs in _RELEVANCE:
+        if name in names and not condition(values):
+            return f'{name} has no effect here: it acts only with {needs}'
+    return None
+
+
 def check_run_time_change(changes: Mapping[str, Any]) -> None:
     """Refuse a change to a running simulation, or return if it may be applied.
 
