@@ -78,8 +78,10 @@ def main(argv=None):
                 kind, publisher = publishers[connection.id]
                 publisher.publish(deserialize_message(raw, kind))
         # Stay until every reliable reader has acknowledged everything.
-        for _, publisher in publishers.values():
-            publisher.wait_for_all_acked(Duration(seconds=10))
+        unacknowledged = [p.topic_name for _, p in publishers.values()
+                          if not p.wait_for_all_acked(Duration(seconds=30))]
+        if unacknowledged:
+            return f'not acknowledged within 30 s: {unacknowledged}'
     finally:
         node.destroy_node()
         rclpy.try_shutdown()

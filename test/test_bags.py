@@ -179,20 +179,25 @@ def replay(bag, run_dir, output, *player_args, idle_timeout=10.0):
          f'idle_timeout:={idle_timeout}'], stdout=log, stderr=subprocess.STDOUT,
         env=node_environment())
     try:
-        subprocess.run([sys.executable, str(PLAYER), str(bag), '--wait-for', '/body/odom',
-                        *player_args], check=True, timeout=120, env=node_environment())
+        played = subprocess.run([sys.executable, str(PLAYER), str(bag), '--wait-for',
+                                 '/body/odom', *player_args], capture_output=True, text=True,
+                                timeout=120, env=node_environment())
+        assert played.returncode == 0, played.stderr[-2000:]
         assert analysis.wait(timeout=60) == 0
     finally:
         if analysis.poll() is None:
             analysis.kill()
         log.close()
-    return read_metrics(output)
+    metrics = read_metrics(output)
+    # On a failure, say what the analysis node saw.
+    metrics['log'] = (output.parent / f'{output.name}.log').read_text(errors='replace')[-3000:]
+    return metrics
 
 
 def test_a_replay_into_the_analysis_node_alone_gives_the_runs_metrics(recorded, tmp_path):
     _, base, metrics = recorded
     replayed = replay(base / 'bag', base / 'run', tmp_path / 'replay')
-    assert replayed['complete'] and replayed['samples'] == metrics['samples']
+    assert replayed['complete'] and replayed['samples'] == metrics['samples'], replayed['log']
     for name, value in metrics['metrics'].items():
         expected = float('nan') if value is None else value
         got = float('nan') if replayed['metrics'][name] is None else replayed['metrics'][name]

@@ -16,8 +16,8 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from ..io.bags import BagError
 from ..core.schema import SPECS, ParameterError, markdown_table, parse_override
+from ..io.bags import BagError
 
 
 def _add_params(parser: argparse.ArgumentParser) -> None:

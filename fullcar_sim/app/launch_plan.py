@@ -11,8 +11,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Mapping, Optional
 
-from ..io.resources import config_file
 from ..core.schema import Value, parse_override, resolve, validate
+from ..io.resources import config_file
 
 #: The pipeline's nodes, in start order.
 PIPELINE = ('simulator', 'road_profile', 'analysis')

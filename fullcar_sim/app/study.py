@@ -16,14 +16,14 @@ from typing import Callable, Mapping, Optional, Sequence
 
 import numpy as np
 
-from ..core.contract import samples_from_record
-from ..io.files import ProgressBar, atomic_save_figure, atomic_write_json, atomic_write_text
 from ..core.batch import sweep_metrics
+from ..core.contract import samples_from_record
 from ..core.integrator import Progress, simulate
 from ..core.metrics import METRIC_UNITS, Samples, compute_metrics, step_info
 from ..core.model import den_hartog_mount
-from ..io.resources import config_file
 from ..core.schema import SPECS, ParameterError, Value, irrelevant, resolve, validate
+from ..io.files import ProgressBar, atomic_save_figure, atomic_write_json, atomic_write_text
+from ..io.resources import config_file
 
 #: Scenario overrides on top of the case's configuration.
 SCENARIOS: dict[str, dict[str, Value]] = {

@@ -24,14 +24,14 @@ import numpy as np
 import rclpy
 from rclpy.node import Node
 
-from ..nodes.consumer import ConsumerNode
 from ..core.metrics import Samples
+from ..core.schema import Value, resolve
 from ..io.results import SAMPLE_FIELDS, read_metrics, samples_from_table
+from ..nodes.consumer import ConsumerNode
 from ..nodes.ros_common import make_executor
 from .launch_plan import pipeline_plan
 from .runner import (PipelineError, log_path, log_tail, start_nodes, stop_nodes,
                      write_params_file)
-from ..core.schema import Value, resolve
 
 
 @dataclass

@@ -17,9 +17,9 @@ import numpy as np
 from scipy.linalg import expm
 
 from . import kernel
-from .manoeuvre import steering_angle, wheel_torques
 from .commands import CommandInput
 from .controllers import Controller, observation_from_row
+from .manoeuvre import steering_angle, wheel_torques
 from .model import (COL, CORNERS, LAW_PASSIVE, N_OUT, N_XH, XH_ACT, Vehicle,
                     vehicle_from_params)
 from .road import RoadProfile, build_profile, corner_heights

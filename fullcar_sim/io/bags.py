@@ -17,11 +17,11 @@ from typing import Any, Iterable, Optional, Sequence
 import numpy as np
 import yaml
 
-from .files import atomic_write_text
 from ..core.metrics import Samples, compute_metrics, step_info
+from ..core.schema import Value, load_yaml, parse_override, validate
+from .files import atomic_write_text
 from .results import (OUTPUT_TOPIC_NAMES, SAMPLE_FIELDS, output_topic_names, sample_values,
                       samples_from_table, stamp_of, write_results)
-from ..core.schema import Value, load_yaml, parse_override, validate
 
 #: rosbag2 metadata version written (Jazzy's).
 BAG_VERSION = 9

@@ -16,10 +16,10 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..core.contract import vertical_accel
-from .files import atomic_write_bytes, atomic_write_csv, atomic_write_json
 from ..core.metrics import METRIC_UNITS, Samples
 from ..core.model import CORNERS, vehicle_from_params
 from ..core.schema import Value
+from .files import atomic_write_bytes, atomic_write_csv, atomic_write_json
 
 #: The simulator's output topics (relative names), in the order of their types in
 #: :data:`fullcar_sim.nodes.messages.OUTPUT_TOPICS`.

@@ -19,9 +19,9 @@ from ..core.contract import quaternion, specific_force
 from ..core.model import (COL, CORNERS, O_ACT, O_AXY, O_COEF, O_LOAD, O_MFORCE, O_MTRAVEL,
                           O_MTRAVEL_RATE,
                           O_ROAD_RATE, O_SFORCE, O_TDEFL, O_TRAVEL, O_TRAVEL_RATE)
+from ..core.scene import Primitive
 from ..io.results import ACTUATOR_TOPIC, MOTOR_TOPIC, OUTPUT_TOPIC_NAMES
 from .ros_common import to_time
-from ..core.scene import Primitive
 
 #: Output topics of the simulator (relative names) and their types.
 OUTPUT_TOPICS: dict[str, type] = dict(zip(

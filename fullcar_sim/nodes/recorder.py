@@ -30,12 +30,12 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 from sensor_msgs.msg import JointState
 
+from ..core.schema import ParameterError
 from ..io.bags import BAG_VERSION, PARAMS_KEY, offered_qos
+from ..io.results import output_topic_names
 from .consumer import ConsumerNode
 from .messages import OUTPUT_TOPICS, ROAD_TOPIC
-from ..io.results import output_topic_names
 from .ros_common import LATEST_QOS, from_time, run_node
-from ..core.schema import ParameterError
 
 #: Topics recorded by default, with their types.
 CONTRACT_TOPICS: dict[str, type] = {**OUTPUT_TOPICS, ROAD_TOPIC: JointState, '/clock': Clock,

@@ -23,9 +23,9 @@ from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from ..io.results import stamp_of
 from ..core.schema import (SCHEMA, SPECS, ParameterError, ParamSpec, Value, check_run_time_change,
                            load_yaml, unknown_name, validate)
+from ..io.results import stamp_of
 
 #: Road samples the road node may publish ahead of the simulator's clock.
 ROAD_WINDOW = 100

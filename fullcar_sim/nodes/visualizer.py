@@ -19,12 +19,12 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 from visualization_msgs.msg import MarkerArray
 
-from .messages import BODY_FRAME, MARKER_TOPIC, ODOM_FRAME, OUTPUT_TOPICS, scene_markers
 from ..core.model import CORNERS, vehicle_from_params
-from ..io.results import output_topic_names, stamp_of
-from .ros_common import declare_schema, parameter_guard, run_node, to_time, with_sim_time
 from ..core.scene import primitives, scene
 from ..core.schema import check_run_time_change
+from ..io.results import output_topic_names, stamp_of
+from .messages import BODY_FRAME, MARKER_TOPIC, ODOM_FRAME, OUTPUT_TOPICS, scene_markers
+from .ros_common import declare_schema, parameter_guard, run_node, to_time, with_sim_time
 
 #: What a view needs: the newest samples; a slow view drops, it never holds up.
 VIEW_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5,
