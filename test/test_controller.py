@@ -1,7 +1,6 @@
 """An external suspension controller: the timing rule and the checks of its commands
 (no ROS), and any ROS node as the controller, in lockstep and deterministic."""
 
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -70,8 +69,7 @@ def test_a_delay_of_one_period_is_what_the_external_controller_costs():
     delayed = simulate(external, controller=skyhook_controller(external, 'active_skyhook'))
     built_in = simulate(validate({**external, 'suspension_control': 'active_skyhook'}))
     force = delayed.corners('actuator_force')
-    # the force at each sample is the built-in law's force one period earlier
-    # would be, were the states equal; they drift apart, but the first answers agree
+    # no force until the first command acts, then one; the delayed law is another car
     assert np.all(force[:2] == 0.0) and np.any(force[2:] != 0.0)
     assert not np.allclose(delayed.rows, built_in.rows)
 
