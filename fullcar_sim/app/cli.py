@@ -12,12 +12,16 @@ import argparse
 import re
 import sys
 from pathlib import Path
-from typing import Optional, Sequence
+from typing import TYPE_CHECKING, Optional, Sequence
 
 import numpy as np
 
 from ..core.schema import SPECS, ParameterError, markdown_table, parse_override
 from ..io.bags import BagError
+from .cluster import ClusterError
+
+if TYPE_CHECKING:
+    from ..core.design import Grid
 
 
 def _add_params(parser: argparse.ArgumentParser) -> None:
@@ -93,34 +97,109 @@ def _compare(args: argparse.Namespace) -> int:
     return 0
 
 
+_RANGE = re.compile(r'[-+.\deE]+:[-+.\deE]+:\d+')
+_NAME = re.compile(r'[A-Za-z_]\w*')
+
+
 def sweep_values(tokens: Sequence[str]) -> list:
-    """The values of ``fullcar-sim sweep``: each typed as by ``-p`` (``30.0`` a
+    """The values of one swept parameter: each typed as by ``-p`` (``30.0`` a
     double, ``30`` an integer), or ``START:STOP:COUNT`` for evenly spaced doubles."""
     values: list = []
     for token in tokens:
-        if re.fullmatch(r'[-+.\deE]+:[-+.\deE]+:\d+', token):
+        if _RANGE.fullmatch(token):
             start, stop, count = token.split(':')
             values += [float(v) for v in np.linspace(float(start), float(stop), int(count))]
         else:
             values.append(parse_override(f'value:={token}')[1])
-    if not values:
-        raise ParameterError(['a sweep needs at least one value'])
     return values
 
 
+def grid_from_tokens(tokens: Sequence[str]) -> 'Grid':
+    """The grid of ``fullcar-sim sweep NAME VALUE... NAME VALUE...``.
+
+    A token that names a parameter starts the next one.  A word that is not a
+    value of the parameter before it (which takes numbers) is taken for a
+    misspelt name and answered with the closest names.
+    """
+    from ..core.design import Grid
+    from ..core.schema import unknown_name
+    names: list[str] = []
+    groups: list[list[str]] = []
+    for token in tokens:
+        numeric = bool(names) and names[-1] in SPECS and SPECS[names[-1]].kind in (int, float)
+        if token in SPECS or not names or (numeric and _NAME.fullmatch(token)):
+            if token not in SPECS:
+                raise ParameterError([unknown_name(token)])
+            names.append(token)
+            groups.append([])
+        else:
+            groups[-1].append(token)
+    empty = [n for n, g in zip(names, groups) if not g]
+    if empty:
+        raise ParameterError([f'{n} has no values: give them after its name, e.g. '
+                              f'{n} 1.0 2.0, or START:STOP:COUNT' for n in empty])
+    return Grid(tuple(names), tuple(tuple(sweep_values(g)) for g in groups))
+
+
+def _add_cluster(parser: argparse.ArgumentParser) -> None:
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument('--workers', type=int, metavar='N',
+                       help='run on a Dask LocalCluster of N worker processes on this machine')
+    where.add_argument('--scheduler', metavar='tcp://HOST:PORT',
+                       help="run on an existing Dask cluster (Dask's own `dask scheduler` "
+                            'and `dask worker`)')
+
+
 def _sweep(args: argparse.Namespace) -> int:
-    from ..io.files import ProgressBar, atomic_write_csv, atomic_write_json
+    from ..core.schema import resolve, validate
+    from ..io.files import ProgressBar
+    from .cluster import executor
+    from .study import road_title
+    from .sweep import grid_sweep, plot_heat_maps, plot_line
+    from ..core.design import check_grid
+    base = validate(resolve(args.params_file, args.overrides))
+    grid = grid_from_tokens(args.grid)
+    check_grid(grid, base)
+    csv_path = args.output / 'sweep.csv'
+    with executor(args.workers, args.scheduler) as runner:
+        kept = grid_sweep(base, grid, csv_path, runner,
+                          progress=ProgressBar(f'sweep of {grid.size} variants'))
+    written = [csv_path]
+    if kept is not None and len(grid.names) == 1:
+        written.append(plot_line(grid, kept, args.output / 'sweep.png', road_title(base)))
+    elif kept is not None:
+        written += plot_heat_maps(grid, kept, args.output, road_title(base))
+    print(f'wrote {", ".join(str(p) for p in written)}')
+    if kept is not None and len(grid.names) == 1:
+        for metric in ('rms_body_accel_wk', 'dyn_load_coefficient_front',
+                       'wheel_off_ground_fraction'):
+            print(f'  {metric:28s} ' + ' '.join(f'{v:.4g}' for v in kept[metric]))
+    return 0
+
+
+def _optimize(args: argparse.Namespace) -> int:
     from ..core.schema import resolve
-    from .study import parameter_sweep, plot_sweep, road_title
-    base = resolve(args.params_file, args.overrides)
-    table = parameter_sweep(base, args.name, sweep_values(args.values),
-                            progress=ProgressBar(f'sweep of {args.name}'))
-    atomic_write_json(args.output / 'sweep.json', table)
-    atomic_write_csv(args.output / 'sweep.csv', list(table), zip(*table.values()))
-    plot_sweep({'': table}, args.output / 'sweep.png', road_title(base), name=args.name)
-    print(f'wrote {args.output}/sweep.json, sweep.csv and sweep.png')
-    for metric in ('rms_body_accel_wk', 'rms_dyn_tire_load_front', 'wheel_off_ground_fraction'):
-        print(f'  {metric:28s} ' + ' '.join(f'{v:.4g}' for v in table[metric]))
+    from ..io.files import ProgressBar
+    from .cluster import executor
+    from .optimize import (Search, parse_bounds, parse_constraints, parse_objectives,
+                           parse_scenario, pick_names, search)
+    spec = Search(
+        base=resolve(args.params_file, args.overrides), bounds=parse_bounds(args.bounds),
+        objectives=parse_objectives(args.minimize, args.maximize),
+        constraints=parse_constraints(args.max, args.min),
+        road_seeds=args.road_seeds, population=args.population,
+        generations=args.generations, search_seed=args.search_seed)
+    if args.scenario:
+        spec.scenarios = [parse_scenario(text) for text in args.scenario]
+    with executor(args.workers, args.scheduler) as runner:
+        entries = search(spec, args.output, runner, progress=ProgressBar(
+            f'NSGA-II {args.population} x {args.generations}'))
+    if not entries:
+        print('no design met every constraint: no front was written', file=sys.stderr)
+        return 1
+    print(f'wrote {args.output}/pareto.csv, pareto.json, pareto.png and '
+          + ', '.join(f'{stem}.yaml' for stem in pick_names(spec))
+          + f' ({len(entries)} designs on the front)')
     return 0
 
 
@@ -212,15 +291,50 @@ def build_parser() -> argparse.ArgumentParser:
                          help='the car to read in both bags (e.g. /car2)')
     compare.add_argument('--output', type=Path, default=Path('results/compare'))
     compare.set_defaults(handler=_compare)
-    sweep = commands.add_parser('sweep', help='metrics against one parameter, in one batch run '
-                                              '(no ROS needed)')
+    sweep = commands.add_parser(
+        'sweep', help='metrics of every combination of the given values, as a CSV (no ROS '
+                      'needed)')
     _add_params(sweep)
-    sweep.add_argument('name', help='the parameter to sweep, e.g. motor_mass')
-    sweep.add_argument('values', nargs='+', metavar='VALUE',
-                       help='values typed as by -p (30.0 a double), or START:STOP:COUNT')
+    sweep.add_argument('grid', nargs='+', metavar='NAME VALUE...',
+                       help='a parameter, then its values typed as by -p (30.0 a double) or '
+                            'START:STOP:COUNT; then the next parameter')
     sweep.add_argument('--output', type=Path, default=Path('results/sweep'),
-                       help='directory for sweep.json, sweep.csv and sweep.png')
+                       help='directory for sweep.csv and the plots')
+    _add_cluster(sweep)
     sweep.set_defaults(handler=_sweep)
+    optimize = commands.add_parser(
+        'optimize', help='NSGA-II search of the best comfort / road-holding trade-offs (no '
+                         'ROS needed)')
+    _add_params(optimize)
+    optimize.add_argument('bounds', nargs='+', metavar='NAME LOW:HIGH',
+                          help='free parameters (doubles of the car or its controller) and '
+                               'their bounds, e.g. damping_front 1000.0:8000.0')
+    optimize.add_argument('--scenario', action='append', default=[], metavar='"NAME:=VALUE ..."',
+                          help='a road to judge each design on, as overrides (repeatable; '
+                               'default: ISO 8608 class C at 20 m/s for 20 s)')
+    optimize.add_argument('--road-seeds', type=int, default=3, metavar='N',
+                          help='road realisations per random-road scenario (default 3)')
+    optimize.add_argument('--minimize', action='append', default=[], metavar='METRIC',
+                          help='an objective to minimise (repeatable; default: '
+                               'rms_body_accel_wk and road_holding, the larger of '
+                               'dyn_load_coefficient_front/_rear)')
+    optimize.add_argument('--maximize', action='append', default=[], metavar='METRIC',
+                          help='an objective to maximise (repeatable)')
+    optimize.add_argument('--max', action='append', default=[], metavar='METRIC=VALUE',
+                          help='a constraint that holds on every run, e.g. '
+                               'peak_susp_travel_front=0.08')
+    optimize.add_argument('--min', action='append', default=[], metavar='METRIC=VALUE',
+                          help='a constraint that holds on every run, e.g. '
+                               'min_tire_load_ratio=0.1')
+    optimize.add_argument('--population', type=int, default=40, metavar='N')
+    optimize.add_argument('--generations', type=int, default=20, metavar='N')
+    optimize.add_argument('--search-seed', type=int, default=1, metavar='N',
+                          help="the search's random seed (not the road's seed parameter); "
+                               'the same seed gives the same pareto.json')
+    optimize.add_argument('--output', type=Path, default=Path('results/optimize'),
+                          help='directory for pareto.csv/.json/.png and the picks')
+    _add_cluster(optimize)
+    optimize.set_defaults(handler=_optimize)
     params = commands.add_parser('params', help='print the parameter table')
     params.set_defaults(handler=_params)
     modes = commands.add_parser('modes', help="the linear model's modes: frequency, damping "
@@ -241,7 +355,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.handler(args)
-    except (ParameterError, BagError, ValueError, FileNotFoundError) as error:
+    except (ParameterError, BagError, ClusterError, ValueError, FileNotFoundError) as error:
         print(f'fullcar-sim: error: {error}', file=sys.stderr)
         return 2
     except KeyboardInterrupt:

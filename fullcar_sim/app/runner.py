@@ -52,10 +52,12 @@ def node_environment(extra: Optional[Mapping[str, str]] = None) -> dict[str, str
     return env
 
 
-def write_params_file(path: Path, params: Mapping[str, Value]) -> Path:
-    """One ROS parameter file with every value, for all nodes (``/**``)."""
-    return atomic_write_text(path, yaml.safe_dump({'/**': {'ros__parameters': dict(params)}},
-                                                  sort_keys=False))
+def write_params_file(path: Path, params: Mapping[str, Value], comment: str = '') -> Path:
+    """One ROS parameter file with ``params``, for all nodes (``/**``), after
+    ``comment`` (lines without their ``#``)."""
+    header = ''.join(f'# {line}'.rstrip() + '\n' for line in comment.splitlines())
+    return atomic_write_text(path, header + yaml.safe_dump(
+        {'/**': {'ros__parameters': dict(params)}}, sort_keys=False))
 
 
 def start_nodes(params_file: Path, log_dir: Path, names: Sequence[str] = PIPELINE,

@@ -212,21 +212,6 @@ def plot_cases(samples: Mapping[str, Samples], scenario: str, directory: Path) -
     return written
 
 
-def parameter_sweep(base: Mapping[str, Value], name: str, values: Sequence[Value],
-                    progress: Optional[Progress] = None) -> dict[str, list]:
-    """Every metric of ``base`` with parameter ``name`` set to each of ``values``.
-
-    One batch run (:func:`fullcar_sim.core.batch.sweep_metrics`); returns a table of
-    columns: ``name`` first, then one list per metric.  A parameter that cannot
-    change the result under ``base`` is refused with the reason.
-    """
-    reason = irrelevant(name, validate(base)) if name in SPECS else None
-    if reason is not None:
-        raise ParameterError([reason])
-    return _table(name, values, sweep_metrics([{**base, name: value} for value in values],
-                                              progress=progress))
-
-
 def _table(name: str, values: Sequence[Value], rows: Sequence[Mapping[str, float]]
            ) -> dict[str, list]:
     """Columns of a sweep: the swept ``values`` under ``name``, then each metric."""
@@ -267,7 +252,7 @@ def plot_sweep(tables: Mapping[str, Mapping[str, Sequence[float]]], path: Path, 
     import matplotlib.pyplot as plt
 
     unit = SPECS[name].unit
-    label = 'motor mass per wheel (kg)' if name == 'motor_mass' else (
+    x_label = 'motor mass per wheel (kg)' if name == 'motor_mass' else (
         f'{name} ({unit})' if unit else name)
     figure, axes = plt.subplots(2, 3, figsize=(12, 6.5), sharex=True)
     for row, names in enumerate(SWEEP_METRICS):
@@ -282,7 +267,7 @@ def plot_sweep(tables: Mapping[str, Mapping[str, Sequence[float]]], path: Path, 
                            fontsize='medium')
             axis.grid(True, alpha=0.3)
             if row == 1:
-                axis.set_xlabel(label)
+                axis.set_xlabel(x_label)
     figure.suptitle(f'{title}: comfort (top), road holding (bottom)')
     figure.tight_layout()
     atomic_save_figure(path, lambda stream: figure.savefig(stream, format='png', dpi=110))

@@ -66,3 +66,9 @@ def parallel_njit(function: Callable[..., Any]) -> Callable[..., Any]:
 
 #: ``numba.prange`` when compiled (its loops share the cores), ``range`` otherwise.
 prange = range if _numba is None else _numba.prange
+
+
+def set_threads(count: int) -> None:
+    """Run the ``prange`` loops on at most ``count`` threads (no-op uncompiled)."""
+    if _numba is not None:
+        _numba.set_num_threads(max(1, min(int(count), _numba.config.NUMBA_NUM_THREADS)))

@@ -33,6 +33,8 @@ METRIC_UNITS: dict[str, str] = {
     'rms_tire_defl_rear': 'm',
     'rms_dyn_tire_load_front': 'N',
     'rms_dyn_tire_load_rear': 'N',
+    'dyn_load_coefficient_front': '',
+    'dyn_load_coefficient_rear': '',
     'min_tire_load_ratio': '',
     'wheel_off_ground_fraction': '',
     'rms_motor_travel_front': 'm',
@@ -262,6 +264,7 @@ def compute_metrics(samples: Samples,
     front, rear = slice(0, 2), slice(2, 4)
     # Each corner's lowest load over its static load (which is positive).
     lowest_load_ratio = np.min(samples.tire_load, axis=-2) / samples.static_tire_load
+    load_ratio = dynamic_load / samples.static_tire_load[..., None, :]
     squared = np.square(weighted)
     values = {
         'rms_body_accel': _rms(samples.body_accel, series),
@@ -279,6 +282,9 @@ def compute_metrics(samples: Samples,
         'rms_tire_defl_rear': _rms(samples.tire_defl[..., rear], corners),
         'rms_dyn_tire_load_front': _rms(dynamic_load[..., front], corners),
         'rms_dyn_tire_load_rear': _rms(dynamic_load[..., rear], corners),
+        # Over the static load, so that the lighter rear axle counts as much.
+        'dyn_load_coefficient_front': _rms(load_ratio[..., front], corners),
+        'dyn_load_coefficient_rear': _rms(load_ratio[..., rear], corners),
         'min_tire_load_ratio': np.min(lowest_load_ratio, axis=-1),
         'wheel_off_ground_fraction': np.mean(samples.tire_load <= 0.0, axis=corners),
     }

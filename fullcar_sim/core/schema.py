@@ -486,6 +486,17 @@ def parse_override(text: str) -> tuple[str, Value]:
     return name.strip(), value
 
 
+def override_text(name: str, value: Value) -> str:
+    """``name:=value`` as ``-p`` takes it, read back by :func:`parse_override` as
+    the same typed value (a double keeps its ``.0``)."""
+    if isinstance(value, bool):
+        return f'{name}:={str(value).lower()}'
+    if isinstance(value, (int, float)):
+        return f'{name}:={value!r}'
+    text = yaml.safe_dump(value, default_style=None).strip().removesuffix('...').strip()
+    return f'{name}:={text}'
+
+
 def load_yaml(path: Union[str, Path]) -> dict[str, Value]:
     """Read the ``ros__parameters`` of a ROS parameter file.
 

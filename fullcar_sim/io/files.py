@@ -7,35 +7,64 @@ never sees a half-written file.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import json
 import math
 import os
+import signal
 import sys
 import tempfile
+import threading
 from pathlib import Path
-from typing import Any, Callable, Iterable, Mapping, Sequence, Union
+from typing import IO, Any, Callable, Iterable, Iterator, Mapping, Sequence, Union
 
 PathLike = Union[str, Path]
 
 
-def atomic_write_bytes(path: PathLike, data: bytes) -> Path:
-    """Write ``data`` to ``path`` atomically, creating its directory."""
+@contextlib.contextmanager
+def atomic_stream(path: PathLike, mode: str = 'wb') -> Iterator[IO[Any]]:
+    """A stream whose content appears at ``path`` only when the block ends
+    without an exception, for a file written bit by bit (a sweep's rows)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     handle, temporary = tempfile.mkstemp(prefix=f'.{path.name}.', suffix='.tmp',
                                          dir=path.parent)
     try:
-        with os.fdopen(handle, 'wb') as stream:
-            stream.write(data)
+        with os.fdopen(handle, mode, **({} if 'b' in mode else {'newline': ''})) as stream:
+            yield stream
             stream.flush()
             os.fsync(stream.fileno())
         os.replace(temporary, path)
     except BaseException:
         Path(temporary).unlink(missing_ok=True)
         raise
-    return path
+
+
+@contextlib.contextmanager
+def deferred_interrupt() -> Iterator[None]:
+    """Hold a Ctrl-C that arrives inside the block until its end, so that a set
+    of files written together is all old or all new.  Only the main thread
+    receives signals; elsewhere the block runs as it is."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught: list[int] = []
+    previous = signal.signal(signal.SIGINT, lambda number, frame: caught.append(number))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if caught:
+        raise KeyboardInterrupt
+
+
+def atomic_write_bytes(path: PathLike, data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically, creating its directory."""
+    with atomic_stream(path) as stream:
+        stream.write(data)
+    return Path(path)
 
 
 def atomic_write_text(path: PathLike, text: str) -> Path:

@@ -1,0 +1,133 @@
+"""``fullcar-sim sweep``: the metrics of every variant of a grid, as a tidy CSV.
+
+The grid's variants are made, run and written chunk by chunk
+(:meth:`fullcar_sim.core.design.Grid.rows`, one batch call per chunk), so a
+sweep of any size runs in bounded memory, in process or on Dask
+(:mod:`fullcar_sim.app.cluster`).  The chunks do not depend on the number of
+workers, so neither do the results, to the last bit.
+
+The CSV is streamed to a temporary file and appears only when the sweep is
+complete.  One parameter also gives a plot of the headline metrics against
+it; two give a heat map of each headline metric.
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+from typing import Mapping, Optional
+
+import numpy as np
+
+from ..core.design import Grid, check_grid, evaluate
+from ..core.integrator import Progress
+from ..core.metrics import METRIC_UNITS
+from ..core.schema import SPECS, Value, validate
+from ..io.files import atomic_save_figure, atomic_stream
+from .cluster import Executor, InProcess
+
+#: Variants per task: one batch call each.  Fixed, so that the results do not
+#: depend on the number of workers.
+CHUNK_VARIANTS = 256
+#: The metrics drawn for a sweep of one or two parameters.
+HEADLINE = ('rms_body_accel_wk', 'vdv', 'rms_pitch', 'dyn_load_coefficient_front',
+            'dyn_load_coefficient_rear', 'wheel_off_ground_fraction')
+
+
+def _label(name: str) -> str:
+    unit = SPECS[name].unit
+    return f'{name} ({unit})' if unit else name
+
+
+def _tick(value: Value) -> str:
+    return f'{value:.4g}' if isinstance(value, float) else str(value)
+
+
+def grid_sweep(base: Mapping[str, Value], grid: Grid, csv_path: Path,
+               runner: Executor = InProcess(), chunk: int = CHUNK_VARIANTS,
+               progress: Optional[Progress] = None) -> Optional[dict[str, np.ndarray]]:
+    """Run every variant of ``grid`` on ``base`` and write one CSV row each.
+
+    The columns are the grid's names, then every metric.  The grid is checked
+    before anything runs.  Returns the :data:`HEADLINE` metrics in the grid's
+    shape for a grid of one or two names (for the plots), else None.
+    """
+    base = validate(base)
+    check_grid(grid, base)
+    kept = {m: np.full(grid.shape, np.nan) for m in HEADLINE} if len(grid.names) <= 2 else None
+    tasks = ((base, grid.names, grid.rows(begin, end)) for begin, end in grid.chunks(chunk))
+    done = 0
+    with atomic_stream(csv_path, 'w') as stream:
+        writer = csv.writer(stream, lineterminator='\n')
+        header: Optional[list[str]] = None
+        for metrics in runner.map(evaluate, tasks):
+            count = len(next(iter(metrics.values())))
+            if header is None:
+                header = [m for m in METRIC_UNITS if m in metrics]
+                writer.writerow([*grid.names, *header])
+            rows = grid.rows(done, done + count)
+            columns = [metrics[m].tolist() for m in header]
+            writer.writerows([*row, *values] for row, values in zip(rows, zip(*columns)))
+            if kept is not None:
+                where = np.unravel_index(np.arange(done, done + count), grid.shape)
+                for name, array in kept.items():
+                    array[where] = metrics[name]
+            done += count
+            if progress is not None:
+                progress(done / grid.size)
+    return kept
+
+
+def plot_line(grid: Grid, kept: Mapping[str, np.ndarray], path: Path, title: str) -> Path:
+    """The headline metrics against a grid's only parameter."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    name, = grid.names
+    figure, axes = plt.subplots(2, 3, figsize=(12, 6.5), sharex=True)
+    for axis, metric in zip(axes.flat, HEADLINE):
+        axis.plot(grid.values[0], kept[metric], 'o-')
+        unit = METRIC_UNITS[metric]
+        axis.set_title(metric + (f' ({unit})' if unit else ''), fontsize='medium')
+        axis.grid(True, alpha=0.3)
+    for axis in axes[1]:
+        axis.set_xlabel(_label(name))
+    figure.suptitle(f'{title}: comfort (top), road holding (bottom)')
+    figure.tight_layout()
+    atomic_save_figure(path, lambda stream: figure.savefig(stream, format='png', dpi=110))
+    plt.close(figure)
+    return path
+
+
+def plot_heat_maps(grid: Grid, kept: Mapping[str, np.ndarray], directory: Path,
+                   title: str) -> list[Path]:
+    """One heat map per headline metric over a grid of two parameters."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    written = []
+    first, second = grid.names
+    for metric, values in kept.items():
+        if not np.any(np.isfinite(values)):
+            continue
+        figure, axis = plt.subplots(figsize=(7, 5.5))
+        # Cells are centred on the values, which need not be evenly spaced.
+        image = axis.pcolormesh(np.arange(len(grid.values[1])), np.arange(len(grid.values[0])),
+                                values, shading='nearest', cmap='viridis')
+        axis.set_xticks(range(len(grid.values[1])), [_tick(v) for v in grid.values[1]],
+                        rotation=45, fontsize='small')
+        axis.set_yticks(range(len(grid.values[0])), [_tick(v) for v in grid.values[0]],
+                        fontsize='small')
+        axis.set_xlabel(_label(second))
+        axis.set_ylabel(_label(first))
+        unit = METRIC_UNITS[metric]
+        figure.colorbar(image, ax=axis, label=metric + (f' ({unit})' if unit else ''))
+        axis.set_title(f'{metric}: {title}', fontsize='medium')
+        figure.tight_layout()
+        written.append(atomic_save_figure(
+            directory / f'heatmap_{metric}.png',
+            lambda stream: figure.savefig(stream, format='png', dpi=110)))
+        plt.close(figure)
+    return written

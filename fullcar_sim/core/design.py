@@ -1,0 +1,171 @@
+"""The designs a sweep or a search runs: grids, free parameters and their bounds.
+
+A :class:`Grid` is the cartesian product of a few parameters' values.  Its
+variants are never listed: :meth:`Grid.rows` makes the values of any range of
+its flat indices, so that a sweep of a million variants is made, run and
+written chunk by chunk.  :func:`evaluate` runs one chunk in one batch call
+(:func:`fullcar_sim.core.batch.sweep_metrics`); it is the task that Dask
+workers run, so it takes plain values and returns plain arrays.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+from typing import Iterator, Mapping, Optional, Sequence
+
+import numpy as np
+
+from .batch import sweep_metrics
+from .integrator import check_stability
+from .schema import SPECS, ParameterError, Value, irrelevant, unknown_name, validate
+
+#: Schema groups whose double parameters a search may set free.
+FREE_GROUPS = ('vehicle', 'control', 'tire')
+#: Doubles of those groups that are not part of the car: the external
+#: controller's timeout acts only on a running pipeline.
+NOT_FREE = ('controller_timeout',)
+#: The largest number of free parameters whose bounding box is checked corner by
+#: corner for a stable integration before a search starts (2^n corners).
+CORNERS_CHECKED = 12
+
+
+def check_varied(name: str, base: Mapping[str, Value]) -> None:
+    """Refuse ``name`` as a swept or free parameter if it is unknown, or if it
+    cannot change the result under ``base`` (validated), with the reason."""
+    if name not in SPECS:
+        raise ParameterError([unknown_name(name)])
+    reason = irrelevant(name, base)
+    if reason is not None:
+        raise ParameterError([reason])
+
+
+@dataclass(frozen=True)
+class Grid:
+    """The cartesian product of ``values[k]`` of the parameters ``names[k]``.
+
+    Flat index ``i`` runs over the product in C order: the last name changes
+    fastest, as in ``itertools.product``.
+    """
+
+    names: tuple[str, ...]
+    values: tuple[tuple[Value, ...], ...]
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        """The number of values of each name."""
+        return tuple(len(v) for v in self.values)
+
+    @property
+    def size(self) -> int:
+        """The number of variants."""
+        return math.prod(self.shape)
+
+    def rows(self, begin: int, end: int) -> list[tuple[Value, ...]]:
+        """The values of the variants ``begin .. end - 1``, one tuple each."""
+        indices = np.unravel_index(np.arange(begin, min(end, self.size)), self.shape)
+        columns = [[values[int(i)] for i in index] for values, index in zip(self.values, indices)]
+        return list(zip(*columns))
+
+    def chunks(self, size: int) -> Iterator[tuple[int, int]]:
+        """``(begin, end)`` of consecutive chunks of at most ``size`` variants."""
+        for begin in range(0, self.size, size):
+            yield begin, min(begin + size, self.size)
+
+
+def check_grid(grid: Grid, base: Mapping[str, Value]) -> None:
+    """Refuse a grid before anything runs: unknown or repeated names, names that
+    cannot act under ``base`` (validated), and values out of range, all at once."""
+    problems = []
+    repeated = sorted({n for n in grid.names if grid.names.count(n) > 1})
+    problems += [f'{name} is swept twice; give all its values after one name'
+                 for name in repeated]
+    for name, values in zip(grid.names, grid.values):
+        try:
+            check_varied(name, base)
+        except ParameterError as error:
+            problems += error.problems
+            continue
+        if not values:
+            problems.append(f'{name} has no values to sweep')
+        for value in values:
+            try:
+                validate({**base, name: value})
+            except ParameterError as error:
+                problems += error.problems
+    if problems:
+        raise ParameterError(list(dict.fromkeys(problems)))
+
+
+@dataclass(frozen=True)
+class Bound:
+    """A free parameter of a search and its interval ``[low, high]``."""
+
+    name: str
+    low: float
+    high: float
+
+
+def check_bounds(bounds: Sequence[Bound], base: Mapping[str, Value]) -> None:
+    """Refuse the bounds of a search before anything runs.
+
+    A free parameter must be a double of the car or its controller
+    (:data:`FREE_GROUPS`), able to act under ``base`` (validated), given once,
+    with ``low < high`` and both ends in the parameter's range.  The corners of
+    the bounds' box must integrate stably at ``base``'s physics rate (the
+    stiffest and lightest corner is the one that limits it).
+    """
+    problems = []
+    names = [b.name for b in bounds]
+    if not bounds:
+        problems.append('a search needs at least one free parameter: NAME LOW:HIGH')
+    problems += [f'{n} is given twice' for n in sorted({n for n in names if names.count(n) > 1})]
+    for bound in bounds:
+        spec = SPECS.get(bound.name)
+        if spec is None:
+            problems.append(unknown_name(bound.name))
+            continue
+        if spec.kind is not float or spec.group not in FREE_GROUPS or bound.name in NOT_FREE:
+            kind = {str: 'a string', int: 'an integer', bool: 'a boolean'}.get(
+                spec.kind, f'a {spec.group} parameter')
+            problems.append(f'{bound.name} cannot be a free parameter: it is {kind}; free '
+                            'parameters are doubles of the car or its controller (springs, '
+                            'dampers, masses, the motor mount, controller gains)')
+            continue
+        reason = irrelevant(bound.name, base)
+        if reason is not None:
+            problems.append(reason)
+        if not bound.low < bound.high:
+            problems.append(f'{bound.name} {bound.low!r}:{bound.high!r}: the low bound must be '
+                            'below the high bound')
+        for end in (bound.low, bound.high):
+            problem = spec.check(float(end))
+            if problem:
+                problems.append(problem)
+    if not problems and len(bounds) <= CORNERS_CHECKED:
+        for corner in itertools.product(*[(b.low, b.high) for b in bounds]):
+            try:
+                check_stability(validate({**base, **dict(zip(names, corner))}))
+            except ParameterError as error:
+                problems += [f'at the corner {dict(zip(names, corner))} of the bounds: {p}'
+                             for p in error.problems]
+                break
+    if problems:
+        raise ParameterError(list(dict.fromkeys(problems)))
+
+
+def evaluate(base: Mapping[str, Value], names: Sequence[str],
+             rows: Sequence[Sequence[Value]],
+             threads: Optional[int] = None) -> dict[str, np.ndarray]:
+    """The metrics of ``base`` with ``names`` set to each of ``rows``, in one batch
+    call: one array per metric, one value per row.
+
+    ``threads``, if given, caps numba's threads for the call (a Dask worker
+    that runs one task per core wants 1).
+    """
+    if threads is not None:
+        from . import _jit
+        _jit.set_threads(threads)
+    results = sweep_metrics([{**base, **dict(zip(names, row))} for row in rows])
+    return {name: np.array([r[name] for r in results]) for name in results[0]}
