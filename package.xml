@@ -26,8 +26,7 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <!-- optional: `fullcar-sim optimize` needs pymoo, --workers/--scheduler need
-       dask.distributed (python3-distributed); pip install fullcar_sim[optimize,dask] -->
-  <exec_depend>python3-distributed</exec_depend>
+       dask.distributed; pip install fullcar_sim[optimize,dask] -->
 
   <test_depend>python3-pytest</test_depend>
 
