@@ -148,6 +148,8 @@ def _add_cluster(parser: argparse.ArgumentParser) -> None:
     where.add_argument('--scheduler', metavar='tcp://HOST:PORT',
                        help="run on an existing Dask cluster (Dask's own `dask scheduler` "
                             'and `dask worker`)')
+    parser.add_argument('--connect-timeout', type=float, default=10.0, metavar='S',
+                        help='seconds to wait for --scheduler before giving up (default 10)')
 
 
 def _sweep(args: argparse.Namespace) -> int:
@@ -161,7 +163,7 @@ def _sweep(args: argparse.Namespace) -> int:
     grid = grid_from_tokens(args.grid)
     check_grid(grid, base)
     csv_path = args.output / 'sweep.csv'
-    with executor(args.workers, args.scheduler) as runner:
+    with executor(args.workers, args.scheduler, args.connect_timeout) as runner:
         kept = grid_sweep(base, grid, csv_path, runner,
                           progress=ProgressBar(f'sweep of {grid.size} variants'))
     written = [csv_path]
@@ -191,7 +193,7 @@ def _optimize(args: argparse.Namespace) -> int:
         generations=args.generations, search_seed=args.search_seed)
     if args.scenario:
         spec.scenarios = [parse_scenario(text) for text in args.scenario]
-    with executor(args.workers, args.scheduler) as runner:
+    with executor(args.workers, args.scheduler, args.connect_timeout) as runner:
         entries = search(spec, args.output, runner, progress=ProgressBar(
             f'NSGA-II {args.population} x {args.generations}'))
     if not entries:

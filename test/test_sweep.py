@@ -1,0 +1,157 @@
+"""Grid sweeps: the grid, the streamed CSV, chunking, and the CLI's parsing."""
+
+import csv
+import itertools
+import math
+import tracemalloc
+
+import numpy as np
+import pytest
+
+from fullcar_sim.app.cli import grid_from_tokens, main
+from fullcar_sim.app.sweep import grid_sweep
+from fullcar_sim.core.batch import sweep_metrics
+from fullcar_sim.core.design import Grid
+from fullcar_sim.core.model import vehicle_from_params
+from fullcar_sim.core.schema import ParameterError, validate
+
+ISO = {'profile': 'iso8608', 'duration': 2.0, 'road_rate': 200}
+
+
+def read_csv(path):
+    with open(path, newline='') as stream:
+        rows = list(csv.reader(stream))
+    return rows[0], rows[1:]
+
+
+def test_a_grid_lists_the_cartesian_product_in_itertools_order():
+    grid = Grid(('a', 'b', 'c'), ((1.0, 2.0), ('x', 'y', 'z'), (5, 6)))
+    expected = list(itertools.product(*grid.values))
+    assert grid.size == len(expected) == 12
+    assert grid.rows(0, grid.size) == expected
+    assert grid.rows(5, 9) == expected[5:9]
+    assert [grid.rows(b, e) for b, e in grid.chunks(5)] == [expected[0:5], expected[5:10],
+                                                           expected[10:12]]
+
+
+def test_the_command_line_reads_several_names_values_and_ranges():
+    grid = grid_from_tokens(['motor_mass', '0:60:7', 'damping_front', '2000.0', '3000.0',
+                             'road_class', 'A', 'B'])
+    assert grid.names == ('motor_mass', 'damping_front', 'road_class')
+    assert grid.values[0] == tuple(float(m) for m in range(0, 61, 10))
+    assert grid.values[1:] == ((2000.0, 3000.0), ('A', 'B'))
+
+
+@pytest.mark.parametrize('tokens, expected', [
+    (['motor_mas', '30.0'], 'did you mean motor_mass'),
+    (['motor_mass', '10.0', 'dampng_front', '2000.0'], 'did you mean damping_front'),
+    (['motor_mass'], 'motor_mass has no values'),
+])
+def test_a_misspelt_or_empty_name_is_answered_before_anything_runs(tokens, expected):
+    with pytest.raises(ParameterError, match=expected):
+        grid_from_tokens(tokens)
+
+
+def test_bad_values_and_names_that_cannot_act_are_refused_with_the_reason(tmp_path, capsys):
+    assert main(['sweep', 'motor_mass', '10.0', '-5.0', '300.0', 'spring_rate_front', '30000',
+                 '--output', str(tmp_path)]) == 2
+    error = capsys.readouterr().err
+    assert 'motor_mass=-5.0 is out of range' in error and 'motor_mass=300.0' in error
+    assert 'spring_rate_front=30000 has type int' in error
+    assert main(['sweep', 'road_class', 'A', 'B', '--output', str(tmp_path)]) == 2
+    assert "acts only with profile='iso8608'" in capsys.readouterr().err
+    assert not list(tmp_path.iterdir())
+
+
+def test_a_two_parameter_sweep_writes_every_variant_and_its_heat_maps(tmp_path):
+    tokens = ['motor_mass', '0:40:3', 'damping_front', '2000.0', '4000.0']
+    assert main(['sweep', '-p', 'profile:=iso8608', '-p', 'duration:=2.0', *tokens,
+                 '--output', str(tmp_path)]) == 0
+    header, rows = read_csv(tmp_path / 'sweep.csv')
+    assert header[:2] == ['motor_mass', 'damping_front']
+    grid = grid_from_tokens(tokens)
+    # The same variants, one at a time through the batch core.
+    alone = sweep_metrics([validate({**ISO, 'motor_mass': m, 'damping_front': d})
+                           for m, d in grid.rows(0, grid.size)])
+    assert [tuple(map(float, r[:2])) for r in rows] == grid.rows(0, grid.size)
+    for row, metrics in zip(rows, alone):
+        found = dict(zip(header, row))
+        assert float(found['rms_body_accel_wk']) == pytest.approx(
+            metrics['rms_body_accel_wk'], rel=1e-12)
+    assert (tmp_path / 'heatmap_rms_body_accel_wk.png').stat().st_size > 10000
+    assert (tmp_path / 'heatmap_dyn_load_coefficient_front.png').is_file()
+
+
+def test_the_dynamic_load_coefficient_is_the_dynamic_load_over_the_static_one():
+    params = validate({**ISO, 'motor_mass': 30.0})
+    metrics = sweep_metrics([params])[0]
+    g, mass = 9.81, float(params['sprung_mass'])
+    a, b = float(params['cg_to_front_axle']), float(params['cg_to_rear_axle'])
+    # Static loads from the free-body diagram, not from the model's code.
+    front = mass * g * b / (a + b) / 2 + (float(params['unsprung_mass_front']) + 30.0) * g
+    rear = mass * g * a / (a + b) / 2 + (float(params['unsprung_mass_rear']) + 30.0) * g
+    model = vehicle_from_params(params).static_tire_load
+    assert model[0] == pytest.approx(front, rel=2e-3) and model[2] == pytest.approx(rear,
+                                                                                     rel=2e-3)
+    assert metrics['dyn_load_coefficient_front'] == pytest.approx(
+        metrics['rms_dyn_tire_load_front'] / model[0], rel=1e-12)
+    assert metrics['dyn_load_coefficient_rear'] == pytest.approx(
+        metrics['rms_dyn_tire_load_rear'] / model[2], rel=1e-12)
+
+
+def test_the_chunk_size_does_not_change_a_bit(tmp_path):
+    # Class E lifts wheels off (kernel intervals) and motor_mass mixes two
+    # layouts: every path of the batch core runs.
+    grid = Grid(('spring_rate_front', 'damping_rear', 'motor_mass'),
+                (tuple(np.linspace(20000.0, 50000.0, 7)), (2000.0, 5000.0), (0.0, 30.0)))
+    base = validate({**ISO, 'road_class': 'E'})
+    tables = []
+    for chunk in (1, 5, 256):
+        grid_sweep(base, grid, tmp_path / f'{chunk}.csv', chunk=chunk)
+        tables.append((tmp_path / f'{chunk}.csv').read_bytes())
+    assert tables[1] == tables[0] and tables[2] == tables[0]
+    header, rows = read_csv(tmp_path / '1.csv')
+    lifted = [float(r[header.index('wheel_off_ground_fraction')]) for r in rows]
+    assert len(rows) == grid.size and max(lifted) > 0.0
+
+
+def test_a_long_sweep_streams_its_rows_in_bounded_memory(tmp_path):
+    base = validate({'duration': 0.05, 'road_rate': 200})
+    peaks = {}
+    for count in (500, 4000):
+        grid = Grid(('spring_rate_front',), (tuple(np.linspace(20000.0, 50000.0, count)),))
+        tracemalloc.start()
+        grid_sweep(base, grid, tmp_path / f'{count}.csv', chunk=100)
+        peaks[count] = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+        assert len(read_csv(tmp_path / f'{count}.csv')[1]) == count
+    # Eight times the variants: the peak grows by the kept headline columns
+    # (a few floats per variant), not by the rows.
+    per_variant = (peaks[4000] - peaks[500]) / 3500
+    assert per_variant < 400, peaks
+
+
+def test_a_failed_sweep_leaves_no_csv(tmp_path):
+    grid = Grid(('spring_rate_front',), ((30000.0, 40000.0),))
+
+    class Failing:
+        parallelism = 1
+
+        def map(self, function, tasks):
+            for task in tasks:
+                yield function(*task)
+                raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        grid_sweep(validate({'duration': 0.5}), grid, tmp_path / 'sweep.csv', Failing(), chunk=1)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_step_road_gives_the_step_metrics_and_null_motor_travel_without_motors(tmp_path):
+    grid = Grid(('damping_front',), ((2000.0, 4000.0),))
+    grid_sweep(validate({'duration': 3.0}), grid, tmp_path / 'sweep.csv')
+    header, rows = read_csv(tmp_path / 'sweep.csv')
+    found = dict(zip(header, rows[0]))
+    assert 'settling_time' in header
+    assert math.isnan(float(found['rms_motor_travel_front']))
+    assert all(math.isfinite(float(found[m])) for m in ('rms_body_accel_wk', 'overshoot'))
