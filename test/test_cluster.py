@@ -139,6 +139,22 @@ def test_a_worker_killed_mid_sweep_changes_nothing(tmp_path, cluster, in_process
     assert (tmp_path / 'sweep.csv').read_bytes() == in_process_csv
 
 
+def test_ctrl_c_cancels_our_tasks_and_leaves_the_users_workers_up(tmp_path, cluster):
+    with executor(scheduler=cluster.address) as runner:
+        def interrupt(fraction):
+            raise KeyboardInterrupt
+
+        with pytest.raises(KeyboardInterrupt):
+            grid_sweep(BASE, GRID, tmp_path / 'sweep.csv', runner, chunk=2, progress=interrupt)
+        # Still connected: the tasks in flight are gone from the scheduler.
+        wait_for(lambda: runner.client.run_on_scheduler(lambda dask_scheduler: len(
+            dask_scheduler.tasks)) == 0, 60, 'the scheduler to drop our tasks')
+    assert not (tmp_path / 'sweep.csv').exists()
+    with distributed.Client(cluster.address, timeout=30) as client:
+        assert len(client.scheduler_info()['workers']) == 2
+    assert all(w.poll() is None for w in cluster.workers.values())
+
+
 def test_an_unreachable_scheduler_is_named_within_the_timeout():
     with socket.socket() as probe:
         probe.bind(('127.0.0.1', 0))

@@ -197,7 +197,8 @@ def _optimize(args: argparse.Namespace) -> int:
         entries = search(spec, args.output, runner, progress=ProgressBar(
             f'NSGA-II {args.population} x {args.generations}'))
     if not entries:
-        print('no design met every constraint: no front was written', file=sys.stderr)
+        print(f'no design met every constraint: {args.output}/pareto.json is empty',
+              file=sys.stderr)
         return 1
     print(f'wrote {args.output}/pareto.csv, pareto.json, pareto.png and '
           + ', '.join(f'{stem}.yaml' for stem in pick_names(spec))
