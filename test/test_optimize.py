@@ -241,3 +241,24 @@ def test_ctrl_c_leaves_the_files_of_the_last_finished_generation(tmp_path, worke
     assert not [p for p in output.iterdir() if p.name.endswith('.tmp')]
     gone, alive = psutil.wait_procs(children, timeout=60)
     assert not alive, f'left running: {alive}'
+
+
+@pytest.mark.ros
+def test_a_pick_rerun_by_fullcar_sim_run_gives_its_stored_metrics(front, tmp_path):
+    pytest.importorskip('rclpy')
+    from fullcar_sim.io.results import read_metrics
+    from fullcar_sim.core.schema import override_text
+    entry = entries(front)[knee_index(front)]
+    run = entry['scenarios'][1]
+    overrides = [override_text(k, v) for k, v in
+                 {**run['overrides'], 'seed': run['seed'], 'real_time_factor': 0.0}.items()]
+    assert main(['run', '--params-file', str(front / 'knee.yaml'),
+                 *[a for o in overrides for a in ('-p', o)],
+                 '--output', str(tmp_path / 'run')]) == 0
+    stored = read_metrics(tmp_path / 'run')
+    assert stored['complete']
+    found = stored['metrics']
+    compared = [m for m, v in run['metrics'].items() if v is not None and np.isfinite(v)]
+    assert len(compared) > 20
+    for name in compared:
+        assert found[name] == pytest.approx(run['metrics'][name], rel=1e-9, abs=1e-12), name
