@@ -123,8 +123,8 @@ def test_the_studys_motor_mass_sweep_is_one_metrics_table():
     assert damped['rms_dyn_tire_load_front'][2] < rigid['rms_dyn_tire_load_front'][2]
 
 
-def test_the_sweep_command_writes_a_table_a_csv_and_a_plot(tmp_path, capsys):
-    import json
+def test_the_sweep_command_writes_a_csv_and_a_plot(tmp_path, capsys):
+    import csv
 
     from fullcar_sim.app.cli import main, sweep_values
     assert sweep_values(['0:60:4', '75.0']) == [0.0, 20.0, 40.0, 60.0, 75.0]
@@ -132,14 +132,15 @@ def test_the_sweep_command_writes_a_table_a_csv_and_a_plot(tmp_path, capsys):
     status = main(['sweep', 'spring_rate_front', '20000.0', '40000.0', '-p', 'duration:=2.0',
                    '-p', 'profile:=iso8608', '--output', str(tmp_path)])
     assert status == 0
-    table = json.loads((tmp_path / 'sweep.json').read_text())
-    assert table['spring_rate_front'] == [20000.0, 40000.0]
-    assert table['rms_susp_travel_front'][1] < table['rms_susp_travel_front'][0]  # stiffer
+    rows = list(csv.DictReader(open(tmp_path / 'sweep.csv')))
+    assert [float(r['spring_rate_front']) for r in rows] == [20000.0, 40000.0]
+    travel = [float(r['rms_susp_travel_front']) for r in rows]
+    assert travel[1] < travel[0]  # stiffer
     assert (tmp_path / 'sweep.csv').read_text().startswith('spring_rate_front,rms_body_accel')
     assert (tmp_path / 'sweep.png').stat().st_size > 10_000
     assert main(['sweep', 'motor_mass', '30', '--output', str(tmp_path / 'bad')]) == 2
     assert 'write 30.0' in capsys.readouterr().err
-    assert not (tmp_path / 'bad' / 'sweep.json').exists()
+    assert not (tmp_path / 'bad').exists()
 
 
 def test_a_sweep_of_a_parameter_that_cannot_act_is_refused_with_the_reason(capsys):

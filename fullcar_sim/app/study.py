@@ -33,17 +33,31 @@ SCENARIOS: dict[str, dict[str, Value]] = {
 #: Each case's parameter files, on top of ``fullcar.yaml``; the first is the baseline.
 CASE_FILES: dict[str, tuple[str, ...]] = {
     'standard': (), 'in_wheel': ('in_wheel_motor.yaml',),
+    'in_wheel_retuned': ('in_wheel_motor.yaml',),
     'in_wheel_damped': ('in_wheel_motor_damped.yaml',),
     'in_wheel_skyhook': ('in_wheel_skyhook.yaml',),
     'in_wheel_active': ('in_wheel_active.yaml',)}
 CASES = tuple(CASE_FILES)
 #: How each case is drawn in the overlaid figures.
-CASE_STYLES = {'standard': '-', 'in_wheel': '--', 'in_wheel_damped': ':',
+CASE_STYLES = {'standard': '-', 'in_wheel': '--', 'in_wheel_retuned': (0, (5, 1)),
+               'in_wheel_damped': ':',
                'in_wheel_skyhook': '-.', 'in_wheel_active': (0, (1, 3))}
 #: The remedies table's columns: comfort, road holding, and what it costs.
 REMEDY_METRICS = ('rms_body_accel_wk', 'vdv', 'rms_pitch', 'rms_dyn_tire_load_front',
                   'rms_dyn_tire_load_rear', 'wheel_off_ground_fraction', 'actuator_energy',
                   'rms_motor_travel_front', 'rms_motor_travel_rear')
+#: The case whose springs and dampers the study's search retunes (its file is
+#: written by :func:`retune`, then read as the case's last parameter file).
+RETUNED = 'in_wheel_retuned'
+#: The retuned springs' and dampers' bounds: about 0.4 to 2 times Table 1's
+#: values (an assumption of ours: a range a chassis engineer would try).
+RETUNE_BOUNDS = (('spring_rate_front', 15000.0, 60000.0), ('damping_front', 1000.0, 8000.0),
+                 ('spring_rate_rear', 10000.0, 40000.0), ('damping_rear', 800.0, 6000.0))
+#: The study's search: small enough for `make run`, on the two road seeds after
+#: the cases' own, so that the design is judged on a road it was not tuned on.
+RETUNE_SEARCH = {'population': 32, 'generations': 16, 'road_seeds': 2, 'search_seed': 1}
+#: Road holding as the search scores it: the dynamic load over the static load.
+ANSWER_METRICS = ('dyn_load_coefficient_front', 'dyn_load_coefficient_rear')
 SWEEP_MASSES = tuple(float(m) for m in range(0, 61, 5))
 #: Metrics the sweep plots: comfort on the left, road holding on the right.
 SWEEP_METRICS = (('rms_body_accel_wk', 'vdv', 'rms_pitch'),
@@ -72,11 +86,58 @@ def through_pipeline(output: Path) -> Runner:
 
 
 def case_params(case: str, base_files: Sequence[Path] = (),
-                overrides: Sequence[str] = ()) -> dict[str, Value]:
-    """The parameters of ``case`` before the scenario is applied."""
+                overrides: Sequence[str] = (), retuned: Optional[Path] = None
+                ) -> dict[str, Value]:
+    """The parameters of ``case`` before the scenario is applied; ``retuned`` is
+    the parameter file of :data:`RETUNED`'s springs and dampers."""
     files = [config_file('fullcar.yaml'), *base_files,
              *(config_file(name) for name in CASE_FILES[case])]
+    if case == RETUNED:
+        if retuned is None:
+            raise ValueError(f'the case {RETUNED} needs the file of its retuned parameters')
+        files.append(retuned)
     return resolve(files, overrides)
+
+
+def retune(output: Path, base_files: Sequence[Path] = (), overrides: Sequence[str] = (),
+           budget: Optional[Mapping[str, int]] = None) -> Path:
+    """Search the in-wheel car's springs and dampers (``fullcar-sim optimize``,
+    :data:`RETUNE_BOUNDS`) for comfort and road holding on the study's random
+    road, and return the parameter file of the design with the best road
+    holding: the passive answer to the motor's unsprung mass."""
+    from ..core.design import Bound
+    from .optimize import Search, search
+    base = case_params('in_wheel', base_files, overrides)
+    spec = Search(base=base, bounds=[Bound(*b) for b in RETUNE_BOUNDS],
+                  scenarios=[{**SCENARIOS['iso8608'], 'seed': int(base['seed']) + 1}],
+                  **{**RETUNE_SEARCH, **(budget or {})})
+    search(spec, output, progress=ProgressBar(
+        f"retuning: NSGA-II {spec.population} x {spec.generations}"))
+    return Path(output) / 'best_road_holding.yaml'
+
+
+def answer_table(summary: Mapping[str, Mapping[str, Mapping[str, float]]],
+                 scenario: str = 'iso8608') -> list[str]:
+    """Markdown rows: how much of the motor's road-holding penalty each remedy
+    wins back, and what it costs in comfort and suspension travel."""
+    standard, rigid = summary['standard'][scenario], summary['in_wheel'][scenario]
+    lines = ['| remedy | road-holding penalty won back, front | rear | '
+             '`rms_body_accel_wk` vs standard | `rms_susp_travel_front` vs standard | '
+             '`rms_susp_travel_rear` vs standard |', '|---|---|---|---|---|---|']
+    for case, runs in summary.items():
+        if case in ('standard', 'in_wheel'):
+            continue
+        metrics = runs[scenario]
+        won = []
+        for name in ANSWER_METRICS:
+            penalty = rigid[name] - standard[name]
+            won.append('n/a' if penalty <= 0.0 else
+                       f'{100.0 * (rigid[name] - metrics[name]) / penalty:.0f} %')
+        changes = [percent_change(standard[m], metrics[m]) for m in
+                   ('rms_body_accel_wk', 'rms_susp_travel_front', 'rms_susp_travel_rear')]
+        lines.append(f'| {case} | ' + ' | '.join(won + [
+            'n/a' if c is None else f'{c:+.1f} %' for c in changes]) + ' |')
+    return lines
 
 
 def percent_change(before: Optional[float], after: Optional[float]) -> Optional[float]:
@@ -276,14 +337,21 @@ def plot_sweep(tables: Mapping[str, Mapping[str, Sequence[float]]], path: Path, 
 
 
 def run_study(output: Path, runner: Runner = in_process, base_files: Sequence[Path] = (),
-              overrides: Sequence[str] = (), sweep: bool = True) -> dict:
-    """Run the whole study and write its files into ``output``; return the summary."""
+              overrides: Sequence[str] = (), sweep: bool = True,
+              search_budget: Optional[Mapping[str, int]] = None) -> dict:
+    """Run the whole study and write its files into ``output``; return the summary.
+
+    ``search_budget`` overrides :data:`RETUNE_SEARCH`'s population, generations
+    and road seeds.
+    """
     output = Path(output)
+    retuned = retune(output / 'retune', base_files, overrides, search_budget)
     summary: dict[str, dict[str, dict[str, float]]] = {case: {} for case in CASES}
     for scenario, extra in SCENARIOS.items():
         samples = {}
         for case in CASES:
-            params = resolve([], [], {**case_params(case, base_files, overrides), **extra})
+            params = resolve([], [], {**case_params(case, base_files, overrides, retuned),
+                                      **extra})
             samples[case] = runner(params, f'{case}/{scenario}')
             summary[case][scenario] = compute_metrics(samples[case], step_info(params))
         plot_cases(samples, scenario, output / 'plots' / scenario)
@@ -291,7 +359,12 @@ def run_study(output: Path, runner: Runner = in_process, base_files: Sequence[Pa
     atomic_write_text(output / 'summary.md', markdown_summary(summary) + '\n'.join(
         ['', '## Remedies on iso8608', '',
          'Each remedy against standard, then against in_wheel (rigid motors).', '']
-        + remedies_table(summary)) + '\n')
+        + remedies_table(summary)
+        + ['', '## What each remedy wins back (iso8608)', '',
+           f'`{RETUNED}` is the in-wheel car with the springs and dampers that '
+           '`fullcar-sim optimize` found best for road holding (retune/, tuned on the next two '
+           'road seeds, judged here on the cases\' own). The penalty is the rise of the dynamic load '
+           'coefficient from standard to in_wheel.', ''] + answer_table(summary)) + '\n')
     plot_remedies(summary, output / 'plots' / 'remedies.png')
     if sweep:
         print('motor-mass sweep: 0 to 60 kg, rigid and retuned damper mounts, one batch '

@@ -1,0 +1,57 @@
+"""The study, in process: its cases, the retuned car, and the answer table."""
+
+import json
+
+import pytest
+
+pytest.importorskip('pymoo')
+
+from fullcar_sim.app.study import (ANSWER_METRICS, CASES, RETUNED, in_process,  # noqa: E402
+                                   run_study)
+from fullcar_sim.core.contract import samples_from_record  # noqa: E402
+from fullcar_sim.core.integrator import simulate  # noqa: E402
+from fullcar_sim.core.metrics import compute_metrics  # noqa: E402
+from fullcar_sim.core.schema import resolve  # noqa: E402
+from fullcar_sim.io.resources import config_file  # noqa: E402
+
+
+@pytest.fixture(scope='module')
+def study(tmp_path_factory):
+    output = tmp_path_factory.mktemp('study')
+    summary = run_study(output, in_process, sweep=False,
+                        search_budget={'population': 8, 'generations': 2, 'road_seeds': 1})
+    return output, summary
+
+
+def test_the_retuned_case_is_the_searchs_best_road_holding_design(study):
+    output, summary = study
+    assert list(summary) == list(CASES) and RETUNED in CASES
+    front = json.loads((output / 'retune' / 'pareto.json').read_text())
+    best = min(front, key=lambda e: e['objectives']['road_holding'])
+    params = resolve([config_file('fullcar.yaml'), config_file('in_wheel_motor.yaml'),
+                      output / 'retune' / 'best_road_holding.yaml'], [],
+                     {'profile': 'iso8608', 'road_class': 'C', 'speed': 20.0,
+                      'duration': 20.0})
+    assert {n: params[n] for n in best['params']} == best['params']
+    # Judged on the cases' road seed, which the search did not see.
+    assert {r['seed'] for r in best['scenarios']} == {int(params['seed']) + 1}
+    metrics = compute_metrics(samples_from_record(simulate(params), params))
+    assert summary[RETUNED]['iso8608']['rms_body_accel_wk'] == pytest.approx(
+        metrics['rms_body_accel_wk'], rel=1e-9)
+
+
+def test_the_answer_table_gives_the_penalty_each_remedy_wins_back(study):
+    output, summary = study
+    text = (output / 'summary.md').read_text()
+    rows = {line.split(' | ')[0].strip('| '): line for line in text.splitlines()
+            if line.startswith('| in_wheel_') and line.count('%') == 5}
+    assert set(rows) == set(CASES) - {'standard', 'in_wheel'}
+    iso = {case: runs['iso8608'] for case, runs in summary.items()}
+    for case, line in rows.items():
+        cells = [c.strip() for c in line.strip('|').split('|')][1:]
+        for cell, name in zip(cells, ANSWER_METRICS):
+            won = 100.0 * (iso['in_wheel'][name] - iso[case][name]) / (
+                iso['in_wheel'][name] - iso['standard'][name])
+            assert cell == f'{won:.0f} %'
+    assert (output / 'retune' / 'pareto.png').is_file()
+    assert (output / 'plots' / 'remedies.png').is_file()
