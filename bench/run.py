@@ -173,6 +173,81 @@ def control_law_speed(duration: float, size: int) -> dict:
     return results
 
 
+def dask_sweep(count: int, duration: float, rounds: int = 3) -> dict:
+    """A grid sweep of ``count`` variants (ISO C, straight), in car-seconds per
+    second: in process with numba on 1 and 2 threads, and on a LocalCluster of
+    1 and 2 single-threaded workers.  The four take turns for ``rounds`` rounds
+    and each keeps its best, so that a slow minute of a shared machine does not
+    fall on one of them.  A cluster is started and warmed up before it is
+    timed, and closed after (its scheduler's thread would slow the in-process
+    runs).  The CSVs must agree to the bit."""
+    from fullcar_sim.app.cluster import InProcess, executor
+    from fullcar_sim.app.sweep import grid_sweep
+    from fullcar_sim.core import _jit
+    from fullcar_sim.core.design import Grid
+    from fullcar_sim.core.schema import validate
+
+    grid = Grid(('spring_rate_front', 'damping_front'),
+                (tuple(np.linspace(20000.0, 50000.0, 100)),
+                 tuple(np.linspace(1500.0, 6000.0, max(1, count // 100)))))
+    warm = Grid(grid.names, (grid.values[0][:2], grid.values[1][:2]))
+    base = validate(case(duration=duration, manoeuvre='straight'))
+    best: dict[str, float] = {}
+    files: dict[str, bytes] = {}
+    with tempfile.TemporaryDirectory() as directory:
+        def timed(label: str, runner) -> None:
+            grid_sweep(base, warm, Path(directory) / 'warm.csv', runner)
+            path = Path(directory) / 'sweep.csv'
+            start = time.perf_counter()
+            grid_sweep(base, grid, path, runner)
+            elapsed = time.perf_counter() - start
+            best[label] = min(best.get(label, elapsed), elapsed)
+            files[label] = path.read_bytes()
+
+        for _ in range(rounds):
+            for threads in (1, 2):
+                _jit.set_threads(threads)
+                timed(f'in process, {threads} thread{"s" if threads > 1 else ""}', InProcess())
+            _jit.set_threads(os.cpu_count() or 1)
+            for workers in (1, 2):
+                with executor(workers=workers) as runner:
+                    timed(f'LocalCluster, {workers} worker{"s" if workers > 1 else ""}', runner)
+    results = {label: {'variants': grid.size, 'seconds': seconds, 'rounds': rounds,
+                       'car_seconds_per_second': grid.size * duration / seconds}
+               for label, seconds in best.items()}
+    first = next(iter(files.values()))
+    results['identical_csv'] = all(data == first for data in files.values())
+    return results
+
+
+def optimizer_speed(population: int, generations: int) -> dict:
+    """`fullcar-sim optimize` of the in-wheel car's springs and dampers, in process:
+    wall time and designs per second, on 2 roads (ISO C at 20 m/s, ISO D at 15
+    m/s, 20 s each, one seed)."""
+    from fullcar_sim.app.optimize import Search, parse_bounds, search
+    from fullcar_sim.core.schema import resolve
+    from fullcar_sim.io.resources import config_file
+
+    spec = Search(base=resolve([config_file('in_wheel_motor.yaml')]),
+                  bounds=parse_bounds(['spring_rate_front', '15000.0:60000.0',
+                                       'damping_front', '1000.0:8000.0',
+                                       'spring_rate_rear', '10000.0:40000.0',
+                                       'damping_rear', '800.0:6000.0']),
+                  scenarios=[{'profile': 'iso8608', 'road_class': 'C', 'speed': 20.0,
+                              'duration': 20.0},
+                             {'profile': 'iso8608', 'road_class': 'D', 'speed': 15.0,
+                              'duration': 20.0}],
+                  road_seeds=1, population=population, generations=generations)
+    with tempfile.TemporaryDirectory() as directory:
+        start = time.perf_counter()
+        front = search(spec, Path(directory))
+        elapsed = time.perf_counter() - start
+    designs = population * generations
+    return {'population': population, 'generations': generations, 'roads': 2,
+            'seconds': elapsed, 'designs_per_second': designs / elapsed,
+            'car_seconds_per_second': designs * 2 * 20.0 / elapsed, 'front': len(front)}
+
+
 class CpuWatch:
     """Polls each child's CPU time from /proc while a run is going on."""
 
@@ -365,6 +440,13 @@ def print_table(results: dict) -> None:
                   f"{row['end_lag_ms']:.2f} ms")
     for name, floor in results['machine_floor'].items():
         print(f"   machine floor: period error of a bare 10 ms {name} loop (ms) {floor}")
+    for name, row in results['dask_sweep'].items():
+        if isinstance(row, dict):
+            print(f"8. sweep of {row['variants']}, {name}: "
+                  f"{row['car_seconds_per_second']:.0f} car-s per s")
+    row = results['optimizer']
+    print(f"8. optimize {row['population']} x {row['generations']} on 2 roads: "
+          f"{row['seconds']:.1f} s, {row['designs_per_second']:.0f} designs per s")
     for law, row in results['control_laws'].items():
         print(f"7. {law}: one car {row['real_time_factor']:.0f} x real time, "
               f"batch of {row['variants']} {row['batch_car_seconds_per_second']:.0f} car-s per s")
@@ -444,6 +526,29 @@ def markdown(results: dict) -> str:
                      f"batch of {row['variants']} (ISO C, straight) | "
                      f"{row['real_time_factor']:.0f}x; "
                      f"{row['batch_car_seconds_per_second']:.0f} car-s/s | |")
+    sweep = results['dask_sweep']
+    rate = {k: v['car_seconds_per_second'] for k, v in sweep.items() if isinstance(v, dict)}
+    count = next(v['variants'] for v in sweep.values() if isinstance(v, dict))
+    goals = {'in process, 2 threads': '',
+             'LocalCluster, 1 worker': 'within 5 % of in process, 1 thread',
+             'LocalCluster, 2 workers': '>= 1.7 x 1 worker; within 10 % of in process, '
+                                        '2 threads'}
+    for name, value in rate.items():
+        ratios = {'in process, 2 threads': value / rate['in process, 1 thread'],
+                  'LocalCluster, 1 worker': value / rate['in process, 1 thread'],
+                  'LocalCluster, 2 workers': value / rate['LocalCluster, 1 worker']}
+        extra = '' if name not in ratios else f', {ratios[name]:.2f} x ' + (
+            '1 worker' if name == 'LocalCluster, 2 workers' else 'in process, 1 thread')
+        if name == 'LocalCluster, 2 workers':
+            extra += f", {value / rate['in process, 2 threads']:.2f} x in process, 2 threads"
+        lines.append(f"| 8 | sweep of {count} variants (ISO C, straight), {name}: car-s per s"
+                     f" | {value:.0f}{extra} | {goals.get(name, '')} |")
+    lines.append(f"| 8 | the four sweeps' CSVs identical to the bit | "
+                 f"{'yes' if sweep['identical_csv'] else 'NO'} | yes |")
+    row = results['optimizer']
+    lines.append(f"| 8 | optimize, population {row['population']} x {row['generations']} "
+                 f"generations on 2 roads (in process): wall time; designs per s | "
+                 f"{row['seconds']:.1f} s; {row['designs_per_second']:.0f} | |")
     return '\n'.join(lines)
 
 
@@ -471,6 +576,9 @@ def main() -> int:
                                                        8 if quick else 200)),
              ('control_laws', lambda: control_law_speed(2.0 if quick else 20.0,
                                                         8 if quick else 200)),
+             ('dask_sweep', lambda: dask_sweep(400 if quick else 20000, 1.0 if quick else 2.0,
+                                               1 if quick else 3)),
+             ('optimizer', lambda: optimizer_speed(8 if quick else 100, 2 if quick else 50)),
              ('scaling_rate', lambda: scaling_rates(1.0 if quick else 10.0)),
              ('scaling_cars', lambda: scaling_cars(2.0 if quick else 20.0,
                                                    [1, 2] if quick else [1, 2, 3, 4]))]

@@ -106,6 +106,7 @@ def executor(workers: Optional[int] = None, scheduler: Optional[str] = None,
     if workers is not None and not 1 <= workers <= 1024:
         raise ClusterError(f'--workers {workers}: allowed 1 .. 1024 worker processes')
     try:
+        import dask
         import distributed
     except ImportError:
         raise ClusterError('--workers and --scheduler need dask.distributed: '
@@ -117,10 +118,16 @@ def executor(workers: Optional[int] = None, scheduler: Optional[str] = None,
         finally:
             client.close()
         return
-    # The workers inherit one thread each before numba is imported in them.
-    cluster = distributed.LocalCluster(
-        n_workers=workers, threads_per_worker=1, processes=True, host='127.0.0.1',
-        scheduler_port=0, dashboard_address=None, env=ONE_THREAD)
+    # The workers inherit one thread each before numba is imported in them.  The
+    # statistical profiler would wake every 10 ms to walk the stacks, taking the
+    # GIL from the task; nobody looks at its output here (no dashboard).
+    with dask.config.set({'distributed.worker.profile.enabled': False}):
+        cluster = distributed.LocalCluster(
+            n_workers=workers, threads_per_worker=1, processes=True, host='127.0.0.1',
+            scheduler_port=0, dashboard_address=None, env=ONE_THREAD,
+            # No dashboard, but the scheduler's health endpoint still listens:
+            # on a free port, not on 8787.
+            scheduler_kwargs={'dashboard_address': '127.0.0.1:0'})
     try:
         client = distributed.Client(cluster, set_as_default=False)
         try:
