@@ -12,6 +12,7 @@ import json
 import os
 import platform
 import re
+import subprocess
 import sys
 import tempfile
 import threading
@@ -290,7 +291,8 @@ class CpuWatch:
                 for name in last if name in first}
 
 
-def machine_floor(seconds: float, period: float = 0.01) -> dict[str, dict[str, float]]:
+def machine_floor(seconds: float, period: float = 0.01,
+                  kinds: tuple[str, ...] = ('sleep', 'spin')) -> dict[str, dict[str, float]]:
     """The machine's own floor under a real-time period error (ms).
 
     A bare loop waits for deadlines ``period`` apart, and its wake-ups are
@@ -298,7 +300,7 @@ def machine_floor(seconds: float, period: float = 0.01) -> dict[str, dict[str, f
     p50, p99 and max.  ``sleep`` waits as the simulator's timer does;
     ``spin`` polls the clock without ever yielding the core, so what it
     shows is time the process was not running at all, which no timer or
-    sleep can avoid.  Each runs for half of ``seconds``.
+    sleep can avoid.  Each of ``kinds`` runs for its share of ``seconds``.
     """
     def wait_sleeping(deadline: float) -> None:
         time.sleep(max(0.0, deadline - time.monotonic()))
@@ -308,10 +310,12 @@ def machine_floor(seconds: float, period: float = 0.01) -> dict[str, dict[str, f
             pass
 
     floors = {}
-    for name, wait in (('sleep', wait_sleeping), ('spin', wait_spinning)):
+    waits = {'sleep': wait_sleeping, 'spin': wait_spinning}
+    for name in kinds:
+        wait = waits[name]
         wakes = []
         deadline = time.monotonic()
-        end = deadline + seconds / 2
+        end = deadline + seconds / len(kinds)
         while deadline < end:
             deadline += period
             wait(deadline)
@@ -321,20 +325,55 @@ def machine_floor(seconds: float, period: float = 0.01) -> dict[str, dict[str, f
 
 
 def pipeline_run(duration: float, rtf: float, executor: str, view: bool = False,
-                 controller: str = '') -> dict:
+                 controller: str = '', independent: bool = False) -> dict:
     """One pipeline run with the collector (and the visualizer, with ``view``; a
     suspension controller in lockstep, with ``controller``): timing, counts,
-    period errors, CPU."""
+    period errors, CPU.
+
+    With ``independent``, two more processes run beside it: a subscriber of
+    ``body/odom`` that does not pace the run (``bench/arrivals.py``), and a
+    bare sleeping loop (``bench/floor.py``), the machine's floor in the same
+    minute.
+    """
     from fullcar_sim.app.testing import Pipeline
     overrides = {**CORE_CASE, 'duration': duration, 'real_time_factor': rtf,
                  'executor': executor}
     with tempfile.TemporaryDirectory() as directory:
+        helpers = []
+        if independent:
+            # The subscriber first: it must see the run's start to time it all.
+            helpers.append(subprocess.Popen(
+                [sys.executable, str(HERE / 'arrivals.py'), f'{directory}/arrivals.npz',
+                 str(duration / max(rtf, 0.05) + 60), '--until-ns',
+                 str(int(duration * 1e9))], cwd=HERE))
         with Pipeline(overrides, output_dir=Path(directory), view=view,
                       controller=controller or None) as pipeline:
+            if independent:
+                helpers.append(subprocess.Popen(
+                    [sys.executable, str(HERE / 'floor.py'), f'{directory}/floor.json',
+                     str(duration / max(rtf, 0.05))], cwd=HERE))
             watch = CpuWatch(pipeline.children)
             result = pipeline.wait(timeout=duration / max(rtf, 0.05) + 300)
             watch.stop()
-        return pipeline_summary(result, duration, rtf, watch)
+        for helper in helpers:
+            helper.wait(timeout=120)
+        summary = pipeline_summary(result, duration, rtf, watch)
+        if independent:
+            summary['independent'] = independent_summary(Path(directory), rtf)
+        return summary
+
+
+def independent_summary(directory: Path, rtf: float) -> dict:
+    """The arrival-interval error (ms) at the independent subscriber, its longest
+    interval in publish periods, and the floor of the same minute."""
+    data = np.load(directory / 'arrivals.npz')
+    warm = max(1, data['arrivals'].size // 10)
+    arrivals, stamps = data['arrivals'][warm:], data['stamps_ns'][warm:]
+    intended = np.diff(stamps) * 1e-9 / rtf
+    return {'arrival_period_error_ms': period_errors_ms(arrivals, intended),
+            'longest_interval_periods': float(np.max(np.diff(arrivals) / intended)),
+            'samples': int(data['arrivals'].size),
+            'floor_sleep_ms': json.loads((directory / 'floor.json').read_text())}
 
 
 def pipeline_summary(result, duration: float, rtf: float, watch: CpuWatch) -> dict:
@@ -362,6 +401,10 @@ def pipeline_summary(result, duration: float, rtf: float, watch: CpuWatch) -> di
         if found:
             p50, p99, worst = (float(v) for v in found[-1])
             summary['publish_period_error_ms'] = {'p50': p50, 'p99': p99, 'max': worst}
+        summary['stages_ms'] = {
+            stage: {'p50': float(p50), 'p99': float(p99), 'max': float(worst)}
+            for stage, p50, p99, worst in re.findall(
+                r'stage (\w+) ms: count \d+ p50 ([\d.]+) p99 ([\d.]+) max ([\d.]+)', log)}
         lag = re.findall(r'end lag ms: ([-\d.]+)', log)
         summary['end_lag_ms'] = float(lag[-1]) if lag else float('nan')
     return summary
@@ -505,6 +548,20 @@ def markdown(results: dict) -> str:
                      f"{_spread(period)} | p99 < 2 ms |")
         lines.append(f"| 4 | real time, {label}: end lag; CPU per node (share of one core) | "
                      f"{row['end_lag_ms']:.1f} ms; {cpu} | < 10 ms; each < 25 % |")
+    independent = results['pipeline_realtime_events'].get('independent')
+    if independent:
+        arrival, floor = independent['arrival_period_error_ms'], independent['floor_sleep_ms']
+        lines.append(f"| 4 | real time, EventsExecutor, at an independent subscriber of "
+                     f"`body/odom`: arrival-interval error p50 / p99 / max; the floor of the same "
+                     f"minute (a bare 10 ms sleep loop) | {_spread(arrival)}; "
+                     f"{_spread(floor)} | p99 within 1 ms of the floor's |")
+        lines.append(f"| 4 | the same: longest arrival interval | "
+                     f"{independent['longest_interval_periods']:.2f} publish periods | "
+                     "<= 2 periods |")
+        stages = results['pipeline_realtime_events'].get('stages_ms', {})
+        lines.append('| 4 | the same, where the simulator\'s time goes, p50 / p99 / max: '
+                     + ', '.join(stages) + ' | ' + '; '.join(
+                         f'{name} {_spread(row)}' for name, row in stages.items()) + ' | |')
     for name, how in (('sleep', '`time.sleep`'), ('spin', 'busy-wait')):
         lines.append(f"| 4 | machine floor: period error of a bare 10 ms {how} loop, p50 / p99 "
                      f"/ max | {_spread(results['machine_floor'][name])} | |")
@@ -569,7 +626,7 @@ def main() -> int:
                  2.0 if quick else 60.0, 0.0, 'events', controller='suspension_controller')),
              ('machine_floor', lambda: machine_floor(4.0 if quick else 60.0)),
              ('pipeline_realtime_events', lambda: pipeline_run(2.0 if quick else 60.0, 1.0,
-                                                               'events')),
+                                                               'events', independent=True)),
              ('pipeline_realtime_single', lambda: pipeline_run(2.0 if quick else 60.0, 1.0,
                                                                'single_threaded')),
              ('motor_mount', lambda: motor_mount_speed(2.0 if quick else 20.0,

@@ -102,3 +102,15 @@ def test_the_kernels_matrices_are_contiguous():
                                                     'g_force1', 'a_body', 'b_body', 'packed')}
     assert all(m.flags.c_contiguous for m in matrices.values()), {
         name: m.flags.c_contiguous for name, m in matrices.items()}
+
+
+def test_a_warm_up_leaves_the_simulation_as_it_was():
+    from fullcar_sim.core.schema import validate
+    params = validate({'profile': 'iso8608', 'duration': 1.0})
+    road = np.cumsum(np.full((41, 4), 1e-4), axis=0)
+    fresh, warmed = Simulation(params), Simulation(params)
+    warmed.warm_up()
+    assert warmed.step_index == 0 and not np.any(warmed.xv)
+    first, second = fresh.advance(road), warmed.advance(road)
+    np.testing.assert_array_equal(first.rows, second.rows)
+    np.testing.assert_array_equal(first.stamps_ns, second.stamps_ns)

@@ -107,3 +107,19 @@ def test_step_response_settling_and_overshoot():
     assert overshoot == pytest.approx(expected, rel=1e-3)
     never = step_response(time, heave * 0.5, 0.05, 1.0)
     assert never[0] == float('inf')
+
+
+def test_stage_times_give_percentiles_and_count_garbage_collections():
+    import gc
+
+    from fullcar_sim.core.metrics import StageTimes
+    stages = StageTimes(window=1000)
+    for k in range(1, 101):
+        stages.add(step=k * 1e-3, publish=2e-3)
+    stages.watch_gc()
+    gc.collect()
+    summary = stages.summary_ms()
+    assert summary['step']['count'] == 100 and summary['step']['max'] == pytest.approx(100.0)
+    assert summary['step']['p50'] == pytest.approx(np.percentile(np.arange(1, 101), 50))
+    assert summary['publish']['p99'] == pytest.approx(2.0)
+    assert summary['gc']['count'] >= 1 and summary['gc']['max'] >= 0.0

@@ -181,6 +181,18 @@ class Simulation:
         steer = steering_angle(self.params, time, self.vehicle.wheelbase)
         return steer, np.tile(self._torque, (steps, 1))
 
+    def warm_up(self) -> None:
+        """Run the kernel once on scratch state and forget it.
+
+        The first call compiles the kernel, or loads it from numba's cache:
+        about 0.2 s that would otherwise stall the first real-time period.
+        """
+        state = self.xv, self.xh, self.off_time, self.step_index
+        try:
+            self.advance(np.zeros((2, 4)))
+        finally:
+            self.xv, self.xh, self.off_time, self.step_index = state
+
     def advance(self, road_samples: np.ndarray, steer: Optional[np.ndarray] = None,
                 torque: Optional[np.ndarray] = None,
                 command: Optional[np.ndarray] = None) -> Record:

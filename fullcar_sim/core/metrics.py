@@ -9,6 +9,8 @@ same everywhere.  Comfort follows ISO 2631-1:1997: the frequency weighting Wk
 from __future__ import annotations
 
 import math
+import time
+from collections import deque
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any, Mapping, Optional, Sequence, Union
@@ -326,6 +328,45 @@ def period_errors_ms(instants: np.ndarray, nominal: Union[float, np.ndarray]
     errors = np.abs(np.diff(np.asarray(instants, dtype=float)) - nominal) * 1e3
     return {'p50': float(np.percentile(errors, 50)), 'p99': float(np.percentile(errors, 99)),
             'max': float(errors.max())}
+
+
+class StageTimes:
+    """Durations (s) of the named stages of a real-time loop, the last ``window``
+    of each, and the garbage collector's pauses once :meth:`watch_gc` is called.
+
+    A node's period jitter is the sum of its stages' (a late wake-up, a long
+    step, a collection): their percentiles say which one to fix.
+    """
+
+    def __init__(self, window: int = 60_000) -> None:
+        self.window = window
+        self.samples: dict[str, deque] = {}
+        self._gc_start: Optional[float] = None
+
+    def add(self, **durations: float) -> None:
+        """Record one duration (s) of each named stage."""
+        for name, seconds in durations.items():
+            self.samples.setdefault(name, deque(maxlen=self.window)).append(seconds)
+
+    def watch_gc(self) -> None:
+        """Record each garbage collection as the stage ``gc``, from now on."""
+        import gc
+
+        def on_collection(phase: str, info: dict) -> None:
+            if phase == 'start':
+                self._gc_start = time.perf_counter()
+            elif self._gc_start is not None:
+                self.add(gc=time.perf_counter() - self._gc_start)
+                self._gc_start = None
+        gc.callbacks.append(on_collection)
+
+    def summary_ms(self) -> dict[str, dict[str, float]]:
+        """Count, p50, p99 and max (ms) of each stage."""
+        return {name: {'count': len(values),
+                       **{k: float(v) * 1e3 for k, v in
+                          (('p50', np.percentile(values, 50)), ('p99', np.percentile(values, 99)),
+                           ('max', np.max(values)))}}
+                for name, values in self.samples.items() if values}
 
 
 def step_info(params: Mapping[str, object]) -> Optional[dict[str, float]]:

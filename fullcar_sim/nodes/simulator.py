@@ -24,7 +24,7 @@ from sensor_msgs.msg import JointState, TimeReference
 
 from ..core.commands import ControllerLink
 from ..core.integrator import DivergenceError, Simulation, stamp_ns
-from ..core.metrics import period_errors_ms
+from ..core.metrics import StageTimes, period_errors_ms
 from ..core.model import CORNERS
 from ..core.road_input import RoadInput
 from ..core.schema import Value
@@ -47,6 +47,7 @@ class SimulatorNode(Node):
         super().__init__('simulator', **node_options)
         self.done = Future()
         self.sim = Simulation(declare_schema(self))
+        self.sim.warm_up()
         params = self.sim.params
         self.road = RoadInput(int(params['road_rate']))
         self.final_step = int(round(float(params['duration']) * self.sim.physics_rate))
@@ -56,6 +57,9 @@ class SimulatorNode(Node):
         self.command: Optional[tuple[float, np.ndarray]] = None
         self.published = 0
         self.publish_times: deque[float] = deque(maxlen=PERIOD_WINDOW)
+        #: Where the time of each publish period goes (see finish()).
+        self.stages = StageTimes(PERIOD_WINDOW)
+        self.stages.watch_gc()
         #: In real time: how far (ms) the wall clock was past the sim time when
         #: the last output went out (None until then).
         self.end_lag_ms: Optional[float] = None
@@ -204,6 +208,7 @@ class SimulatorNode(Node):
                 self.get_logger().warning('no suspension command for controller_timeout: the '
                                           'actuators fall back to no force',
                                           throttle_duration_sec=1.0)
+        woke = time.monotonic()
         try:
             record = self.sim.advance(road, steer, torque, command)
         except DivergenceError as error:
@@ -216,14 +221,22 @@ class SimulatorNode(Node):
             self.get_logger().error(f'stopping: {error}')
             self.done.set_result(DIVERGED)
             return
+        stepped = time.monotonic()
         for stamp, row in zip(record.stamps_ns, record.rows):
-            for topic, message in output_messages(int(stamp), row, self.motors,
-                                                  self.controlled).items():
+            built = time.monotonic()
+            messages = output_messages(int(stamp), row, self.motors, self.controlled)
+            publishing = time.monotonic()
+            for topic, message in messages.items():
                 self.outputs[topic].publish(message)
             self.published += 1
             self.publish_times.append(time.monotonic())
+            self.stages.add(build=publishing - built, publish=self.publish_times[-1] - publishing)
             if self.controller is not None:
                 self.controller.published(int(stamp), self.publish_times[-1])
+        self.stages.add(step=stepped - woke)
+        if self._rtf > 0.0:
+            # The output of the call's last interval fell due at its end.
+            self.stages.add(wake=woke - self._wall_start - self.sim.stamp_ns * 1e-9 / self._rtf)
         if self._rtf > 0.0 and self.sim.step_index >= self.final_step:
             self.end_lag_ms = ((time.monotonic() - self._wall_start)
                                - self.sim.stamp_ns * 1e-9 / self._rtf) * 1e3
@@ -281,6 +294,9 @@ class SimulatorNode(Node):
                 f'{k} {v:.3f}' for k, v in errors.items()))
         if self.end_lag_ms is not None:
             self.get_logger().info(f'end lag ms: {self.end_lag_ms:.3f}')
+        for stage, row in self.stages.summary_ms().items():
+            self.get_logger().info(f'stage {stage} ms: count {row["count"]} p50 {row["p50"]:.3f} '
+                                   f'p99 {row["p99"]:.3f} max {row["max"]:.3f}')
         latency = None if self.controller is None else self.controller.latency_ms()
         if latency is not None:
             self.get_logger().info('controller latency ms: ' + ' '.join(
