@@ -10,6 +10,10 @@ from __future__ import annotations
 import argparse
 import json
 import os
+
+# One BLAS thread in every row, as in the Dask workers: otherwise "in process,
+# 1 thread" would get a second core from OpenBLAS, busy or spinning.
+os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
 import platform
 import re
 import subprocess

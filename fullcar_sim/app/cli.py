@@ -329,8 +329,10 @@ def build_parser() -> argparse.ArgumentParser:
     optimize.add_argument('--min', action='append', default=[], metavar='METRIC=VALUE',
                           help='a constraint that holds on every run, e.g. '
                                'min_tire_load_ratio=0.1')
-    optimize.add_argument('--population', type=int, default=40, metavar='N')
-    optimize.add_argument('--generations', type=int, default=20, metavar='N')
+    optimize.add_argument('--population', type=int, default=40, metavar='N',
+                          help='designs per generation (default 40)')
+    optimize.add_argument('--generations', type=int, default=20, metavar='N',
+                          help='generations to run (default 20)')
     optimize.add_argument('--search-seed', type=int, default=1, metavar='N',
                           help="the search's random seed (not the road's seed parameter); "
                                'the same seed gives the same pareto.json')

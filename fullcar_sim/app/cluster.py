@@ -28,6 +28,18 @@ ONE_THREAD = {'NUMBA_NUM_THREADS': '1', 'OMP_NUM_THREADS': '1', 'OPENBLAS_NUM_TH
               'MKL_NUM_THREADS': '1'}
 
 
+#: Dask settings for workers that run long compute tasks.  Every wake-up of a
+#: worker's event loop takes the GIL from the task: at Dask's defaults (a tick
+#: every 20 ms, the memory monitor every 100 ms, the statistical profiler every
+#: 10 ms) the task needed 18-30 % more CPU time than the same call in a plain
+#: process; at these it needs the same.  Workers started with `dask worker`
+#: get them from the environment (README).
+QUIET_WORKER = {'distributed.admin.tick.interval': '1s',
+                'distributed.worker.memory.monitor-interval': '1s',
+                'distributed.admin.system-monitor.interval': '2s',
+                'distributed.worker.profile.enabled': False}
+
+
 class ClusterError(RuntimeError):
     """A Dask cluster could not be started or reached; the message says which."""
 
@@ -118,10 +130,8 @@ def executor(workers: Optional[int] = None, scheduler: Optional[str] = None,
         finally:
             client.close()
         return
-    # The workers inherit one thread each before numba is imported in them.  The
-    # statistical profiler would wake every 10 ms to walk the stacks, taking the
-    # GIL from the task; nobody looks at its output here (no dashboard).
-    with dask.config.set({'distributed.worker.profile.enabled': False}):
+    # The workers inherit one thread each before numba is imported in them.
+    with dask.config.set(QUIET_WORKER):
         cluster = distributed.LocalCluster(
             n_workers=workers, threads_per_worker=1, processes=True, host='127.0.0.1',
             scheduler_port=0, dashboard_address=None, env=ONE_THREAD,

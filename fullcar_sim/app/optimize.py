@@ -20,6 +20,8 @@ generation, or none.
 from __future__ import annotations
 
 import csv
+import dataclasses
+import difflib
 import io
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -90,7 +92,6 @@ class Constraint:
 
 def _metric_name(name: str, what: str) -> str:
     if name not in METRIC_UNITS and name not in DERIVED:
-        import difflib
         close = difflib.get_close_matches(name, [*METRIC_UNITS, *DERIVED], n=3)
         hint = f'; did you mean {" or ".join(close)}?' if close else ''
         raise ParameterError([f'{what} {name!r} is no metric{hint}'])
@@ -359,7 +360,7 @@ def baseline_metrics(search: Search, evaluator: Evaluator) -> dict[str, dict[str
         cars['standard'] = {**search.base, 'motor_mass': 0.0}
     result = {}
     for label, params in cars.items():
-        single = Search(**{**search.__dict__, 'base': validate(params)})
+        single = dataclasses.replace(search, base=validate(params))
         one = Evaluator(single, evaluator.runner)(
             np.array([[float(params[n]) for n in search.names]]))
         result[label] = {**{m: float(np.mean(v)) for m, v in one.items()},
@@ -413,7 +414,7 @@ def plot_front(output: Path, search: Search, entries: Sequence[Mapping[str, Any]
     axis.set_ylabel(f'{second.label}: ' + (
         'the larger dyn_load_coefficient of front and rear' if second.metric == ROAD_HOLDING
         else second.metric) + (f' ({units[second.label]})' if units[second.label] else ''))
-    roads = ', '.join(road_title(p) for p in Evaluator(search, InProcess()).scenarios)
+    roads = ', '.join(road_title(p) for p in search.scenario_params())
     axis.set_title(f'NSGA-II over {", ".join(search.names)}\n{roads}', fontsize='medium')
     axis.grid(True, alpha=0.3)
     axis.legend(fontsize='small')

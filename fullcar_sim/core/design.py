@@ -13,7 +13,7 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import dataclass
-from typing import Iterator, Mapping, Optional, Sequence
+from typing import Iterator, Mapping, Sequence
 
 import numpy as np
 
@@ -156,16 +156,8 @@ def check_bounds(bounds: Sequence[Bound], base: Mapping[str, Value]) -> None:
 
 
 def evaluate(base: Mapping[str, Value], names: Sequence[str],
-             rows: Sequence[Sequence[Value]],
-             threads: Optional[int] = None) -> dict[str, np.ndarray]:
+             rows: Sequence[Sequence[Value]]) -> dict[str, np.ndarray]:
     """The metrics of ``base`` with ``names`` set to each of ``rows``, in one batch
-    call: one array per metric, one value per row.
-
-    ``threads``, if given, caps numba's threads for the call (a Dask worker
-    that runs one task per core wants 1).
-    """
-    if threads is not None:
-        from . import _jit
-        _jit.set_threads(threads)
+    call: one array per metric, one value per row."""
     results = sweep_metrics([{**base, **dict(zip(names, row))} for row in rows])
     return {name: np.array([r[name] for r in results]) for name in results[0]}
