@@ -62,7 +62,8 @@ class Cluster:
         self.log = open(directory / 'dask.log', 'w')
         self.scheduler = subprocess.Popen(
             [str(DASK), 'scheduler', '--host', '127.0.0.1', '--port', '0', '--no-dashboard',
-             '--dashboard-address', '127.0.0.1:0', '--scheduler-file', str(self.file)], env=env, stdout=self.log, stderr=self.log)
+             '--dashboard-address', '127.0.0.1:0', '--scheduler-file', str(self.file)],
+            env=env, stdout=self.log, stderr=self.log)
         wait_for(self.file.exists, 60, 'the scheduler file')
         wait_for(lambda: 'address' in self._info(), 60, 'the scheduler address')
         self.address = self._info()['address']

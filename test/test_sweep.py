@@ -155,3 +155,12 @@ def test_a_step_road_gives_the_step_metrics_and_null_motor_travel_without_motors
     assert 'settling_time' in header
     assert math.isnan(float(found['rms_motor_travel_front']))
     assert all(math.isfinite(float(found[m])) for m in ('rms_body_accel_wk', 'overshoot'))
+
+
+def test_a_name_that_acts_with_another_swept_value_is_accepted(tmp_path):
+    grid = grid_from_tokens(['profile', 'step', 'iso8608', 'road_class', 'A', 'C'])
+    grid_sweep(validate({'duration': 2.0}), grid, tmp_path / 'sweep.csv')
+    header, rows = read_csv(tmp_path / 'sweep.csv')
+    wk = {(r[0], r[1]): float(r[header.index('rms_body_accel_wk')]) for r in rows}
+    assert wk[('iso8608', 'A')] < wk[('iso8608', 'C')]  # a rougher road
+    assert wk[('step', 'A')] == wk[('step', 'C')]  # the class does nothing on a step

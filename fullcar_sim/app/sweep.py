@@ -63,7 +63,7 @@ def grid_sweep(base: Mapping[str, Value], grid: Grid, csv_path: Path,
         for metrics in runner.map(evaluate, tasks):
             count = len(next(iter(metrics.values())))
             if header is None:
-                header = [m for m in METRIC_UNITS if m in metrics]
+                header = list(METRIC_UNITS)
                 writer.writerow([*grid.names, *header])
             rows = grid.rows(done, done + count)
             columns = [metrics[m].tolist() for m in header]

@@ -19,6 +19,7 @@ import numpy as np
 
 from .batch import sweep_metrics
 from .integrator import check_stability
+from .metrics import METRIC_UNITS
 from .schema import SPECS, ParameterError, Value, irrelevant, unknown_name, validate
 
 #: Schema groups whose double parameters a search may set free.
@@ -29,16 +30,6 @@ NOT_FREE = ('controller_timeout',)
 #: The largest number of free parameters whose bounding box is checked corner by
 #: corner for a stable integration before a search starts (2^n corners).
 CORNERS_CHECKED = 12
-
-
-def check_varied(name: str, base: Mapping[str, Value]) -> None:
-    """Refuse ``name`` as a swept or free parameter if it is unknown, or if it
-    cannot change the result under ``base`` (validated), with the reason."""
-    if name not in SPECS:
-        raise ParameterError([unknown_name(name)])
-    reason = irrelevant(name, base)
-    if reason is not None:
-        raise ParameterError([reason])
 
 
 @dataclass(frozen=True)
@@ -82,10 +73,16 @@ def check_grid(grid: Grid, base: Mapping[str, Value]) -> None:
     problems += [f'{name} is swept twice; give all its values after one name'
                  for name in repeated]
     for name, values in zip(grid.names, grid.values):
-        try:
-            check_varied(name, base)
-        except ParameterError as error:
-            problems += error.problems
+        if name not in SPECS:
+            problems.append(unknown_name(name))
+            continue
+        # A name may act only with another swept value (road_class with
+        # profile iso8608 of a profile sweep): refused when it acts with none.
+        settings = [base] + [{**base, other: value} for other, others in
+                             zip(grid.names, grid.values) if other != name for value in others]
+        reasons = [irrelevant(name, setting) for setting in settings]
+        if all(reasons):
+            problems.append(reasons[0])
             continue
         if not values:
             problems.append(f'{name} has no values to sweep')
@@ -157,7 +154,20 @@ def check_bounds(bounds: Sequence[Bound], base: Mapping[str, Value]) -> None:
 
 def evaluate(base: Mapping[str, Value], names: Sequence[str],
              rows: Sequence[Sequence[Value]]) -> dict[str, np.ndarray]:
-    """The metrics of ``base`` with ``names`` set to each of ``rows``, in one batch
-    call: one array per metric, one value per row."""
-    results = sweep_metrics([{**base, **dict(zip(names, row))} for row in rows])
-    return {name: np.array([r[name] for r in results]) for name in results[0]}
+    """The metrics of ``base`` (validated) with ``names`` set to each of ``rows``: one array
+    per metric of :data:`~fullcar_sim.core.metrics.METRIC_UNITS`, one value per
+    row, NaN where a metric does not apply (the step metrics off a step road).
+
+    Step roads and the others go into a batch call each (their metrics
+    differ); all of a chunk's rows otherwise go into one.
+    """
+    variants = [{**base, **dict(zip(names, row))} for row in rows]
+    step = np.array([v['profile'] == 'step' for v in variants])
+    result = {name: np.full(len(rows), np.nan) for name in METRIC_UNITS}
+    for group in (np.nonzero(step)[0], np.nonzero(~step)[0]):
+        if group.size == 0:
+            continue
+        for k, metrics in zip(group, sweep_metrics([variants[i] for i in group])):
+            for name, value in metrics.items():
+                result[name][k] = value
+    return result
