@@ -364,7 +364,8 @@ def run_study(output: Path, runner: Runner = in_process, base_files: Sequence[Pa
            f'`{RETUNED}` is the in-wheel car with the springs and dampers that '
            '`fullcar-sim optimize` found best for road holding (retune/, tuned on the next '
            "two road seeds, judged here on the cases' own). The penalty is the rise of the "
-           'dynamic load coefficient from standard to in_wheel.', ''] + answer_table(summary)) + '\n')
+           'dynamic load coefficient from standard to in_wheel.', '']
+        + answer_table(summary)) + '\n')
     plot_remedies(summary, output / 'plots' / 'remedies.png')
     if sweep:
         print('motor-mass sweep: 0 to 60 kg, rigid and retuned damper mounts, one batch '
