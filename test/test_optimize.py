@@ -163,9 +163,10 @@ def test_a_constraint_holds_on_every_run_of_every_design_on_the_front(tmp_path):
 
 
 def test_a_constraint_no_design_meets_leaves_an_empty_front_and_says_so(tmp_path, capsys):
-    code, output = optimize(tmp_path, '--population', '4', '--generations', '1',
-                            '--road-seeds', '1', '--scenario', SHORT,
-                            '--max', 'peak_susp_travel_front=0.0001')
+    extra = ['--population', '4', '--generations', '1', '--road-seeds', '1', '--scenario', SHORT]
+    assert optimize(tmp_path, *extra)[0] == 0 and (tmp_path / 'out' / 'knee.yaml').exists()
+    # Into the same directory: the earlier search's picks must go.
+    code, output = optimize(tmp_path, *extra, '--max', 'peak_susp_travel_front=0.0001')
     assert code == 1 and 'no design met every constraint' in capsys.readouterr().err
     assert entries(output) == [] and not (output / 'knee.yaml').exists()
 

@@ -176,14 +176,13 @@ class Search:
 
     def check(self) -> None:
         """Refuse a search that cannot run, before anything runs."""
-        problems = []
-        for name, low, high in (('--population', self.population, 10000),
-                                ('--generations', self.generations, 100000),
-                                ('--road-seeds', self.road_seeds, 1000)):
-            if not 1 <= low <= high:
-                problems.append(f'{name} {low}: allowed 1 .. {high}')
-        if self.population < 4:
-            problems.append(f'--population {self.population}: NSGA-II needs at least 4')
+        problems = [f'{name} {value}: allowed {low} .. {high}{why}'
+                    for name, value, low, high, why in (
+                        ('--population', self.population, 4, 10000,
+                         ' (NSGA-II needs at least 4)'),
+                        ('--generations', self.generations, 1, 100000, ''),
+                        ('--road-seeds', self.road_seeds, 1, 1000, ''))
+                    if not low <= value <= high]
         if not self.scenarios:
             problems.append('a search needs at least one scenario')
         if problems:
@@ -341,6 +340,9 @@ def write_generation(output: Path, search: Search, entries: list[dict[str, Any]]
         atomic_write_text(output / 'pareto.csv', _csv(search, entries))
         atomic_write_json(output / 'baselines.json', baselines)
         first = entries[0]['scenarios'][0] if entries else None
+        # A pick of an earlier search in the same directory must not outlive it.
+        for stem in set(pick_names(search)) - set(chosen):
+            (output / f'{stem}.yaml').unlink(missing_ok=True)
         for stem, index in chosen.items():
             entry = entries[index]
             rerun = ' '.join(f'-p {override_text(k, v)}' for k, v in first['overrides'].items())
@@ -434,7 +436,7 @@ def search(spec: Search, output: Path, runner: Executor = InProcess(),
     from pymoo.core.problem import Problem
     from pymoo.optimize import minimize
 
-    spec.base = validate(spec.base)
+    spec = dataclasses.replace(spec, base=validate(spec.base))
     spec.check()
     output = Path(output)
     evaluator = Evaluator(spec, runner)
