@@ -74,8 +74,9 @@ class Cluster:
                  '--host', '127.0.0.1', '--name', f'w{k}'],
                 env=env, stdout=self.log, stderr=self.log)
             for k in range(workers)}
-        with distributed.Client(self.address, timeout=30) as client:
-            client.wait_for_workers(workers, timeout=60)
+        if workers:
+            with distributed.Client(self.address, timeout=30) as client:
+                client.wait_for_workers(workers, timeout=60)
 
     def _info(self) -> dict:
         try:
@@ -173,6 +174,16 @@ def test_an_unreachable_scheduler_is_named_within_the_timeout():
         with executor(scheduler=address, timeout=2.0):
             pass
     assert time.monotonic() - started < 30.0
+
+
+def test_a_scheduler_without_workers_is_named_instead_of_waiting(tmp_path):
+    empty = Cluster(tmp_path, workers=0)
+    try:
+        with pytest.raises(ClusterError, match=f'scheduler at {empty.address} has no worker'):
+            with executor(scheduler=empty.address, timeout=1.0):
+                pass
+    finally:
+        empty.stop()
 
 
 def test_the_command_line_says_so_and_writes_nothing(tmp_path, capsys):

@@ -99,11 +99,19 @@ class DaskExecutor:
 def _connect(address: str, timeout: float) -> Any:
     from distributed import Client
     try:
-        return Client(address, timeout=timeout, set_as_default=False)
+        client = Client(address, timeout=timeout, set_as_default=False)
     except (OSError, TimeoutError) as error:
         raise ClusterError(f'cannot reach the Dask scheduler at {address} within {timeout:g} s '
                            f'({type(error).__name__}); start one with `dask scheduler` and '
                            'check the address and port') from None
+    # Without a worker the tasks would wait for ever.
+    try:
+        client.wait_for_workers(1, timeout=timeout)
+    except (OSError, TimeoutError):
+        client.close()
+        raise ClusterError(f'the Dask scheduler at {address} has no worker after {timeout:g} s; '
+                           f'start some with `dask worker {address}`') from None
+    return client
 
 
 @contextlib.contextmanager
