@@ -17,17 +17,13 @@ import pytest
 distributed = pytest.importorskip('distributed')
 
 from fullcar_sim.app.cli import main  # noqa: E402
-from fullcar_sim.app.cluster import ClusterError, executor  # noqa: E402
+from fullcar_sim.app.cluster import (QUIET_WORKER, ClusterError, dask_environment,  # noqa: E402
+                                     executor)
 from fullcar_sim.app.sweep import grid_sweep  # noqa: E402
 from fullcar_sim.core.design import Grid  # noqa: E402
 from fullcar_sim.core.schema import validate  # noqa: E402
 
 DASK = Path(sys.executable).parent / 'dask'
-#: The README's environment for `dask worker`: the same settings as our LocalCluster.
-QUIET_WORKER_ENV = {'DASK_DISTRIBUTED__ADMIN__TICK__INTERVAL': '1s',
-                    'DASK_DISTRIBUTED__WORKER__MEMORY__MONITOR_INTERVAL': '1s',
-                    'DASK_DISTRIBUTED__ADMIN__SYSTEM_MONITOR__INTERVAL': '2s',
-                    'DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED': 'False'}
 REPO = Path(__file__).resolve().parents[1]
 BASE = validate({'profile': 'iso8608', 'duration': 2.0})
 GRID = Grid(('spring_rate_front', 'damping_front'),
@@ -58,7 +54,7 @@ class Cluster:
     def __init__(self, directory: Path, workers: int) -> None:
         self.file = directory / 'scheduler.json'
         env = {**os.environ, 'PYTHONPATH': str(REPO), 'NUMBA_NUM_THREADS': '1',
-               'OMP_NUM_THREADS': '1', **QUIET_WORKER_ENV}
+               'OMP_NUM_THREADS': '1', **dask_environment(QUIET_WORKER)}
         self.log = open(directory / 'dask.log', 'w')
         self.scheduler = subprocess.Popen(
             [str(DASK), 'scheduler', '--host', '127.0.0.1', '--port', '0', '--no-dashboard',

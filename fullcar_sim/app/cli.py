@@ -153,14 +153,15 @@ def _add_cluster(parser: argparse.ArgumentParser) -> None:
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from ..core.schema import resolve, validate
+    from ..core.design import check_grid
+    from ..core.schema import resolve
     from ..io.files import ProgressBar
     from .cluster import executor
     from .study import road_title
     from .sweep import grid_sweep, plot_heat_maps, plot_line
-    from ..core.design import check_grid
-    base = validate(resolve(args.params_file, args.overrides))
+    base = resolve(args.params_file, args.overrides)
     grid = grid_from_tokens(args.grid)
+    # Before a cluster starts; grid_sweep checks again for its other callers.
     check_grid(grid, base)
     csv_path = args.output / 'sweep.csv'
     with executor(args.workers, args.scheduler, args.connect_timeout) as runner:

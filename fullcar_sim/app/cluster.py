@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import contextlib
 from collections import deque
-from typing import Any, Callable, Iterable, Iterator, Optional, Protocol, Sequence
+from typing import Any, Callable, Iterable, Iterator, Mapping, Optional, Protocol, Sequence
 
 #: Seconds to wait for a scheduler before giving up with its address.
 CONNECT_TIMEOUT = 10.0
@@ -38,6 +38,13 @@ QUIET_WORKER = {'distributed.admin.tick.interval': '1s',
                 'distributed.worker.memory.monitor-interval': '1s',
                 'distributed.admin.system-monitor.interval': '2s',
                 'distributed.worker.profile.enabled': False}
+
+
+def dask_environment(settings: Mapping[str, Any]) -> dict[str, str]:
+    """Dask ``settings`` as the environment variables that a process started by
+    hand (``dask worker``) reads them from: ``a.b-c`` is ``DASK_A__B_C``."""
+    return {'DASK_' + key.upper().replace('.', '__').replace('-', '_'): str(value)
+            for key, value in settings.items()}
 
 
 class ClusterError(RuntimeError):

@@ -59,14 +59,11 @@ def grid_sweep(base: Mapping[str, Value], grid: Grid, csv_path: Path,
     done = 0
     with atomic_stream(csv_path, 'w') as stream:
         writer = csv.writer(stream, lineterminator='\n')
-        header: Optional[list[str]] = None
+        writer.writerow([*grid.names, *METRIC_UNITS])
         for metrics in runner.map(evaluate, tasks):
             count = len(next(iter(metrics.values())))
-            if header is None:
-                header = list(METRIC_UNITS)
-                writer.writerow([*grid.names, *header])
             rows = grid.rows(done, done + count)
-            columns = [metrics[m].tolist() for m in header]
+            columns = [metrics[m].tolist() for m in METRIC_UNITS]
             writer.writerows([*row, *values] for row, values in zip(rows, zip(*columns)))
             if kept is not None:
                 where = np.unravel_index(np.arange(done, done + count), grid.shape)
