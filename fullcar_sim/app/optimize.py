@@ -58,6 +58,11 @@ class Objective:
     maximise: bool = False
 
     @property
+    def sign(self) -> float:
+        """1 to minimise, -1 to maximise: what the search minimises is ``sign * value``."""
+        return -1.0 if self.maximise else 1.0
+
+    @property
     def label(self) -> str:
         """How files and plots name it."""
         return {'rms_body_accel_wk': 'comfort', ROAD_HOLDING: ROAD_HOLDING}.get(
@@ -237,7 +242,7 @@ class Evaluator:
 
 def objectives(search: Search, metrics: Mapping[str, np.ndarray]) -> np.ndarray:
     """(designs, objectives), each the mean over runs, negated where maximised."""
-    return np.stack([(-1.0 if o.maximise else 1.0) * np.mean(o.of(metrics), axis=1)
+    return np.stack([o.sign * np.mean(o.of(metrics), axis=1)
                      for o in search.objectives], axis=1)
 
 
@@ -315,7 +320,7 @@ def picks(search: Search, entries: Sequence[Mapping[str, Any]]) -> dict[str, int
     """Index in ``entries`` of each pick (:func:`pick_names`)."""
     if not entries:
         return {}
-    values = np.array([[(-1.0 if o.maximise else 1.0) * e['objectives'][o.label]
+    values = np.array([[o.sign * e['objectives'][o.label]
                         for o in search.objectives] for e in entries])
     chosen = {f'best_{o.label}': int(np.argmin(values[:, k]))
               for k, o in enumerate(search.objectives)}
@@ -382,7 +387,7 @@ def plot_front(output: Path, search: Search, entries: Sequence[Mapping[str, Any]
 
     first, second = search.objectives[:2]
     every = objectives(search, runs.metrics)
-    sign = np.array([-1.0 if o.maximise else 1.0 for o in (first, second)])
+    sign = np.array([first.sign, second.sign])
     figure, axis = plt.subplots(figsize=(8, 6))
     axis.scatter(every[:, 0] * sign[0], every[:, 1] * sign[1], s=6, color='0.75',
                  label=f'evaluated ({len(every)})')
