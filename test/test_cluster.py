@@ -10,6 +10,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Optional
 
 import numpy as np
 import pytest
@@ -56,6 +57,16 @@ class Cluster:
         env = {**os.environ, 'PYTHONPATH': str(REPO), 'NUMBA_NUM_THREADS': '1',
                'OMP_NUM_THREADS': '1', **dask_environment(QUIET_WORKER)}
         self.log = open(directory / 'dask.log', 'w')
+        self.workers: dict[str, subprocess.Popen] = {}
+        self.scheduler: Optional[subprocess.Popen] = None
+        try:
+            self._start(env, workers)
+        except BaseException:
+            # A start that fails half-way must not leave a scheduler behind.
+            self.stop()
+            raise
+
+    def _start(self, env: dict, workers: int) -> None:
         self.scheduler = subprocess.Popen(
             [str(DASK), 'scheduler', '--host', '127.0.0.1', '--port', '0', '--no-dashboard',
              '--dashboard-address', '127.0.0.1:0', '--scheduler-file', str(self.file)],
@@ -82,7 +93,7 @@ class Cluster:
 
     def stop(self) -> None:
         # Workers first: a scheduler with workers attached waits for them.
-        for group in (list(self.workers.values()), [self.scheduler]):
+        for group in (list(self.workers.values()), [self.scheduler] if self.scheduler else []):
             for process in group:
                 if process.poll() is None:
                     process.terminate()
