@@ -5,7 +5,8 @@ It does not pace the simulator (no acknowledgements): it sees what a user's
 controller or logger would.  ``python bench/arrivals.py OUT.npz SECONDS
 --until-ns STAMP`` listens until the sample stamped STAMP (ns) arrives, or
 for SECONDS at most, and writes each sample's sim stamp (ns) and monotonic
-arrival time (s).
+arrival time (s).  ``--executor single_threaded`` spins the default executor
+instead of the EventsExecutor.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ def main() -> int:
     parser.add_argument('output')
     parser.add_argument('seconds', type=float)
     parser.add_argument('--until-ns', type=int, default=None)
+    parser.add_argument('--executor', choices=('events', 'single_threaded'), default='events')
     args = parser.parse_args()
     rclpy.init()
     node = rclpy.create_node('bench_arrivals')
@@ -37,7 +39,7 @@ def main() -> int:
         stamps.append(from_time(message.header.stamp))
 
     node.create_subscription(Odometry, 'body/odom', on_odom, DATA_QOS)
-    executor = make_executor('events')
+    executor = make_executor(args.executor)
     executor.add_node(node)
     deadline = time.monotonic() + args.seconds
     while time.monotonic() < deadline and not (

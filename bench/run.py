@@ -254,11 +254,13 @@ def optimizer_speed(population: int, generations: int) -> dict:
 
 
 class CpuWatch:
-    """Polls each child's CPU time from /proc while a run is going on."""
+    """Polls each child's CPU time, and each core's time stolen by the
+    hypervisor, from /proc while a run is going on."""
 
     def __init__(self, children: dict) -> None:
         self.children = children
         self.series: list[tuple[float, dict[str, float]]] = []
+        self.steal: list[tuple[float, np.ndarray]] = []
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._poll, daemon=True)
         self._thread.start()
@@ -274,12 +276,24 @@ class CpuWatch:
                     cpu[name] = (utime + stime) / ticks
                 except (FileNotFoundError, ValueError):
                     pass
-            self.series.append((time.monotonic(), cpu))
+            now = time.monotonic()
+            self.series.append((now, cpu))
+            # /proc/stat: 'cpuN user nice system idle iowait irq softirq steal ...'
+            cores = [line.split() for line in Path('/proc/stat').read_text().splitlines()
+                     if line.startswith('cpu') and line[3].isdigit()]
+            self.steal.append((now, np.array([int(f[8]) for f in cores]) / ticks))
 
     def stop(self) -> None:
         """Stop polling."""
         self._stop.set()
         self._thread.join()
+
+    def stolen(self, start: float, end: float) -> list[float]:
+        """Each core's time (s) stolen by the hypervisor between the polls
+        around two monotonic instants (the kernel counts it in 10 ms ticks)."""
+        before = [v for t, v in self.steal if t <= start] or [self.steal[0][1]]
+        after = [v for t, v in self.steal if t >= end] or [self.steal[-1][1]]
+        return [float(v) for v in after[0] - before[-1]]
 
     def share(self, start: float, end: float) -> dict[str, float]:
         """Each child's CPU share of one core between two monotonic instants.
@@ -295,6 +309,27 @@ class CpuWatch:
                 for name in last if name in first}
 
 
+def floor_wakes(seconds: float, period: float = 0.01, kind: str = 'sleep') -> np.ndarray:
+    """The wake-up instants (monotonic s) of a bare loop that waits for
+    deadlines ``period`` apart for ``seconds``, sleeping or spinning (``kind``)."""
+    def wait_sleeping(deadline: float) -> None:
+        time.sleep(max(0.0, deadline - time.monotonic()))
+
+    def wait_spinning(deadline: float) -> None:
+        while time.monotonic() < deadline:
+            pass
+
+    wait = {'sleep': wait_sleeping, 'spin': wait_spinning}[kind]
+    wakes = []
+    deadline = time.monotonic()
+    end = deadline + seconds
+    while deadline < end:
+        deadline += period
+        wait(deadline)
+        wakes.append(time.monotonic())
+    return np.array(wakes)
+
+
 def machine_floor(seconds: float, period: float = 0.01,
                   kinds: tuple[str, ...] = ('sleep', 'spin')) -> dict[str, dict[str, float]]:
     """The machine's own floor under a real-time period error (ms).
@@ -306,30 +341,12 @@ def machine_floor(seconds: float, period: float = 0.01,
     shows is time the process was not running at all, which no timer or
     sleep can avoid.  Each of ``kinds`` runs for its share of ``seconds``.
     """
-    def wait_sleeping(deadline: float) -> None:
-        time.sleep(max(0.0, deadline - time.monotonic()))
-
-    def wait_spinning(deadline: float) -> None:
-        while time.monotonic() < deadline:
-            pass
-
-    floors = {}
-    waits = {'sleep': wait_sleeping, 'spin': wait_spinning}
-    for name in kinds:
-        wait = waits[name]
-        wakes = []
-        deadline = time.monotonic()
-        end = deadline + seconds / len(kinds)
-        while deadline < end:
-            deadline += period
-            wait(deadline)
-            wakes.append(time.monotonic())
-        floors[name] = period_errors_ms(np.array(wakes), period)
-    return floors
+    return {kind: period_errors_ms(floor_wakes(seconds / len(kinds), period, kind), period)
+            for kind in kinds}
 
 
 def pipeline_run(duration: float, rtf: float, executor: str, view: bool = False,
-                 controller: str = '', independent: bool = False) -> dict:
+                 controller: str = '', independent: bool = False, **changes) -> dict:
     """One pipeline run with the collector (and the visualizer, with ``view``; a
     suspension controller in lockstep, with ``controller``): timing, counts,
     period errors, CPU.
@@ -337,12 +354,14 @@ def pipeline_run(duration: float, rtf: float, executor: str, view: bool = False,
     With ``independent``, two more processes run beside it: a subscriber of
     ``body/odom`` that does not pace the run (``bench/arrivals.py``), and a
     bare sleeping loop (``bench/floor.py``), the machine's floor in the same
-    minute.
+    minute.  ``changes`` are more parameter overrides.
     """
     from fullcar_sim.app.testing import Pipeline
     overrides = {**CORE_CASE, 'duration': duration, 'real_time_factor': rtf,
-                 'executor': executor}
+                 'executor': executor, **changes}
     with tempfile.TemporaryDirectory() as directory:
+        if independent:
+            overrides['timing_file'] = f'{directory}/timing.npz'
         helpers = []
         if independent:
             # The subscriber first: it must see the run's start to time it all.
@@ -354,7 +373,7 @@ def pipeline_run(duration: float, rtf: float, executor: str, view: bool = False,
                       controller=controller or None) as pipeline:
             if independent:
                 helpers.append(subprocess.Popen(
-                    [sys.executable, str(HERE / 'floor.py'), f'{directory}/floor.json',
+                    [sys.executable, str(HERE / 'floor.py'), f'{directory}/floor.npz',
                      str(duration / max(rtf, 0.05))], cwd=HERE))
             watch = CpuWatch(pipeline.children)
             result = pipeline.wait(timeout=duration / max(rtf, 0.05) + 300)
@@ -364,20 +383,54 @@ def pipeline_run(duration: float, rtf: float, executor: str, view: bool = False,
         summary = pipeline_summary(result, duration, rtf, watch)
         if independent:
             summary['independent'] = independent_summary(Path(directory), rtf)
+            stall = summary.get('stalls', {})
+            if stall.get('count'):
+                zero = float(np.load(f'{directory}/timing.npz')['sim_zero'])
+                due = zero + stall['sim_time_s'] / rtf
+                stall['stolen_per_core_ms'] = [
+                    v * 1e3 for v in watch.stolen(due, due + stall['worst_ms'] * 1e-3)]
         return summary
 
 
 def independent_summary(directory: Path, rtf: float) -> dict:
-    """The arrival-interval error (ms) at the independent subscriber, its longest
-    interval in publish periods, and the floor of the same minute."""
+    """What the independent subscriber saw, beside the floor of the same minute.
+
+    - the arrival-interval error (ms) and the longest interval (publish periods);
+    - each sample's latency from when it fell due to its arrival (ms), split at
+      the instant the simulator began to publish it (its ``timing_file``):
+      before is the simulator's wake-up, step and build; after is the
+      publishing, DDS delivery and the subscriber's own wake-up;
+    - for the longest interval: its sample's sim time and latency split, and
+      the longest interval of the floor process that overlaps it (a stall of
+      the whole machine shows in both).
+    """
     data = np.load(directory / 'arrivals.npz')
     warm = max(1, data['arrivals'].size // 10)
     arrivals, stamps = data['arrivals'][warm:], data['stamps_ns'][warm:]
     intended = np.diff(stamps) * 1e-9 / rtf
+    floor = np.load(directory / 'floor.npz')['wakes']
+    timing = np.load(directory / 'timing.npz')
+    start = dict(zip(timing['stamps_ns'].tolist(), timing['publish_start']))
+    begun = np.array([start.get(int(stamp), np.nan) for stamp in stamps])
+    due = float(timing['sim_zero']) + stamps * 1e-9 / rtf
+    parts = {'due to arrival': arrivals - due, 'due to publish start': begun - due,
+             'publish start to arrival': arrivals - begun}
+    longest = int(np.argmax(np.diff(arrivals) / intended))
+    before, after = arrivals[longest], arrivals[longest + 1]
+    overlapping = np.diff(floor)[(floor[1:] > before) & (floor[:-1] < after)]
     return {'arrival_period_error_ms': period_errors_ms(arrivals, intended),
-            'longest_interval_periods': float(np.max(np.diff(arrivals) / intended)),
+            'longest_interval_periods': float((after - before) / intended[longest]),
             'samples': int(data['arrivals'].size),
-            'floor_sleep_ms': json.loads((directory / 'floor.json').read_text())}
+            'floor_sleep_ms': period_errors_ms(floor, 0.01),
+            'latency_ms': {name: {'p50': float(np.nanpercentile(v, 50)) * 1e3,
+                                  'p99': float(np.nanpercentile(v, 99)) * 1e3,
+                                  'max': float(np.nanmax(v)) * 1e3}
+                           for name, v in parts.items()},
+            'longest_interval': {
+                'sim_time_s': float(stamps[longest + 1]) * 1e-9,
+                **{f'{name} ms': float(v[longest + 1]) * 1e3 for name, v in parts.items()},
+                'floor interval overlapping ms': float(overlapping.max()) * 1e3
+                if overlapping.size else float('nan')}}
 
 
 def pipeline_summary(result, duration: float, rtf: float, watch: CpuWatch) -> dict:
@@ -396,7 +449,9 @@ def pipeline_summary(result, duration: float, rtf: float, watch: CpuWatch) -> di
                'messages_per_second': {'road/heights': 2.0 * (sim_time.size - 1) / wall,
                                        'each output topic': (sim_time.size - 1) / wall},
                'counts': counts, 'lost': expected - received,
-               'cpu_share_of_one_core': watch.share(arrival[0], arrival[-1])}
+               'cpu_share_of_one_core': watch.share(arrival[0], arrival[-1]),
+               'stolen_share_per_core': [
+                   v / (arrival[-1] - arrival[0]) for v in watch.stolen(arrival[0], arrival[-1])]}
     if rtf > 0:
         summary['arrival_period_error_ms'] = period_errors_ms(arrival, np.diff(sim_time) / rtf)
         log = (result.output_dir / 'logs' / 'simulator.log').read_text()
@@ -409,6 +464,18 @@ def pipeline_summary(result, duration: float, rtf: float, watch: CpuWatch) -> di
             stage: {'p50': float(p50), 'p99': float(p99), 'max': float(worst)}
             for stage, p50, p99, worst in re.findall(
                 r'stage (\w+) ms: count \d+ p50 ([\d.]+) p99 ([\d.]+) max ([\d.]+)', log)}
+        stalls = re.findall(r'stalls \(.*\): (\d+)(?:: the worst ([\d.]+) ms late at sim time '
+                            r'([\d.]+) s \((.*?); since its previous output the thread ran '
+                            r'([\d.]+) ms, waited ([\d.]+) ms for a core and slept ([-\d.]+) ms)?',
+                            log)
+        if stalls:
+            count, worst, at, cause, ran, waited, slept = stalls[-1]
+            summary['stalls'] = {'count': int(count), 'cause': cause, **{
+                key: float(value or 'nan') for key, value in (
+                    ('worst_ms', worst), ('sim_time_s', at), ('ran_ms', ran),
+                    ('waited_ms', waited), ('slept_ms', slept))}}
+        if 'cpu_latency_limit=' in log or 'holding the CPU wake-up latency limit' in log:
+            summary['cpu_latency_limit_held'] = 'holding the CPU wake-up latency limit' in log
         lag = re.findall(r'end lag ms: ([-\d.]+)', log)
         summary['end_lag_ms'] = float(lag[-1]) if lag else float('nan')
     return summary
@@ -471,9 +538,8 @@ def print_table(results: dict) -> None:
     for key, title in (('pipeline_fast', '3. Pipeline as fast as possible'),
                        ('pipeline_fast_view', '3. The same with the visualizer'),
                        ('pipeline_fast_controller', '3. The same with a controller in lockstep'),
-                       ('pipeline_realtime_events', '4. Pipeline in real time, EventsExecutor'),
-                       ('pipeline_realtime_single', '4. Pipeline in real time, default '
-                                                    'executor')):
+                       *((key, f'4. Pipeline in real time, {label}')
+                         for key, label in REALTIME_ROWS)):
         row = results[key]
         print(f"{title}: {row['real_time_factor']:.2f} x real time, lost {row['lost']}, "
               f"counts {row['counts']}")
@@ -513,6 +579,50 @@ def _spread(errors: dict) -> str:
     return f'{p50:.2f} / {p99:.2f} / {worst:.1f} ms'
 
 
+#: The real-time runs of the bench: results key, label.
+REALTIME_ROWS = (('pipeline_realtime_events', 'EventsExecutor'),
+                 ('pipeline_realtime_events_latency0', 'EventsExecutor, cpu_latency_limit 0'),
+                 ('pipeline_realtime_single', 'default executor'))
+
+
+def _independent_lines(label: str, row: dict) -> list[str]:
+    """The README rows of what the independent subscriber saw in a real-time run."""
+    independent = row['independent']
+    arrival, floor = independent['arrival_period_error_ms'], independent['floor_sleep_ms']
+    longest, latency = independent['longest_interval'], independent['latency_ms']
+    lines = [
+        f"| 4 | real time, {label}, at an independent subscriber of `body/odom`: "
+        f"arrival-interval error p50 / p99 / max; the floor of the same minute (a bare 10 ms "
+        f"sleep loop) | {_spread(arrival)}; {_spread(floor)} | p99 within 1 ms of the "
+        "floor's |",
+        f"| 4 | the same: longest arrival interval; its sample's delay before and after "
+        f"the simulator began to publish it; the floor's longest interval over it | "
+        f"{independent['longest_interval_periods']:.2f} publish periods; "
+        f"{longest['due to publish start ms']:.1f} and "
+        f"{longest['publish start to arrival ms']:.1f} ms; "
+        f"{longest['floor interval overlapping ms']:.1f} ms | <= 2 periods |",
+        f"| 4 | the same, latency from due to arrival, p50 / p99 / max: to the publish start "
+        f"(the simulator's wake-up, step and build); from there to the arrival (publish, DDS, "
+        f"the subscriber's wake-up) | {_spread(latency['due to publish start'])}; "
+        f"{_spread(latency['publish start to arrival'])} | |"]
+    stages = row.get('stages_ms', {})
+    lines.append("| 4 | the same, where the simulator's time goes, p50 / p99 / max: "
+                 + ', '.join(stages) + ' | ' + '; '.join(
+                     f'{name} {_spread(values)}' for name, values in stages.items()) + ' | |')
+    stall = row.get('stalls') or {}
+    if stall.get('count'):
+        stolen = ', '.join(f'{v:.0f}' for v in stall.get('stolen_per_core_ms', []))
+        lines.append(f"| 4 | the same, steppings over 2 periods late; the worst: how late, "
+                     f"why, and what the simulator's thread did meanwhile | {stall['count']}; "
+                     f"{stall['worst_ms']:.1f} ms at {stall['sim_time_s']:.2f} s, "
+                     f"{stall['cause']}: ran {stall['ran_ms']:.1f}, waited for a core "
+                     f"{stall['waited_ms']:.1f}, slept {stall['slept_ms']:.1f} ms; stolen by "
+                     f"the host per core {stolen} ms | 0 |")
+    elif stall:
+        lines.append('| 4 | the same, steppings over 2 periods late | 0 | 0 |')
+    return lines
+
+
 def markdown(results: dict) -> str:
     """The README's benchmark table of one run's results."""
     core = results['core_speed']
@@ -543,8 +653,7 @@ def markdown(results: dict) -> str:
                  f"{held['real_time_factor']:.2f}x, "
                  f"{held['real_time_factor'] / fast['real_time_factor']:.2f}; {held['lost']} | "
                  ">= 0.5; 0 |")
-    for key, label in (('pipeline_realtime_events', 'EventsExecutor'),
-                       ('pipeline_realtime_single', 'default executor')):
+    for key, label in REALTIME_ROWS:
         row = results[key]
         period = row.get('publish_period_error_ms') or {}
         cpu = ', '.join(f'{n} {100 * v:.0f} %' for n, v in row['cpu_share_of_one_core'].items())
@@ -552,20 +661,11 @@ def markdown(results: dict) -> str:
                      f"{_spread(period)} | p99 < 2 ms |")
         lines.append(f"| 4 | real time, {label}: end lag; CPU per node (share of one core) | "
                      f"{row['end_lag_ms']:.1f} ms; {cpu} | < 10 ms; each < 25 % |")
-    independent = results['pipeline_realtime_events'].get('independent')
-    if independent:
-        arrival, floor = independent['arrival_period_error_ms'], independent['floor_sleep_ms']
-        lines.append(f"| 4 | real time, EventsExecutor, at an independent subscriber of "
-                     f"`body/odom`: arrival-interval error p50 / p99 / max; the floor of the same "
-                     f"minute (a bare 10 ms sleep loop) | {_spread(arrival)}; "
-                     f"{_spread(floor)} | p99 within 1 ms of the floor's |")
-        lines.append(f"| 4 | the same: longest arrival interval | "
-                     f"{independent['longest_interval_periods']:.2f} publish periods | "
-                     "<= 2 periods |")
-        stages = results['pipeline_realtime_events'].get('stages_ms', {})
-        lines.append('| 4 | the same, where the simulator\'s time goes, p50 / p99 / max: '
-                     + ', '.join(stages) + ' | ' + '; '.join(
-                         f'{name} {_spread(row)}' for name, row in stages.items()) + ' | |')
+        if row.get('cpu_latency_limit_held') is False:
+            lines.append(f'| 4 | real time, {label}: the limit could not be held (no write '
+                         'access to /dev/cpu_dma_latency); the run is as the machine is | | |')
+        if 'independent' in row:
+            lines.extend(_independent_lines(label, row))
     for name, how in (('sleep', '`time.sleep`'), ('spin', 'busy-wait')):
         lines.append(f"| 4 | machine floor: period error of a bare 10 ms {how} loop, p50 / p99 "
                      f"/ max | {_spread(results['machine_floor'][name])} | |")
@@ -631,6 +731,9 @@ def main() -> int:
              ('machine_floor', lambda: machine_floor(4.0 if quick else 60.0)),
              ('pipeline_realtime_events', lambda: pipeline_run(2.0 if quick else 60.0, 1.0,
                                                                'events', independent=True)),
+             ('pipeline_realtime_events_latency0', lambda: pipeline_run(
+                 2.0 if quick else 60.0, 1.0, 'events', independent=True,
+                 cpu_latency_limit=0)),
              ('pipeline_realtime_single', lambda: pipeline_run(2.0 if quick else 60.0, 1.0,
                                                                'single_threaded')),
              ('motor_mount', lambda: motor_mount_speed(2.0 if quick else 20.0,

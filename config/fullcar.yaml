@@ -80,6 +80,8 @@
     ack_consumers: 0
     ack_window: 50  # [samples]
     executor: 'events'
+    cpu_latency_limit: -1  # [us]
+    timing_file: ''
     # --- recorder
     bag_path: ''
     storage: 'mcap'

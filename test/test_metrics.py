@@ -1,5 +1,7 @@
 """Metrics: the ISO 2631-1 Wk weighting, VDV, and the step-response figures."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -123,3 +125,23 @@ def test_stage_times_give_percentiles_and_count_garbage_collections():
     assert summary['step']['p50'] == pytest.approx(np.percentile(np.arange(1, 101), 50))
     assert summary['publish']['p99'] == pytest.approx(2.0)
     assert summary['gc']['count'] >= 1 and summary['gc']['max'] >= 0.0
+
+
+def test_thread_times_tell_running_from_sleeping():
+    import time
+
+    from fullcar_sim.core.metrics import ThreadTimes
+    times = ThreadTimes()
+    if math.isnan(times.read()[0]):
+        pytest.skip(f'no {ThreadTimes.PATH} on this kernel')
+    ran, waited = times.read()
+    end = time.monotonic() + 0.05
+    while time.monotonic() < end:      # busy for 50 ms
+        pass
+    busy, _ = times.read()
+    time.sleep(0.05)                   # the state under test, not a wait for anything
+    asleep, waited_after = times.read()
+    times.close()
+    assert busy - ran > 0.025          # most of the 50 ms on a core (2 cores, shared)
+    assert asleep - busy < 0.01
+    assert waited_after >= waited

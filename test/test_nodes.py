@@ -139,3 +139,53 @@ def test_a_divergence_inside_a_long_call_still_publishes_what_came_before(make):
     assert node.done.result() == DIVERGED
     assert sim.step_index == failing_step
     assert node.published == failing_step // sim.out_every + 1  # and the initial sample
+
+
+def test_a_late_road_sample_is_named_as_the_cause_of_a_real_time_stall(make, tmp_path):
+    from fullcar_sim.core.model import CORNERS
+    timing = tmp_path / 'timing.npz'
+    node = make('simulator', real_time_factor=1.0, duration=1.0, timing_file=str(timing))
+
+    def road(first, last):
+        for k in range(first, last + 1):
+            assert node.road.offer(k * 5_000_000, list(CORNERS), [0.0] * 4) is None
+        node._pump()
+
+    road(0, 2)                       # enough for the sample at 10 ms
+    # The wall clock is moved instead of waited for: 10 ms have passed...
+    node._wall_start -= 0.0101
+    node._pump()
+    assert node.published == 2 and node.stalls == 0
+    node._wall_start -= 0.1          # ... then 100 ms more, with no road after 10 ms
+    node._pump()
+    assert node.published == 2 and node._held_by == 'road'
+    road(3, 40)                      # the late road arrives
+    assert node.published > 10
+    late = node.stages.samples['held_road'][-1]
+    assert late > 0.08               # the sample at 20 ms went out after ~110 ms
+    assert node.stalls == 1 and node.worst_stall.cause == 'held_road'
+    assert node.worst_stall.late == late and node.worst_stall.sim_time == pytest.approx(0.02)
+    assert max(node.stages.samples['wake']) < 0.02
+    node.finish()
+    data = np.load(timing)
+    np.testing.assert_array_equal(np.diff(data['stamps_ns']), 10_000_000)
+    assert data['stamps_ns'][0] == 0 and data['stamps_ns'].size == node.published
+    assert np.all(data['publish_end'] >= data['publish_start'])
+    due = float(data['sim_zero']) + data['stamps_ns'] * 1e-9
+    assert np.all(data['publish_start'] >= due)             # nothing went out early
+
+
+def test_the_simulator_holds_the_cpu_latency_limit_for_its_life_or_says_why(make):
+    import os
+
+    from fullcar_sim.io.realtime import CPU_LATENCY_FILE, current_limit_us
+    before = current_limit_us()
+    node = make('simulator', cpu_latency_limit=0)
+    if os.access(CPU_LATENCY_FILE, os.W_OK):
+        assert node.cpu_latency.held and current_limit_us() == 0
+        node.destroy_node()
+        assert current_limit_us() == before
+    else:
+        assert not node.cpu_latency.held
+        assert CPU_LATENCY_FILE in node.cpu_latency.problem
+    assert make('simulator').cpu_latency is None      # -1, the default, leaves it alone

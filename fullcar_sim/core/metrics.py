@@ -9,6 +9,7 @@ same everywhere.  Comfort follows ISO 2631-1:1997: the frequency weighting Wk
 from __future__ import annotations
 
 import math
+import os
 import time
 from collections import deque
 from dataclasses import dataclass
@@ -367,6 +368,42 @@ class StageTimes:
                           (('p50', np.percentile(values, 50)), ('p99', np.percentile(values, 99)),
                            ('max', np.max(values)))}}
                 for name, values in self.samples.items() if values}
+
+
+class ThreadTimes:
+    """The calling thread's time on a core and time ready but waiting for one
+    (s) so far, from Linux's ``/proc/thread-self/schedstat``.
+
+    Their growth over a stall says where it went: a thread that ran was busy
+    (a long callback); one that waited had no free core (other processes);
+    the rest it slept, so it was woken late (the timer, or a vCPU the
+    hypervisor took).  The file is opened by the first :meth:`read`, in the
+    thread it then describes, and read without reopening (under 1 us).
+    """
+
+    PATH = '/proc/thread-self/schedstat'
+
+    def __init__(self) -> None:
+        self._fd: Optional[int] = None
+        self._missing = False
+
+    def read(self) -> tuple[float, float]:
+        """(on a core, waiting for a core) in s; NaNs where the kernel has no such file."""
+        if self._fd is None and not self._missing:
+            try:
+                self._fd = os.open(self.PATH, os.O_RDONLY)
+            except OSError:
+                self._missing = True
+        if self._fd is None:
+            return math.nan, math.nan
+        on_core, waiting = os.pread(self._fd, 128, 0).split()[:2]
+        return int(on_core) * 1e-9, int(waiting) * 1e-9
+
+    def close(self) -> None:
+        """Close the file (reading again reopens it in the calling thread)."""
+        if self._fd is not None:
+            os.close(self._fd)
+            self._fd = None
 
 
 def step_info(params: Mapping[str, object]) -> Optional[dict[str, float]]:

@@ -316,6 +316,16 @@ SCHEMA: tuple[ParamSpec, ...] = (
     _p('executor', 'events', '', 'simulator',
        'Executor every node spins in: the lighter EventsExecutor or the default one',
        choices=('events', 'single_threaded'), read_only=True),
+    _p('cpu_latency_limit', -1, 'us', 'simulator',
+       'While the simulator runs, hold the machine\'s CPU wake-up latency limit '
+       '(/dev/cpu_dma_latency, needs write access) at this value; 0 keeps idle cores '
+       'polling, so that a virtual machine\'s timers fire on time (doc/jitter.md); '
+       '-1 leaves the machine as it is', minimum=-1.0, maximum=1e6, read_only=True),
+    _p('timing_file', '', '', 'simulator',
+       'In real time: an .npz the simulator writes at the end, with when each output '
+       "sample's publishing began and ended (monotonic clock) and when sim time 0 fell "
+       'due, to split a reader\'s latency (doc/jitter.md); empty writes none',
+       read_only=True),
     # Recorder.
     _p('bag_path', '', '', 'recorder',
        'Directory of the rosbag2 bag the recorder writes; refused if it exists',

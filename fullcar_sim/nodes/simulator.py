@@ -10,10 +10,11 @@ See ``doc/flow_control.md``.
 
 from __future__ import annotations
 
+import io
 import math
 import time
 from collections import deque
-from typing import Any, Optional
+from typing import Any, NamedTuple, Optional
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -24,10 +25,12 @@ from sensor_msgs.msg import JointState, TimeReference
 
 from ..core.commands import ControllerLink
 from ..core.integrator import DivergenceError, Simulation, stamp_ns
-from ..core.metrics import StageTimes, period_errors_ms
+from ..core.metrics import StageTimes, ThreadTimes, period_errors_ms
 from ..core.model import CORNERS
 from ..core.road_input import RoadInput
 from ..core.schema import Value
+from ..io.files import atomic_write_bytes
+from ..io.realtime import CpuLatencyHold
 from ..io.results import output_topic_names
 from .messages import (ACK_TOPIC, COMMAND_TOPIC, CREDIT_TOPIC, OUTPUT_TOPICS, ROAD_TOPIC,
                        SUSPENSION_TOPIC, output_messages)
@@ -36,6 +39,35 @@ from .ros_common import (ACK_QOS, CONTROL_QOS, DATA_QOS, LATEST_QOS, declare_sch
 
 #: Exit status of a run stopped by divergence.
 DIVERGED = 3
+#: A stepping that starts more than this many publish periods after it fell
+#: due in real time is a stall, logged as a warning.
+LATE_PERIODS = 2.0
+#: What each lateness stage of :class:`StageTimes` stands for, in the log.
+STALL_CAUSES = {'wake': 'the timer or the executor woke it late',
+                'held_road': 'the road sample was late',
+                'held_acks': 'a consumer acknowledged late',
+                'held_controller': 'the controller answered late'}
+
+
+class Stall(NamedTuple):
+    """A real-time stepping that started late, and where the simulator's thread
+    spent the time since its previous output (s)."""
+
+    late: float
+    sim_time: float
+    cause: str
+    ran: float
+    waited: float
+    slept: float
+
+    def text(self) -> str:
+        """The stall in a log line."""
+        return (f'{self.late * 1e3:.1f} ms late at sim time {self.sim_time:.3f} s '
+                f'({STALL_CAUSES[self.cause]}; since its previous output the thread ran '
+                f'{self.ran * 1e3:.1f} ms, waited {self.waited * 1e3:.1f} ms for a core and '
+                f'slept {self.slept * 1e3:.1f} ms)')
+
+
 #: Publish instants kept for the period statistics (10 min at 100 Hz).
 PERIOD_WINDOW = 60_000
 
@@ -49,6 +81,14 @@ class SimulatorNode(Node):
         self.sim = Simulation(declare_schema(self))
         self.sim.warm_up()
         params = self.sim.params
+        self.cpu_latency: Optional[CpuLatencyHold] = None
+        if int(params['cpu_latency_limit']) >= 0:
+            self.cpu_latency = CpuLatencyHold(int(params['cpu_latency_limit']))
+            if self.cpu_latency.problem:
+                self.get_logger().warning(self.cpu_latency.problem)
+            else:
+                self.get_logger().info(f'holding the CPU wake-up latency limit at '
+                                       f'{self.cpu_latency.limit_us} us')
         self.road = RoadInput(int(params['road_rate']))
         self.final_step = int(round(float(params['duration']) * self.sim.physics_rate))
         self.window_ns = int(params['ack_window']) * 1_000_000_000 // int(params['publish_rate'])
@@ -65,6 +105,17 @@ class SimulatorNode(Node):
         self.end_lag_ms: Optional[float] = None
         self._wall_start: Optional[float] = None
         self._rtf = float(params['real_time_factor'])
+        #: The gate that held a due interval since the last stepping, if any.
+        self._held_by: Optional[str] = None
+        #: Real-time steppings later than LATE_PERIODS, and the worst one.
+        self.stalls = 0
+        self.worst_stall: Optional[Stall] = None
+        self.thread_times = ThreadTimes()
+        #: When the previous stepping call ended: (monotonic, ThreadTimes) s.
+        self._last_call: Optional[tuple[float, float, float]] = None
+        #: For timing_file: each sample's stamp, and when its publishing began.
+        self.publish_stamps: deque[int] = deque(maxlen=PERIOD_WINDOW)
+        self.publish_starts: deque[float] = deque(maxlen=PERIOD_WINDOW)
         self.outputs = {topic: self.create_publisher(OUTPUT_TOPICS[topic], topic, DATA_QOS)
                         for topic in output_topic_names(params)}
         self.motors = self.sim.vehicle.layout.motors
@@ -141,6 +192,11 @@ class SimulatorNode(Node):
             self._tick = None
 
     # --- stepping ---------------------------------------------------------------
+    @property
+    def _period(self) -> float:
+        """The wall time (s) of one publish period in real time."""
+        return 1.0 / int(self.sim.params['publish_rate']) / self._rtf
+
     def _consumers_allow(self, end_step: int) -> bool:
         """Whether every consumer is there and keeps up to within the window."""
         if len(self.acks) < self.consumers:
@@ -151,8 +207,7 @@ class SimulatorNode(Node):
     def _start_wall_clock(self) -> None:
         """Tie sim time to the wall clock from now on, and start the tick."""
         self._wall_start = time.monotonic() - self.sim.stamp_ns * 1e-9 / self._rtf
-        period = 1.0 / int(self.sim.params['publish_rate']) / self._rtf
-        self._tick = self.create_timer(period, self._pump)
+        self._tick = self.create_timer(self._period, self._pump)
 
     def _wall_clock_allows(self, end_step: int) -> bool:
         """Whether the wall clock has reached ``end_step`` (always, as fast as possible)."""
@@ -178,13 +233,14 @@ class SimulatorNode(Node):
         ratio = self.sim.road_ratio
         index = self.sim.step_index // ratio
         intervals = 0
+        held = None   # the gate that holds an interval already due (real time)
         while (not self.done.done() and (most is None or intervals < most)
-               and self.sim.step_index + intervals * ratio < self.final_step
-               and self.road.covers(index, intervals + 1)):
+               and self.sim.step_index + intervals * ratio < self.final_step):
             end_step = self.sim.step_index + (intervals + 1) * ratio
-            if not self._consumers_allow(end_step):
-                break
-            if self.controller is not None and not self.controller.allows(end_step):
+            gate = self._closed_gate(index, intervals, end_step)
+            if gate is not None:
+                if self._wall_start is not None and self._wall_clock_allows(end_step):
+                    held = gate
                 break
             # In real time, sim time starts with the wall clock when the first
             # interval could run.
@@ -194,6 +250,7 @@ class SimulatorNode(Node):
                 break
             intervals += 1
         if intervals == 0:
+            self._held_by = self._held_by or held
             return
         road = self.road.take(index, intervals)
         steer = torque = None
@@ -208,7 +265,9 @@ class SimulatorNode(Node):
                 self.get_logger().warning('no suspension command for controller_timeout: the '
                                           'actuators fall back to no force',
                                           throttle_duration_sec=1.0)
+        begun_ns = self.sim.stamp_ns
         woke = time.monotonic()
+        woke_thread = self.thread_times.read()
         try:
             record = self.sim.advance(road, steer, torque, command)
         except DivergenceError as error:
@@ -230,16 +289,52 @@ class SimulatorNode(Node):
                 self.outputs[topic].publish(message)
             self.published += 1
             self.publish_times.append(time.monotonic())
+            self.publish_stamps.append(int(stamp))
+            self.publish_starts.append(publishing)
             self.stages.add(build=publishing - built, publish=self.publish_times[-1] - publishing)
             if self.controller is not None:
                 self.controller.published(int(stamp), self.publish_times[-1])
         self.stages.add(step=stepped - woke)
-        if self._rtf > 0.0:
-            # The output of the call's last interval fell due at its end.
-            self.stages.add(wake=woke - self._wall_start - self.sim.stamp_ns * 1e-9 / self._rtf)
+        stepped_out = record.stamps_ns[record.stamps_ns > begun_ns]   # not the initial sample
+        if self._rtf > 0.0 and stepped_out.size:
+            self._record_lateness(woke, woke_thread, int(stepped_out[0]))
+            self._held_by = held
+        self._last_call = (time.monotonic(), *self.thread_times.read())
         if self._rtf > 0.0 and self.sim.step_index >= self.final_step:
             self.end_lag_ms = ((time.monotonic() - self._wall_start)
                                - self.sim.stamp_ns * 1e-9 / self._rtf) * 1e3
+
+    def _closed_gate(self, index: int, intervals: int, end_step: int) -> Optional[str]:
+        """What holds the interval that ends at ``end_step``, other than the wall
+        clock: ``road`` (its sample has not arrived), ``acks`` (a consumer is
+        more than the window behind) or ``controller`` (lockstep); None if nothing."""
+        if not self.road.covers(index, intervals + 1):
+            return 'road'
+        if not self._consumers_allow(end_step):
+            return 'acks'
+        if self.controller is not None and not self.controller.allows(end_step):
+            return 'controller'
+        return None
+
+    def _record_lateness(self, woke: float, woke_thread: tuple[float, float],
+                         first_ns: int) -> None:
+        """Time how late stepping started (``woke``, monotonic s; ``woke_thread``,
+        the :class:`ThreadTimes` then) after the call's first output sample
+        (stamped ``first_ns``) fell due, as the stage ``wake`` (the timer and the
+        executor) or ``held_<gate>`` (an input was late), and log a stall."""
+        late = woke - self._wall_start - first_ns * 1e-9 / self._rtf
+        cause = 'wake' if self._held_by is None else f'held_{self._held_by}'
+        self._held_by = None
+        self.stages.add(**{cause: late})
+        if late <= LATE_PERIODS * self._period or self._last_call is None:
+            return
+        since, ran_before, waited_before = self._last_call
+        ran, waited = woke_thread[0] - ran_before, woke_thread[1] - waited_before
+        stall = Stall(late, first_ns * 1e-9, cause, ran, waited, woke - since - ran - waited)
+        self.stalls += 1
+        if self.worst_stall is None or late > self.worst_stall.late:
+            self.worst_stall = stall
+        self.get_logger().warning(f'stepping started {stall.text()}', throttle_duration_sec=1.0)
 
     def _publish_clock(self) -> None:
         message = Clock(clock=to_time(self.sim.stamp_ns))
@@ -283,8 +378,7 @@ class SimulatorNode(Node):
         """p50, p99 and max of |wall publish period - period / rtf| (ms), in real time."""
         if self._rtf == 0.0 or len(self.publish_times) < 3:
             return None
-        return period_errors_ms(np.array(self.publish_times),
-                                1.0 / int(self.sim.params['publish_rate']) / self._rtf)
+        return period_errors_ms(np.array(self.publish_times), self._period)
 
     def finish(self) -> None:
         """Publish the final diagnostics and let the readers receive everything."""
@@ -297,12 +391,41 @@ class SimulatorNode(Node):
         for stage, row in self.stages.summary_ms().items():
             self.get_logger().info(f'stage {stage} ms: count {row["count"]} p50 {row["p50"]:.3f} '
                                    f'p99 {row["p99"]:.3f} max {row["max"]:.3f}')
+        if self.end_lag_ms is not None:
+            worst = '' if self.worst_stall is None else f': the worst {self.worst_stall.text()}'
+            self.get_logger().info(f'stalls (stepping over {LATE_PERIODS:g} publish periods '
+                                   f'late): {self.stalls}{worst}')
         latency = None if self.controller is None else self.controller.latency_ms()
         if latency is not None:
             self.get_logger().info('controller latency ms: ' + ' '.join(
                 f'{k} {v:.3f}' for k, v in latency.items()))
         self._publish_diagnostics()
         flush((*self.outputs.values(), self.clock, self.credit, self.diagnostics))
+        if self.sim.params['timing_file']:
+            self._write_timing(str(self.sim.params['timing_file']))
+
+
+    def destroy_node(self) -> None:
+        """Release the CPU latency limit with the node."""
+        if self.cpu_latency is not None:
+            self.cpu_latency.release()
+        super().destroy_node()
+
+    def _write_timing(self, path: str) -> None:
+        """Write when each sample's publishing began and ended (monotonic s)
+        and when sim time 0 fell due, for a reader to split its latency."""
+        buffer = io.BytesIO()
+        np.savez(buffer, stamps_ns=np.array(self.publish_stamps, dtype=np.int64),
+                 publish_start=np.array(self.publish_starts),
+                 publish_end=np.array(self.publish_times),
+                 sim_zero=np.nan if self._wall_start is None else self._wall_start,
+                 real_time_factor=self._rtf)
+        try:
+            atomic_write_bytes(path, buffer.getvalue())
+        except OSError as error:
+            self.get_logger().error(f'timing_file={path!r} could not be written: {error}')
+            return
+        self.get_logger().info(f'wrote {path}')
 
 
 def main(args: Optional[list[str]] = None) -> int:
