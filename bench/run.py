@@ -346,7 +346,8 @@ def machine_floor(seconds: float, period: float = 0.01,
 
 
 def pipeline_run(duration: float, rtf: float, executor: str, view: bool = False,
-                 controller: str = '', independent: bool = False, **changes) -> dict:
+                 controller: str = '', independent: bool = False, subscriber_fifo: int = 0,
+                 **changes) -> dict:
     """One pipeline run with the collector (and the visualizer, with ``view``; a
     suspension controller in lockstep, with ``controller``): timing, counts,
     period errors, CPU.
@@ -354,7 +355,8 @@ def pipeline_run(duration: float, rtf: float, executor: str, view: bool = False,
     With ``independent``, two more processes run beside it: a subscriber of
     ``body/odom`` that does not pace the run (``bench/arrivals.py``), and a
     bare sleeping loop (``bench/floor.py``), the machine's floor in the same
-    minute.  ``changes`` are more parameter overrides.
+    minute; the subscriber runs under ``SCHED_FIFO`` at ``subscriber_fifo`` if
+    that is not 0.  ``changes`` are more parameter overrides.
     """
     from fullcar_sim.app.testing import Pipeline
     overrides = {**CORE_CASE, 'duration': duration, 'real_time_factor': rtf,
@@ -368,7 +370,7 @@ def pipeline_run(duration: float, rtf: float, executor: str, view: bool = False,
             helpers.append(subprocess.Popen(
                 [sys.executable, str(HERE / 'arrivals.py'), f'{directory}/arrivals.npz',
                  str(duration / max(rtf, 0.05) + 60), '--until-ns',
-                 str(int(duration * 1e9))], cwd=HERE))
+                 str(int(duration * 1e9)), '--fifo', str(subscriber_fifo)], cwd=HERE))
         with Pipeline(overrides, output_dir=Path(directory), view=view,
                       controller=controller or None) as pipeline:
             if independent:
@@ -415,6 +417,14 @@ def independent_summary(directory: Path, rtf: float) -> dict:
     due = float(timing['sim_zero']) + stamps * 1e-9 / rtf
     parts = {'due to arrival': arrivals - due, 'due to publish start': begun - due,
              'publish start to arrival': arrivals - begun}
+    # How long the subscriber's executor thread waited for a core before each
+    # sample: a reader behind the others on 2 cores shows it here.
+    executor_waited = np.diff(data['executor_waited'][warm:]) * 1e3
+    per_sample = data['arrivals'].size
+    threads = {str(name): {'on a core ms per sample': float(on_core) * 1e3 / per_sample,
+                           'waiting for a core ms per sample': float(waiting) * 1e3 / per_sample}
+               for name, (on_core, waiting) in zip(data['thread_names'], data['thread_times'])
+               if on_core > 0.01}
     longest = int(np.argmax(np.diff(arrivals) / intended))
     before, after = arrivals[longest], arrivals[longest + 1]
     overlapping = np.diff(floor)[(floor[1:] > before) & (floor[:-1] < after)]
@@ -426,6 +436,11 @@ def independent_summary(directory: Path, rtf: float) -> dict:
                                   'p99': float(np.nanpercentile(v, 99)) * 1e3,
                                   'max': float(np.nanmax(v)) * 1e3}
                            for name, v in parts.items()},
+            'executor_waited_ms': {'p50': float(np.percentile(executor_waited, 50)),
+                                   'p99': float(np.percentile(executor_waited, 99)),
+                                   'max': float(executor_waited.max())},
+            'subscriber_threads': threads,
+            'subscriber_fifo_priority': int(data['fifo_priority']),
             'longest_interval': {
                 'sim_time_s': float(stamps[longest + 1]) * 1e-9,
                 **{f'{name} ms': float(v[longest + 1]) * 1e3 for name, v in parts.items()},
@@ -465,14 +480,15 @@ def pipeline_summary(result, duration: float, rtf: float, watch: CpuWatch) -> di
             for stage, p50, p99, worst in re.findall(
                 r'stage (\w+) ms: count \d+ p50 ([\d.]+) p99 ([\d.]+) max ([\d.]+)', log)}
         stalls = re.findall(r'stalls \(.*\): (\d+)(?:: the worst ([\d.]+) ms late at sim time '
-                            r'([\d.]+) s \((.*?); since its previous output the thread ran '
-                            r'([\d.]+) ms, waited ([\d.]+) ms for a core and slept ([-\d.]+) ms)?',
-                            log)
+                            r'([\d.]+) s \((.*?); in the ([\d.]+) ms from its last stepping '
+                            r'before then, the thread ran ([\d.]+) ms, waited ([\d.]+) ms for a '
+                            r'core and slept ([-\d.]+) ms)?', log)
         if stalls:
-            count, worst, at, cause, ran, waited, slept = stalls[-1]
+            count, worst, at, cause, window, ran, waited, slept = stalls[-1]
             summary['stalls'] = {'count': int(count), 'cause': cause, **{
                 key: float(value or 'nan') for key, value in (
-                    ('worst_ms', worst), ('sim_time_s', at), ('ran_ms', ran),
+                    ('worst_ms', worst), ('sim_time_s', at), ('window_ms', window),
+                    ('ran_ms', ran),
                     ('waited_ms', waited), ('slept_ms', slept))}}
         if 'cpu_latency_limit=' in log or 'holding the CPU wake-up latency limit' in log:
             summary['cpu_latency_limit_held'] = 'holding the CPU wake-up latency limit' in log
@@ -582,12 +598,16 @@ def _spread(errors: dict) -> str:
 #: The real-time runs of the bench: results key, label.
 REALTIME_ROWS = (('pipeline_realtime_events', 'EventsExecutor'),
                  ('pipeline_realtime_events_latency0', 'EventsExecutor, cpu_latency_limit 0'),
+                 ('pipeline_realtime_events_latency0_fifo',
+                  'EventsExecutor, cpu_latency_limit 0, the subscriber under SCHED_FIFO 10'),
                  ('pipeline_realtime_single', 'default executor'))
 
 
 def _independent_lines(label: str, row: dict) -> list[str]:
     """The README rows of what the independent subscriber saw in a real-time run."""
     independent = row['independent']
+    if 'SCHED_FIFO' in label and not independent['subscriber_fifo_priority']:
+        label += ' (refused: no privilege; it ran as it is)'
     arrival, floor = independent['arrival_period_error_ms'], independent['floor_sleep_ms']
     longest, latency = independent['longest_interval'], independent['latency_ms']
     lines = [
@@ -604,7 +624,9 @@ def _independent_lines(label: str, row: dict) -> list[str]:
         f"| 4 | the same, latency from due to arrival, p50 / p99 / max: to the publish start "
         f"(the simulator's wake-up, step and build); from there to the arrival (publish, DDS, "
         f"the subscriber's wake-up) | {_spread(latency['due to publish start'])}; "
-        f"{_spread(latency['publish start to arrival'])} | |"]
+        f"{_spread(latency['publish start to arrival'])} | |",
+        f"| 4 | the same, the subscriber's executor thread: time it waited for a core between "
+        f"two samples, p50 / p99 / max | {_spread(independent['executor_waited_ms'])} | |"]
     stages = row.get('stages_ms', {})
     lines.append("| 4 | the same, where the simulator's time goes, p50 / p99 / max: "
                  + ', '.join(stages) + ' | ' + '; '.join(
@@ -615,9 +637,9 @@ def _independent_lines(label: str, row: dict) -> list[str]:
         lines.append(f"| 4 | the same, steppings over 2 periods late; the worst: how late, "
                      f"why, and what the simulator's thread did meanwhile | {stall['count']}; "
                      f"{stall['worst_ms']:.1f} ms at {stall['sim_time_s']:.2f} s, "
-                     f"{stall['cause']}: ran {stall['ran_ms']:.1f}, waited for a core "
-                     f"{stall['waited_ms']:.1f}, slept {stall['slept_ms']:.1f} ms; stolen by "
-                     f"the host per core {stolen} ms | 0 |")
+                     f"{stall['cause']}: in {stall['window_ms']:.1f} ms, ran "
+                     f"{stall['ran_ms']:.1f}, waited for a core {stall['waited_ms']:.1f}, slept "
+                     f"{stall['slept_ms']:.1f} ms; stolen by the host per core {stolen} ms | 0 |")
     elif stall:
         lines.append('| 4 | the same, steppings over 2 periods late | 0 | 0 |')
     return lines
@@ -733,6 +755,9 @@ def main() -> int:
                                                                'events', independent=True)),
              ('pipeline_realtime_events_latency0', lambda: pipeline_run(
                  2.0 if quick else 60.0, 1.0, 'events', independent=True,
+                 cpu_latency_limit=0)),
+             ('pipeline_realtime_events_latency0_fifo', lambda: pipeline_run(
+                 2.0 if quick else 60.0, 1.0, 'events', independent=True, subscriber_fifo=10,
                  cpu_latency_limit=0)),
              ('pipeline_realtime_single', lambda: pipeline_run(2.0 if quick else 60.0, 1.0,
                                                                'single_threaded')),

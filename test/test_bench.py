@@ -42,7 +42,8 @@ def test_quick_bench_writes_valid_json(tmp_path):
     assert set(results['machine_floor']) == {'sleep', 'spin'}
     for floor in results['machine_floor'].values():
         assert 0 <= floor['p50'] <= floor['p99'] <= floor['max']
-    for key in ('pipeline_realtime_events', 'pipeline_realtime_events_latency0'):
+    for key in ('pipeline_realtime_events', 'pipeline_realtime_events_latency0',
+                'pipeline_realtime_events_latency0_fifo'):
         row = results[key]
         independent = row['independent']
         assert independent['samples'] > 100 and independent['longest_interval_periods'] > 0
@@ -52,5 +53,6 @@ def test_quick_bench_writes_valid_json(tmp_path):
         assert latency['publish start to arrival']['p50'] > 0
         assert row['stalls']['count'] >= 0
         assert 'wake' in row['stages_ms']
+        assert independent['executor_waited_ms']['p50'] >= 0
     assert 'cpu_latency_limit_held' in results['pipeline_realtime_events_latency0']
     assert 'at an independent subscriber' in completed.stdout

@@ -59,11 +59,12 @@ class ConsumerNode(Node):
         self._road_stamp: Optional[int] = -1 if track_road else None
         self.ack = self.create_publisher(TimeReference, ACK_TOPIC, ACK_QOS)
         self.output_topics = output_topic_names(self.params)
-        for topic in self.output_topics:
-            self.create_subscription(OUTPUT_TOPICS[topic], topic, self._receiver(topic),
-                                     DATA_QOS)
+        self._data = [self.create_subscription(OUTPUT_TOPICS[topic], topic,
+                                               self._receiver(topic), DATA_QOS)
+                      for topic in self.output_topics]
         if track_road:
-            self.create_subscription(JointState, ROAD_TOPIC, self._on_road, DATA_QOS)
+            self._data.append(self.create_subscription(JointState, ROAD_TOPIC, self._on_road,
+                                                       DATA_QOS))
         parameter_guard(self)
         # Announce ourselves (the ack of nothing) only once spinning, so the
         # simulator never counts a consumer that is still starting up.
@@ -71,6 +72,12 @@ class ConsumerNode(Node):
                                            clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _announce_once(self) -> None:
+        # ... and only once every data topic is matched with its publisher.
+        # Announced before, the simulator would run a window ahead while the
+        # samples wait in its history for discovery, then stop for our late
+        # acknowledgements: a real-time run stalled 0.5-2.4 s early on.
+        if not all(subscription.get_publisher_count() for subscription in self._data):
+            return
         self.destroy_timer(self._announce)
         if self._acked == 0:
             self._acknowledge(0)

@@ -51,7 +51,7 @@ STALL_CAUSES = {'wake': 'the timer or the executor woke it late',
 
 class Stall(NamedTuple):
     """A real-time stepping that started late, and where the simulator's thread
-    spent the time since its previous output (s)."""
+    spent the time (s) from its last stepping before the sample fell due."""
 
     late: float
     sim_time: float
@@ -62,10 +62,11 @@ class Stall(NamedTuple):
 
     def text(self) -> str:
         """The stall in a log line."""
+        window = self.ran + self.waited + self.slept
         return (f'{self.late * 1e3:.1f} ms late at sim time {self.sim_time:.3f} s '
-                f'({STALL_CAUSES[self.cause]}; since its previous output the thread ran '
-                f'{self.ran * 1e3:.1f} ms, waited {self.waited * 1e3:.1f} ms for a core and '
-                f'slept {self.slept * 1e3:.1f} ms)')
+                f'({STALL_CAUSES[self.cause]}; in the {window * 1e3:.1f} ms from its last '
+                f'stepping before then, the thread ran {self.ran * 1e3:.1f} ms, waited '
+                f'{self.waited * 1e3:.1f} ms for a core and slept {self.slept * 1e3:.1f} ms)')
 
 
 #: Publish instants kept for the period statistics (10 min at 100 Hz).
@@ -111,8 +112,8 @@ class SimulatorNode(Node):
         self.stalls = 0
         self.worst_stall: Optional[Stall] = None
         self.thread_times = ThreadTimes()
-        #: When the previous stepping call ended: (monotonic, ThreadTimes) s.
-        self._last_call: Optional[tuple[float, float, float]] = None
+        #: When the last stepping calls ended: (monotonic, *ThreadTimes) s.
+        self._call_ends: deque[tuple[float, float, float]] = deque(maxlen=16)
         #: For timing_file: each sample's stamp, and when its publishing began.
         self.publish_stamps: deque[int] = deque(maxlen=PERIOD_WINDOW)
         self.publish_starts: deque[float] = deque(maxlen=PERIOD_WINDOW)
@@ -299,7 +300,7 @@ class SimulatorNode(Node):
         if self._rtf > 0.0 and stepped_out.size:
             self._record_lateness(woke, woke_thread, int(stepped_out[0]))
             self._held_by = held
-        self._last_call = (time.monotonic(), *self.thread_times.read())
+        self._call_ends.append((time.monotonic(), *self.thread_times.read()))
         if self._rtf > 0.0 and self.sim.step_index >= self.final_step:
             self.end_lag_ms = ((time.monotonic() - self._wall_start)
                                - self.sim.stamp_ns * 1e-9 / self._rtf) * 1e3
@@ -326,9 +327,13 @@ class SimulatorNode(Node):
         cause = 'wake' if self._held_by is None else f'held_{self._held_by}'
         self._held_by = None
         self.stages.add(**{cause: late})
-        if late <= LATE_PERIODS * self._period or self._last_call is None:
+        if late <= LATE_PERIODS * self._period or not self._call_ends:
             return
-        since, ran_before, waited_before = self._last_call
+        # From the last call that ended before the sample fell due (calls
+        # without an output may have run in between).
+        due = woke - late
+        since, ran_before, waited_before = next(
+            (end for end in reversed(self._call_ends) if end[0] <= due), self._call_ends[0])
         ran, waited = woke_thread[0] - ran_before, woke_thread[1] - waited_before
         stall = Stall(late, first_ns * 1e-9, cause, ran, waited, woke - since - ran - waited)
         self.stalls += 1
