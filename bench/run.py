@@ -16,6 +16,7 @@ import os
 os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
 import platform
 import re
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -358,6 +359,7 @@ def pipeline_run(duration: float, rtf: float, executor: str, view: bool = False,
     minute; the subscriber runs under ``SCHED_FIFO`` at ``subscriber_fifo`` if
     that is not 0.  ``changes`` are more parameter overrides.
     """
+    from fullcar_sim.app.runner import PipelineError
     from fullcar_sim.app.testing import Pipeline
     overrides = {**CORE_CASE, 'duration': duration, 'real_time_factor': rtf,
                  'executor': executor, **changes}
@@ -378,8 +380,17 @@ def pipeline_run(duration: float, rtf: float, executor: str, view: bool = False,
                     [sys.executable, str(HERE / 'floor.py'), f'{directory}/floor.npz',
                      str(duration / max(rtf, 0.05))], cwd=HERE))
             watch = CpuWatch(pipeline.children)
-            result = pipeline.wait(timeout=duration / max(rtf, 0.05) + 300)
-            watch.stop()
+            try:
+                result = pipeline.wait(timeout=duration / max(rtf, 0.05) + 300)
+            except PipelineError:
+                # The logs say which node did not finish, and why: keep them.
+                kept = HERE / 'failed_run'
+                shutil.rmtree(kept, ignore_errors=True)
+                shutil.copytree(directory, kept)
+                print(f'[bench] the failed run is kept in {kept}', file=sys.stderr)
+                raise
+            finally:
+                watch.stop()
         for helper in helpers:
             helper.wait(timeout=120)
         summary = pipeline_summary(result, duration, rtf, watch)

@@ -299,7 +299,7 @@ class SimulatorNode(Node):
         stepped_out = record.stamps_ns[record.stamps_ns > begun_ns]   # not the initial sample
         if self._rtf > 0.0 and stepped_out.size:
             self._record_lateness(woke, woke_thread, int(stepped_out[0]))
-            self._held_by = held
+        self._held_by = held or self._held_by
         self._call_ends.append((time.monotonic(), *self.thread_times.read()))
         if self._rtf > 0.0 and self.sim.step_index >= self.final_step:
             self.end_lag_ms = ((time.monotonic() - self._wall_start)
@@ -396,7 +396,7 @@ class SimulatorNode(Node):
         for stage, row in self.stages.summary_ms().items():
             self.get_logger().info(f'stage {stage} ms: count {row["count"]} p50 {row["p50"]:.3f} '
                                    f'p99 {row["p99"]:.3f} max {row["max"]:.3f}')
-        if self.end_lag_ms is not None:
+        if self._rtf > 0.0:
             worst = '' if self.worst_stall is None else f': the worst {self.worst_stall.text()}'
             self.get_logger().info(f'stalls (stepping over {LATE_PERIODS:g} publish periods '
                                    f'late): {self.stalls}{worst}')
