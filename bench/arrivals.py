@@ -78,6 +78,9 @@ def main() -> int:
     while time.monotonic() < deadline and not (
             args.until_ns is not None and stamps and stamps[-1] >= args.until_ns):
         executor.spin_once(timeout_sec=0.1)
+    if fifo:
+        # The saving below must not take a core from the run's last samples.
+        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
     threads = thread_times()
     np.savez(args.output, stamps_ns=np.array(stamps, dtype=np.int64), arrivals=np.array(arrivals),
              executor_waited=np.array(waited), thread_names=np.array(list(threads)),

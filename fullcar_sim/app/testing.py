@@ -203,8 +203,12 @@ class Pipeline:
             if self.collector.finished.wait(0.05) and analysis_done:
                 break
             if time.monotonic() > deadline:
-                raise PipelineError(f'the run did not finish within {timeout} s '
-                                    f'({self.collector.count} samples collected)')
+                running = [n for n, p in self._children.items() if p.poll() is None]
+                raise PipelineError(
+                    f'the run did not finish within {timeout} s ({self.collector.count} '
+                    f'samples collected; still running: {", ".join(running) or "none"})'
+                    + ''.join(f'\n{name}:\n' + log_tail(log_path(self.output_dir / 'logs', name))
+                              for name in running))
         values = self.collector.values.copy()
         stamps = self.collector.stamps.copy()
         columns = {name: values[:, i] for i, name in enumerate(SAMPLE_FIELDS)}
