@@ -8,6 +8,7 @@ import json
 import math
 import os
 import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -56,3 +57,27 @@ def test_quick_bench_writes_valid_json(tmp_path):
         assert independent['executor_waited_ms']['p50'] >= 0
     assert 'cpu_latency_limit_held' in results['pipeline_realtime_events_latency0']
     assert 'at an independent subscriber' in completed.stdout
+    _check_series(output, results)
+
+
+def _check_series(output: Path, results: dict) -> None:
+    """bench/series.py judges each run's goals against that run's own floor."""
+    completed = subprocess.run([sys.executable, str(REPO / 'bench' / 'series.py'), str(output),
+                                str(output)], capture_output=True, text=True, timeout=120)
+    assert completed.returncode == 0, completed.stderr[-2000:]
+    rows = [line for line in completed.stdout.splitlines() if line.startswith(('| 1 (', '| 2 ('))]
+    with_subscriber = [key for key in ('pipeline_realtime_events',
+                                       'pipeline_realtime_events_latency0',
+                                       'pipeline_realtime_events_latency0_fifo',
+                                       'pipeline_realtime_single')
+                       if 'independent' in results[key]]
+    assert len(rows) == 2 * len(with_subscriber)
+    for key, line in zip(with_subscriber, rows):
+        independent = results[key]['independent']
+        gap = (independent['arrival_period_error_ms']['p99']
+               - independent['floor_sleep_ms']['p99'])
+        gap_cell = line.split('|')[3]
+        assert f'{gap:.2f} ms' in gap_cell
+        assert ('**missed**' in gap_cell) == (gap > 1.0)
+        longest_cell = line.split('|')[4]
+        assert ('**missed**' in longest_cell) == (independent['longest_interval_periods'] > 2)
