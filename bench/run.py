@@ -14,6 +14,7 @@ import os
 # One BLAS thread in every row, as in the Dask workers: otherwise "in process,
 # 1 thread" would get a second core from OpenBLAS, busy or spinning.
 os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
+import math
 import platform
 import re
 import shutil
@@ -606,6 +607,11 @@ def _spread(errors: dict) -> str:
     return f'{p50:.2f} / {p99:.2f} / {worst:.1f} ms'
 
 
+def _ms(value: float | None) -> str:
+    """A duration in ms, or ``n/a`` where there was none (NaN in a run, null in its JSON)."""
+    return 'n/a' if value is None or not math.isfinite(value) else f'{value:.1f} ms'
+
+
 #: The real-time runs of the bench: results key, label.
 REALTIME_ROWS = (('pipeline_realtime_events', 'EventsExecutor'),
                  ('pipeline_realtime_events_latency0', 'EventsExecutor, cpu_latency_limit 0'),
@@ -629,9 +635,9 @@ def _independent_lines(label: str, row: dict) -> list[str]:
         f"| 4 | the same: longest arrival interval; its sample's delay before and after "
         f"the simulator began to publish it; the floor's longest interval over it | "
         f"{independent['longest_interval_periods']:.2f} publish periods; "
-        f"{longest['due to publish start ms']:.1f} and "
-        f"{longest['publish start to arrival ms']:.1f} ms; "
-        f"{longest['floor interval overlapping ms']:.1f} ms | <= 2 periods |",
+        f"{_ms(longest['due to publish start ms'])} and "
+        f"{_ms(longest['publish start to arrival ms'])}; "
+        f"{_ms(longest['floor interval overlapping ms'])} | <= 2 periods |",
         f"| 4 | the same, latency from due to arrival, p50 / p99 / max: to the publish start "
         f"(the simulator's wake-up, step and build); from there to the arrival (publish, DDS, "
         f"the subscriber's wake-up) | {_spread(latency['due to publish start'])}; "

@@ -12,13 +12,12 @@ Each goal is judged within its own run, against the floor of the same minute.
 
 import argparse
 import json
-import math
 import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from run import REALTIME_ROWS  # noqa: E402  (bench/ is a directory of scripts)
+from run import REALTIME_ROWS, _ms  # noqa: E402  (bench/ is a directory of scripts)
 
 #: The goals of issue 16, with the units of the results files.
 GAP_TO_FLOOR_MS = 1.0
@@ -32,10 +31,6 @@ CORE_ROW = 'fullcar_sim (exact hold + ETD2RK, numba)'
 
 def _mark(met: bool) -> str:
     return 'met' if met else '**missed**'
-
-
-def _ms(value: float | None) -> str:
-    return 'n/a' if value is None or not math.isfinite(value) else f'{value:.1f} ms'
 
 
 def judge(row: dict) -> dict:
