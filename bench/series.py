@@ -71,6 +71,15 @@ def where(row: dict, figures: dict) -> str:
             f"{_ms(longest['due to publish start ms'])} before the publish start, "
             f"{_ms(longest['publish start to arrival ms'])} after; the floor's interval "
             f"over it {_ms(longest['floor interval overlapping ms'])}")
+    if not figures['met']['cpu_share']:
+        shares = row['cpu_share_of_one_core']
+        busiest = max(shares, key=shares.get)
+        note = f'CPU: {busiest} {100 * shares[busiest]:.0f} %'
+        if busiest == 'simulator':
+            stages = row['stages_ms']
+            note += ", a sample's p50: " + ', '.join(
+                f"{name} {stages[name]['p50']:.2f} ms" for name in ('step', 'build', 'publish'))
+        notes.append(note)
     stall = row.get('stalls') or {}
     if stall.get('count'):
         notes.append(

@@ -81,3 +81,5 @@ def _check_series(output: Path, results: dict) -> None:
         assert ('**missed**' in gap_cell) == (gap > 1.0)
         longest_cell = line.split('|')[4]
         assert ('**missed**' in longest_cell) == (independent['longest_interval_periods'] > 2)
+        busiest = max(results[key]['cpu_share_of_one_core'].values())
+        assert ('CPU:' in line.split('|')[7]) == (busiest >= 0.25)
