@@ -145,3 +145,14 @@ def test_thread_times_tell_running_from_sleeping():
     assert busy - ran > 0.025          # most of the 50 ms on a core (2 cores, shared)
     assert asleep - busy < 0.01
     assert waited_after >= waited
+
+
+def test_a_stall_says_its_cause_and_where_the_thread_was():
+    from fullcar_sim.core.metrics import STALL_CAUSES, Stall
+    stall = Stall(late=0.0798, sim_time=13.58, cause='held_acks', ran=0.0005, waited=0.001,
+                  slept=0.0869)
+    text = stall.text()
+    assert text.startswith('79.8 ms late at sim time 13.580 s')
+    assert STALL_CAUSES['held_acks'] in text
+    # The window is the three accounts together.
+    assert 'in the 88.4 ms' in text and 'ran 0.5 ms' in text and 'slept 86.9 ms' in text

@@ -14,7 +14,7 @@ import time
 from collections import deque
 from dataclasses import dataclass
 from functools import lru_cache
-from typing import Any, Mapping, Optional, Sequence, Union
+from typing import Any, Mapping, NamedTuple, Optional, Sequence, Union
 
 import numpy as np
 from scipy import signal
@@ -404,6 +404,36 @@ class ThreadTimes:
         if self._fd is not None:
             os.close(self._fd)
             self._fd = None
+
+
+#: A stepping that starts more than this many publish periods after it fell
+#: due in real time is a stall, logged as a warning.
+LATE_PERIODS = 2.0
+#: What each lateness stage of :class:`StageTimes` stands for, in the log.
+STALL_CAUSES = {'wake': 'the timer or the executor woke it late',
+                'held_road': 'the road sample was late',
+                'held_acks': 'a consumer acknowledged late',
+                'held_controller': 'the controller answered late'}
+
+
+class Stall(NamedTuple):
+    """A real-time stepping that started late, and where the simulator's thread
+    spent the time (s) from its last stepping before the sample fell due."""
+
+    late: float
+    sim_time: float
+    cause: str
+    ran: float
+    waited: float
+    slept: float
+
+    def text(self) -> str:
+        """The stall in a log line."""
+        window = self.ran + self.waited + self.slept
+        return (f'{self.late * 1e3:.1f} ms late at sim time {self.sim_time:.3f} s '
+                f'({STALL_CAUSES[self.cause]}; in the {window * 1e3:.1f} ms from its last '
+                f'stepping before then, the thread ran {self.ran * 1e3:.1f} ms, waited '
+                f'{self.waited * 1e3:.1f} ms for a core and slept {self.slept * 1e3:.1f} ms)')
 
 
 def step_info(params: Mapping[str, object]) -> Optional[dict[str, float]]:

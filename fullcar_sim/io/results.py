@@ -11,7 +11,7 @@ from __future__ import annotations
 import io
 import json
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
@@ -19,7 +19,7 @@ from ..core.contract import vertical_accel
 from ..core.metrics import METRIC_UNITS, Samples
 from ..core.model import CORNERS, vehicle_from_params
 from ..core.schema import Value
-from .files import atomic_write_bytes, atomic_write_csv, atomic_write_json
+from .files import PathLike, atomic_write_bytes, atomic_write_csv, atomic_write_json
 
 #: The simulator's output topics (relative names), in the order of their types in
 #: :data:`fullcar_sim.nodes.messages.OUTPUT_TOPICS`.
@@ -108,6 +108,23 @@ def write_results(directory: Path, metrics: Mapping[str, float], stamps_ns: np.n
         'complete': len(stamps_ns) == expected, 'samples': int(len(stamps_ns)),
         'expected_samples': int(expected), 'metrics': dict(metrics),
         'units': {k: METRIC_UNITS.get(k, '') for k in metrics}, 'params': dict(params)})
+
+
+def write_timing(path: PathLike, stamps_ns: Sequence[int], publish_start: Sequence[float],
+                 publish_end: Sequence[float], sim_zero: float, real_time_factor: float) -> Path:
+    """Write a real-time run's timing file (the simulator's ``timing_file``), atomically.
+
+    An .npz of each output sample's stamp (ns) and when its publishing began
+    and ended, and the instant sim time 0 fell due (monotonic clock, s; NaN if
+    the clock never started), with the run's ``real_time_factor``: sample
+    ``k`` fell due at ``sim_zero + stamps_ns[k] * 1e-9 / real_time_factor``.
+    """
+    buffer = io.BytesIO()
+    np.savez(buffer, stamps_ns=np.array(stamps_ns, dtype=np.int64),
+             publish_start=np.array(publish_start, dtype=float),
+             publish_end=np.array(publish_end, dtype=float),
+             sim_zero=float(sim_zero), real_time_factor=float(real_time_factor))
+    return atomic_write_bytes(path, buffer.getvalue())
 
 
 def read_metrics(directory: Path) -> dict:

@@ -10,11 +10,10 @@ See ``doc/flow_control.md``.
 
 from __future__ import annotations
 
-import io
 import math
 import time
 from collections import deque
-from typing import Any, NamedTuple, Optional
+from typing import Any, Optional
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -25,13 +24,12 @@ from sensor_msgs.msg import JointState, TimeReference
 
 from ..core.commands import ControllerLink
 from ..core.integrator import DivergenceError, Simulation, stamp_ns
-from ..core.metrics import StageTimes, ThreadTimes, period_errors_ms
+from ..core.metrics import LATE_PERIODS, StageTimes, Stall, ThreadTimes, period_errors_ms
 from ..core.model import CORNERS
 from ..core.road_input import RoadInput
 from ..core.schema import Value
-from ..io.files import atomic_write_bytes
 from ..io.realtime import CpuLatencyHold
-from ..io.results import output_topic_names
+from ..io.results import output_topic_names, write_timing
 from .messages import (ACK_TOPIC, COMMAND_TOPIC, CREDIT_TOPIC, OUTPUT_TOPICS, ROAD_TOPIC,
                        SUSPENSION_TOPIC, output_messages)
 from .ros_common import (ACK_QOS, CONTROL_QOS, DATA_QOS, LATEST_QOS, declare_schema, flush,
@@ -39,36 +37,6 @@ from .ros_common import (ACK_QOS, CONTROL_QOS, DATA_QOS, LATEST_QOS, declare_sch
 
 #: Exit status of a run stopped by divergence.
 DIVERGED = 3
-#: A stepping that starts more than this many publish periods after it fell
-#: due in real time is a stall, logged as a warning.
-LATE_PERIODS = 2.0
-#: What each lateness stage of :class:`StageTimes` stands for, in the log.
-STALL_CAUSES = {'wake': 'the timer or the executor woke it late',
-                'held_road': 'the road sample was late',
-                'held_acks': 'a consumer acknowledged late',
-                'held_controller': 'the controller answered late'}
-
-
-class Stall(NamedTuple):
-    """A real-time stepping that started late, and where the simulator's thread
-    spent the time (s) from its last stepping before the sample fell due."""
-
-    late: float
-    sim_time: float
-    cause: str
-    ran: float
-    waited: float
-    slept: float
-
-    def text(self) -> str:
-        """The stall in a log line."""
-        window = self.ran + self.waited + self.slept
-        return (f'{self.late * 1e3:.1f} ms late at sim time {self.sim_time:.3f} s '
-                f'({STALL_CAUSES[self.cause]}; in the {window * 1e3:.1f} ms from its last '
-                f'stepping before then, the thread ran {self.ran * 1e3:.1f} ms, waited '
-                f'{self.waited * 1e3:.1f} ms for a core and slept {self.slept * 1e3:.1f} ms)')
-
-
 #: Publish instants kept for the period statistics (10 min at 100 Hz).
 PERIOD_WINDOW = 60_000
 
@@ -409,7 +377,6 @@ class SimulatorNode(Node):
         if self.sim.params['timing_file']:
             self._write_timing(str(self.sim.params['timing_file']))
 
-
     def destroy_node(self) -> None:
         """Release the CPU latency limit with the node."""
         if self.cpu_latency is not None:
@@ -417,16 +384,10 @@ class SimulatorNode(Node):
         super().destroy_node()
 
     def _write_timing(self, path: str) -> None:
-        """Write when each sample's publishing began and ended (monotonic s)
-        and when sim time 0 fell due, for a reader to split its latency."""
-        buffer = io.BytesIO()
-        np.savez(buffer, stamps_ns=np.array(self.publish_stamps, dtype=np.int64),
-                 publish_start=np.array(self.publish_starts),
-                 publish_end=np.array(self.publish_times),
-                 sim_zero=np.nan if self._wall_start is None else self._wall_start,
-                 real_time_factor=self._rtf)
+        """Write the timing file (:func:`~fullcar_sim.io.results.write_timing`)."""
         try:
-            atomic_write_bytes(path, buffer.getvalue())
+            write_timing(path, self.publish_stamps, self.publish_starts, self.publish_times,
+                         np.nan if self._wall_start is None else self._wall_start, self._rtf)
         except OSError as error:
             self.get_logger().error(f'timing_file={path!r} could not be written: {error}')
             return
