@@ -39,6 +39,9 @@ from fullcar_sim.core.reference import ContinuousModel, reference_states
 from fullcar_sim.core.schema import defaults
 
 HERE = Path(__file__).resolve().parent
+#: The core row of our integrator, the one the others are compared with; its
+#: speed also says how fast the machine was in a run.
+CORE_ROW = 'fullcar_sim (exact hold + ETD2RK, numba)'
 CORE_CASE = {'profile': 'iso8608', 'road_class': 'C', 'speed': 20.0, 'manoeuvre': 'sine_steer',
              'physics_rate': 1000, 'publish_rate': 100}
 
@@ -103,7 +106,7 @@ def core_speed(duration: float) -> dict:
     fine_record = simulate(fine)
     fine_error = float(np.max(np.abs(fine_record.rows[:, 0] - reference[::stride, 0])))
     rows = {
-        'fullcar_sim (exact hold + ETD2RK, numba)': (ours_time, ours_error),
+        CORE_ROW: (ours_time, ours_error),
         'fullcar_sim at 2 kHz': (fine_time, fine_error),
         'scipy solve_ivp RK45 rtol 1e-6': (ivp_time, error(ivp())),
         'plain Python RK4 at 1 kHz': (rk4_time, error(rk4(model, 1e-3))),
@@ -665,7 +668,7 @@ def _independent_lines(label: str, row: dict) -> list[str]:
 def markdown(results: dict) -> str:
     """The README's benchmark table of one run's results."""
     core = results['core_speed']
-    ours = core['fullcar_sim (exact hold + ETD2RK, numba)']
+    ours = core[CORE_ROW]
     lines = [f"Machine: {results['machine']}. Command: `make bench` "
              "(`make bench QUICK=1` for the short version).", '',
              '| # | measurement | result | goal |', '|---|---|---|---|']

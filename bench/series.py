@@ -17,16 +17,13 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from run import REALTIME_ROWS, _ms  # noqa: E402  (bench/ is a directory of scripts)
+from run import CORE_ROW, REALTIME_ROWS, _ms  # noqa: E402  (bench/ is a directory of scripts)
 
 #: The goals of issue 16, with the units of the results files.
 GAP_TO_FLOOR_MS = 1.0
 LONGEST_PERIODS = 2.0
 CPU_SHARE = 0.25
 END_LAG_MS = 10.0
-
-#: The bench's core row, whose speed says how fast the machine was in that run.
-CORE_ROW = 'fullcar_sim (exact hold + ETD2RK, numba)'
 
 
 def _mark(met: bool) -> str:
