@@ -25,8 +25,8 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <!-- optional: `fullcar-sim optimize` needs pymoo, --workers/--scheduler need
-       dask.distributed; pip install fullcar_sim[optimize,dask] -->
+  <!-- optional: `fullcar-sim optimize` needs pymoo, and its workers and scheduler
+       options need dask.distributed; pip install fullcar_sim[optimize,dask] -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -3,9 +3,12 @@ car's odometry only once the car's sim time has passed ``--after`` seconds, with
 the history depth ``--depth`` (rosbag2 asks for keep-last 10 unless told
 otherwise), reliable and transient-local as rosbag2 adapts to these publishers.
 
-It takes nothing from its queue until the run's last sample is due: the worst
-case of a reader slower than the burst of history it is sent on joining, and
-the same on every run.  Then it prints the stamps (ns) it received, one per line.
+It takes nothing from its queue until a line arrives on its standard input,
+which the test sends once the run has ended: by then the simulator has waited
+for every reader to acknowledge every sample (its final flush), so the queue
+holds what a keep-last queue of that depth keeps of all it was sent, the same
+on every run.  Taking samples while more still arrive would make the count
+depend on timing.  Then it prints the stamps (ns) it took, one per line.
 
     python late_reader.py NAMESPACE --after 0.3 --depth 10 --until 1.5
 """
@@ -37,6 +40,7 @@ def main(argv=None):
     node.create_subscription(Clock, f'{args.namespace}/sim/clock',
                              lambda m: clock.append(m.clock.sec + m.clock.nanosec * 1e-9), latest)
     stamps = []
+    print('waiting', flush=True)
     deadline = time.monotonic() + 120.0
     while not clock or clock[-1] < args.after:
         rclpy.spin_once(node, timeout_sec=0.01)
@@ -48,16 +52,16 @@ def main(argv=None):
     reader.create_subscription(
         Odometry, f'{args.namespace}/body/odom',
         lambda m: stamps.append(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec), qos)
-    while clock[-1] < args.until:
-        rclpy.spin_once(node, timeout_sec=0.01)
-        if time.monotonic() > deadline:
-            return 'the run did not end'
+    print('subscribed', flush=True)
+    if sys.stdin.readline().strip() != 'drain':
+        return 'the test did not say drain'
     final = int(round(args.until * 1e9))
+    deadline = time.monotonic() + 30.0
     while not stamps or stamps[-1] < final:
         rclpy.spin_once(reader, timeout_sec=0.01)
         if time.monotonic() > deadline:
             return 'the last sample did not arrive'
-    print('\n'.join(str(s) for s in stamps))
+    print('\n'.join(str(s) for s in stamps), flush=True)
     reader.destroy_node()
     node.destroy_node()
     rclpy.try_shutdown()

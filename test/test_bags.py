@@ -221,17 +221,21 @@ def test_a_late_reader_loses_early_samples_only_with_rosbag2s_default_depth(tmp_
     # the writers' history (transient-local) into its own keep-last queue, and
     # rosbag2's default of 10 keeps only the newest of what it has not yet taken.
     # A depth of the writers' history (config/record_qos.yaml) keeps everything.
+    # The readers take nothing until the run has ended (late_reader.py), so what
+    # their queues hold follows from keep-last alone.
     from fullcar_sim.app.runner import node_environment
     readers = {depth: subprocess.Popen(
         [sys.executable, str(LATE_READER), '/car2', '--after', '0.3', '--depth', str(depth),
-         '--until', '1.5'], stdout=subprocess.PIPE, text=True, env=node_environment())
-        for depth in (10, 1100)}
+         '--until', '1.5'], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+        env=node_environment()) for depth in (10, 1100)}
+    for reader in readers.values():
+        assert reader.stdout.readline().strip() == 'waiting'
     params = resolve([], [], {**RUN, 'real_time_factor': 1.0})
     run_pipeline(params, tmp_path / 'run', timeout=120, namespace='/car2')
-    received = {depth: [int(line) for line in reader.communicate(timeout=60)[0].split()]
+    for reader in readers.values():
+        assert reader.stdout.readline().strip() == 'subscribed'
+    received = {depth: [int(line) for line in reader.communicate('drain\n', timeout=60)[0].split()]
                 for depth, reader in readers.items()}
     every = list(range(0, 1_500_000_001, 10_000_000))
     assert received[1100] == every
-    # only the newest ten of everything it was sent (the middleware may hold one more
-    # that it had handed on before the queue filled)
-    assert received[10][-10:] == every[-10:] and len(received[10]) <= 11
+    assert received[10] == every[-10:]
