@@ -14,7 +14,8 @@ pytest.importorskip('rclpy')
 from rosbags.rosbag2 import Reader  # noqa: E402
 from rosbags.typesys import Stores, get_typestore  # noqa: E402
 
-from fullcar_sim.io.bags import BagError, compare_bags, read_run  # noqa: E402
+from fullcar_sim.app.bag_analysis import compare_bags  # noqa: E402
+from fullcar_sim.io.bags import BagError, read_run  # noqa: E402
 from fullcar_sim.core.metrics import compute_metrics, step_info  # noqa: E402
 from fullcar_sim.app.runner import PipelineError, run_pipeline  # noqa: E402
 from fullcar_sim.core.schema import resolve  # noqa: E402

@@ -81,7 +81,7 @@ def _record(args: argparse.Namespace) -> int:
 
 
 def _analyze(args: argparse.Namespace) -> int:
-    from ..io.bags import analyze_bag
+    from .bag_analysis import analyze_bag
     metrics = analyze_bag(args.bag, args.output, args.params_file, args.overrides,
                           args.namespace)
     print(f'wrote {args.output}/metrics.json, metrics.csv, samples.npz and plots/')
@@ -91,7 +91,7 @@ def _analyze(args: argparse.Namespace) -> int:
 
 
 def _compare(args: argparse.Namespace) -> int:
-    from ..io.bags import compare_bags
+    from .bag_analysis import compare_bags
     print(compare_bags(args.bag_a, args.bag_b, args.output, args.overrides, args.namespace))
     print(f'wrote {args.output}/compare.md and plots/')
     return 0
@@ -157,7 +157,7 @@ def _sweep(args: argparse.Namespace) -> int:
     from ..core.schema import resolve
     from ..io.files import ProgressBar
     from .cluster import executor
-    from .study import road_title
+    from .scenarios import road_title
     from .sweep import grid_sweep, plot_heat_maps, plot_line
     base = resolve(args.params_file, args.overrides)
     grid = grid_from_tokens(args.grid)

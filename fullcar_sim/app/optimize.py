@@ -38,7 +38,7 @@ from ..io.files import (atomic_save_figure, atomic_write_json, atomic_write_text
                         deferred_interrupt)
 from .cluster import Executor, InProcess
 from .runner import write_params_file
-from .study import SCENARIOS, road_title
+from .scenarios import SCENARIOS, road_title
 
 #: The objective "road holding": the larger of the axles' dynamic load coefficients.
 ROAD_HOLDING = 'road_holding'

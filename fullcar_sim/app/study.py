@@ -18,18 +18,14 @@ import numpy as np
 
 from ..core.batch import sweep_metrics
 from ..core.contract import samples_from_record
-from ..core.integrator import Progress, simulate
+from ..core.integrator import simulate
 from ..core.metrics import METRIC_UNITS, Samples, compute_metrics, step_info
 from ..core.model import den_hartog_mount
-from ..core.schema import SPECS, ParameterError, Value, irrelevant, resolve, validate
+from ..core.schema import SPECS, Value, resolve, validate
 from ..io.files import ProgressBar, atomic_save_figure, atomic_write_json, atomic_write_text
 from ..io.resources import config_file
+from .scenarios import SCENARIOS, road_title
 
-#: Scenario overrides on top of the case's configuration.
-SCENARIOS: dict[str, dict[str, Value]] = {
-    'step': {'profile': 'step', 'duration': 5.0},
-    'iso8608': {'profile': 'iso8608', 'road_class': 'C', 'speed': 20.0, 'duration': 20.0},
-}
 #: Each case's parameter files, on top of ``fullcar.yaml``; the first is the baseline.
 CASE_FILES: dict[str, tuple[str, ...]] = {
     'standard': (), 'in_wheel': ('in_wheel_motor.yaml',),
@@ -277,14 +273,6 @@ def _table(name: str, values: Sequence[Value], rows: Sequence[Mapping[str, float
            ) -> dict[str, list]:
     """Columns of a sweep: the swept ``values`` under ``name``, then each metric."""
     return {name: list(values), **{metric: [row[metric] for row in rows] for metric in rows[0]}}
-
-
-def road_title(params: Mapping[str, Value]) -> str:
-    """A short name of the road a run drives on, for plot titles."""
-    where = f"at {float(params['speed']):g} m/s"
-    if params['profile'] == 'iso8608':
-        return f"ISO 8608 class {params['road_class']} {where}"
-    return f"{params['profile']} road {where}"
 
 
 def motor_mass_sweep(base: Mapping[str, Value], masses: Sequence[float] = SWEEP_MASSES

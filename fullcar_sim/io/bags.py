@@ -1,4 +1,5 @@
-"""Reading recorded runs back: ``fullcar-sim analyze`` and ``fullcar-sim compare``.
+"""Reading recorded runs back, for ``fullcar-sim analyze`` and ``compare``
+(:mod:`fullcar_sim.app.bag_analysis`).
 
 Works without ROS (the rosbags library reads and deserialises the CDR), on
 bags written by the ``recorder`` node and by a real ``ros2 bag record`` of
@@ -17,11 +18,10 @@ from typing import Any, Iterable, Optional, Sequence
 import numpy as np
 import yaml
 
-from ..core.metrics import Samples, compute_metrics, step_info
+from ..core.metrics import Samples
 from ..core.schema import Value, load_yaml, parse_override, validate
-from .files import atomic_write_text
 from .results import (OUTPUT_TOPIC_NAMES, SAMPLE_FIELDS, output_topic_names, sample_values,
-                      samples_from_table, stamp_of, write_results)
+                      samples_from_table, stamp_of)
 
 #: rosbag2 metadata version written (Jazzy's).
 BAG_VERSION = 9
@@ -162,36 +162,3 @@ def read_run(path: Path, params_files: Sequence[Path] = (),
     values = np.array([r[1] for r in rows]).reshape(-1, len(SAMPLE_FIELDS))
     return RecordedRun(params, samples_from_table(stamps, values, params), stamps, values,
                        dict(counts))
-
-
-def analyze_bag(path: Path, output: Path, params_files: Sequence[Path] = (),
-                overrides: Sequence[str] = (), namespace: Optional[str] = None
-                ) -> dict[str, float]:
-    """Metrics and plots of a recorded run, written like the analysis node's."""
-    from ..app.study import plot_cases
-    run = read_run(path, params_files, overrides, namespace)
-    metrics = compute_metrics(run.samples, step_info(run.params))
-    expected = int(round(float(run.params['duration']) * int(run.params['publish_rate']))) + 1
-    write_results(Path(output), metrics, run.stamps_ns, run.values, expected, run.params)
-    plot_cases({Path(path).name: run.samples}, Path(path).name, Path(output) / 'plots')
-    return metrics
-
-
-def compare_bags(path_a: Path, path_b: Path, output: Path,
-                 overrides: Sequence[str] = (), namespace: Optional[str] = None) -> str:
-    """The % change table and overlaid plots of two recorded runs (of the car in
-    ``namespace`` in both)."""
-    from ..app.study import change_table, plot_cases
-    label_a, label_b = Path(path_a).name, Path(path_b).name
-    if label_a == label_b:
-        label_a, label_b = f'A: {label_a}', f'B: {label_b}'
-    run_a = read_run(path_a, (), overrides, namespace)
-    run_b = read_run(path_b, (), overrides, namespace)
-    metrics_a = compute_metrics(run_a.samples, step_info(run_a.params))
-    metrics_b = compute_metrics(run_b.samples, step_info(run_b.params))
-    table = '\n'.join([f'# {label_b} against {label_a}', ''] +
-                      change_table({label_a: metrics_a, label_b: metrics_b})) + '\n'
-    atomic_write_text(Path(output) / 'compare.md', table)
-    plot_cases({label_a: run_a.samples, label_b: run_b.samples}, 'compare',
-               Path(output) / 'plots')
-    return table
