@@ -64,6 +64,7 @@
     road_class: 'C'
     seed: 0
     tracks_correlated: false
+    road_length: 0.0  # [m]
     profile_file: ''
     # --- manoeuvre
     manoeuvre: 'straight'

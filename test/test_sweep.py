@@ -9,10 +9,14 @@ import numpy as np
 import pytest
 
 from fullcar_sim.app.cli import grid_from_tokens, main
-from fullcar_sim.app.sweep import grid_sweep
-from fullcar_sim.core.batch import sweep_metrics
-from fullcar_sim.core.design import Grid
+from fullcar_sim.app.sweep import chunk_size, grid_sweep
+from fullcar_sim.core.batch import SHARED, sweep_metrics
+from fullcar_sim.core.contract import samples_from_record
+from fullcar_sim.core.design import Grid, same_road
+from fullcar_sim.core.integrator import road_length, simulate
+from fullcar_sim.core.metrics import compute_metrics, step_info
 from fullcar_sim.core.model import vehicle_from_params
+from fullcar_sim.core.road import build_profile
 from fullcar_sim.core.schema import ParameterError, validate
 
 ISO = {'profile': 'iso8608', 'duration': 2.0, 'road_rate': 200}
@@ -164,3 +168,77 @@ def test_a_name_that_acts_with_another_swept_value_is_accepted(tmp_path):
     wk = {(r[0], r[1]): float(r[header.index('rms_body_accel_wk')]) for r in rows}
     assert wk[('iso8608', 'A')] < wk[('iso8608', 'C')]  # a rougher road
     assert wk[('step', 'A')] == wk[('step', 'C')]  # the class does nothing on a step
+
+
+#: Two values of each name a batch must share, and what they need to act.
+SHARED_VALUES = {
+    'physics_rate': ((1000, 2000), {}), 'road_rate': ((200, 100), {}),
+    'publish_rate': ((100, 50), {}), 'duration': ((1.0, 1.5), {}),
+    'manoeuvre': (('straight', 'step_steer'), {'steer_start': 0.2}),
+    'road_speed_source': (('constant', 'vehicle'), {}),
+    'drive_torque': ((0.0, 300.0), {}),
+    'driven_axles': (('front', 'rear'), {'drive_torque': 300.0}),
+    'steer_amplitude': ((0.01, 0.03), {'manoeuvre': 'step_steer', 'steer_start': 0.2}),
+    'steer_start': ((0.2, 0.5), {'manoeuvre': 'step_steer'}),
+    'steer_frequency': ((0.5, 1.5), {'manoeuvre': 'sine_steer', 'steer_start': 0.0}),
+    'speed': ((10.0, 20.0), {}), 'suspension_control': (('passive', 'skyhook'), {}),
+}
+
+
+def alone(params):
+    """The metrics of one car run by itself: the single-car core, no batch."""
+    params = validate(params)
+    return compute_metrics(samples_from_record(simulate(params), params), step_info(params))
+
+
+def test_every_name_a_batch_must_share_has_values_here():
+    assert set(SHARED_VALUES) == set(SHARED)
+
+
+@pytest.mark.parametrize('name', sorted(SHARED_VALUES))
+def test_a_name_a_batch_must_share_can_be_swept_and_its_rows_equal_single_runs(name, tmp_path):
+    values, needs = SHARED_VALUES[name]
+    base = validate({'profile': 'iso8608', 'duration': 1.0, 'motor_mass': 30.0, **needs})
+    grid = Grid((name, 'spring_rate_front'), (values, (25000.0, 40000.0)))
+    grid_sweep(base, grid, tmp_path / 'sweep.csv')
+    header, rows = read_csv(tmp_path / 'sweep.csv')
+    assert [tuple(r[:2]) for r in rows] == [tuple(map(str, r)) for r in grid.rows(0, grid.size)]
+    road = same_road(base, grid)
+    for row, (value, spring) in zip(rows, grid.rows(0, grid.size)):
+        expected = alone({**road, name: value, 'spring_rate_front': spring})
+        found = dict(zip(header, row))
+        for metric in ('rms_body_accel_wk', 'rms_dyn_tire_load_front', 'rms_pitch'):
+            assert float(found[metric]) == pytest.approx(expected[metric], rel=1e-7), metric
+    wk = [float(r[header.index('rms_body_accel_wk')]) for r in rows]
+    assert len(set(wk)) == len(wk)  # every variant is a different car or run
+
+
+def test_a_speed_sweep_on_an_iso_road_drives_every_speed_on_the_same_road():
+    base = validate({'profile': 'iso8608', 'duration': 2.0})
+    grid = Grid(('speed',), ((5.0, 20.0, 35.0),))
+    road = same_road(base, grid)
+    # The longest distance any variant covers, written out: 35 m/s for 2 s plus
+    # a second and a metre of margin.
+    assert road['road_length'] == math.ceil(35.0 * 3.0 + 1.0)
+    distance = np.linspace(0.0, 5.0 * 3.0, 301)
+    heights = [build_profile({**road, 'speed': v}, road_length({**road, 'speed': v}))
+               .heights(distance, 0) for v in grid.values[0]]
+    assert np.array_equal(heights[0], heights[1]) and np.array_equal(heights[0], heights[2])
+    # Without it each speed would get a road of its own length, another realisation.
+    own = [build_profile({**base, 'speed': v}, road_length({**base, 'speed': v}))
+           .heights(distance, 0) for v in (5.0, 35.0)]
+    assert not np.allclose(own[0], own[1])
+
+
+def test_a_road_length_shorter_than_the_run_is_refused_with_the_length_it_needs():
+    with pytest.raises(ParameterError, match=r'road_length=50.0 is shorter than the 61 m'):
+        validate({'profile': 'iso8608', 'speed': 20.0, 'duration': 2.0, 'road_length': 50.0})
+
+
+def test_chunks_hold_one_value_of_the_shared_names_so_their_groups_run_side_by_side():
+    assert chunk_size(Grid(('speed',), ((5.0, 10.0, 20.0),))) == 1
+    assert chunk_size(Grid(('speed', 'motor_mass'), ((5.0, 10.0), tuple(range(7))))) == 7
+    assert chunk_size(Grid(('motor_mass',), (tuple(float(m) for m in range(600)),))) == 256
+    grid = Grid(('duration', 'motor_mass'), ((1.0, 2.0), (0.0, 10.0, 20.0)))
+    for begin, end in grid.chunks(chunk_size(grid)):
+        assert len({row[0] for row in grid.rows(begin, end)}) == 1

@@ -153,14 +153,18 @@ def _add_cluster(parser: argparse.ArgumentParser) -> None:
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from ..core.design import check_grid
+    from ..core.design import check_grid, same_road
     from ..core.schema import resolve
     from ..io.files import ProgressBar
     from .cluster import executor
     from .scenarios import road_title
     from .sweep import grid_sweep, plot_heat_maps, plot_line
-    base = resolve(args.params_file, args.overrides)
+    given = resolve(args.params_file, args.overrides)
     grid = grid_from_tokens(args.grid)
+    base = same_road(given, grid)
+    if base['road_length'] != given['road_length']:
+        print(f"every variant drives the same {base['road_length']:g} m of road "
+              f"(road_length:={base['road_length']!r}, the longest variant's)")
     # Before a cluster starts; grid_sweep checks again for its other callers.
     check_grid(grid, base)
     csv_path = args.output / 'sweep.csv'
@@ -168,10 +172,11 @@ def _sweep(args: argparse.Namespace) -> int:
         kept = grid_sweep(base, grid, csv_path, runner,
                           progress=ProgressBar(f'sweep of {grid.size} variants'))
     written = [csv_path]
+    title = road_title(base, 'speed' not in grid.names)
     if kept is not None and len(grid.names) == 1:
-        written.append(plot_line(grid, kept, args.output / 'sweep.png', road_title(base)))
+        written.append(plot_line(grid, kept, args.output / 'sweep.png', title))
     elif kept is not None:
-        written += plot_heat_maps(grid, kept, args.output, road_title(base))
+        written += plot_heat_maps(grid, kept, args.output, title)
     print(f'wrote {", ".join(str(p) for p in written)}')
     if kept is not None and len(grid.names) == 1:
         for metric in ('rms_body_accel_wk', 'dyn_load_coefficient_front',

@@ -17,9 +17,10 @@ SCENARIOS: dict[str, dict[str, Value]] = {
 }
 
 
-def road_title(params: Mapping[str, Value]) -> str:
-    """A short name of the road a run drives on, for plot titles."""
-    where = f"at {float(params['speed']):g} m/s"
+def road_title(params: Mapping[str, Value], with_speed: bool = True) -> str:
+    """A short name of the road a run drives on, for plot titles, with its speed
+    unless ``with_speed`` is false (a speed sweep)."""
+    where = f"at {float(params['speed']):g} m/s" if with_speed else 'over speed'
     if params['profile'] == 'iso8608':
         return f"ISO 8608 class {params['road_class']} {where}"
     return f"{params['profile']} road {where}"

@@ -1,10 +1,20 @@
 """``fullcar-sim sweep``: the metrics of every variant of a grid, as a tidy CSV.
 
 The grid's variants are made, run and written chunk by chunk
-(:meth:`fullcar_sim.core.design.Grid.rows`, one batch call per chunk), so a
-sweep of any size runs in bounded memory, in process or on Dask
-(:mod:`fullcar_sim.app.cluster`).  The chunks do not depend on the number of
-workers, so neither do the results, to the last bit.
+(:meth:`fullcar_sim.core.design.Grid.rows`), so a sweep of any size runs in
+bounded memory, in process or on Dask (:mod:`fullcar_sim.app.cluster`).  A
+chunk is one task; its variants go into one batch call per group of what a
+batch must share (:func:`fullcar_sim.core.design.batch_key`: speed, duration,
+the rates, the manoeuvre, ...).  The chunks do not depend on the number of
+workers, so neither do the results, to the last bit, and the rows keep the
+grid's order.
+
+Any parameter can be swept.  Where the grid sweeps one that a batch must
+share, a chunk is cut so as not to straddle two of its values
+(:func:`chunk_size`), and the groups run side by side on Dask's workers:
+name such a parameter first for the largest chunks.  A sweep over speed or
+duration on an ISO 8608 road drives every variant on the same road, built
+for the longest distance (:func:`fullcar_sim.core.design.same_road`).
 
 The CSV is streamed to a temporary file and appears only when the sweep is
 complete.  One parameter also gives a plot of the headline metrics against
@@ -14,12 +24,14 @@ it; two give a heat map of each headline metric.
 from __future__ import annotations
 
 import csv
+import math
 from pathlib import Path
 from typing import Mapping, Optional
 
 import numpy as np
 
-from ..core.design import Grid, check_grid, evaluate
+from ..core.batch import SHARED
+from ..core.design import Grid, check_grid, evaluate, same_road
 from ..core.integrator import Progress
 from ..core.metrics import METRIC_UNITS
 from ..core.schema import SPECS, Value, validate
@@ -43,17 +55,30 @@ def _tick(value: Value) -> str:
     return f'{value:.4g}' if isinstance(value, float) else str(value)
 
 
+def chunk_size(grid: Grid) -> int:
+    """Variants per task: :data:`CHUNK_VARIANTS`, or fewer so that a chunk holds one
+    value of every swept name that a batch must share (those after the last such
+    name vary within a chunk)."""
+    shared = [k for k, name in enumerate(grid.names) if name in (*SHARED, 'profile')]
+    if not shared:
+        return CHUNK_VARIANTS
+    return min(CHUNK_VARIANTS, math.prod(grid.shape[shared[-1] + 1:]))
+
+
 def grid_sweep(base: Mapping[str, Value], grid: Grid, csv_path: Path,
-               runner: Executor = InProcess(), chunk: int = CHUNK_VARIANTS,
+               runner: Executor = InProcess(), chunk: Optional[int] = None,
                progress: Optional[Progress] = None) -> Optional[dict[str, np.ndarray]]:
     """Run every variant of ``grid`` on ``base`` and write one CSV row each.
 
     The columns are the grid's names, then every metric.  The grid is checked
-    before anything runs.  Returns the :data:`HEADLINE` metrics in the grid's
-    shape for a grid of one or two names (for the plots), else None.
+    before anything runs; ``base`` gets the road length of :func:`same_road`.
+    ``chunk`` (variants per task) defaults to :func:`chunk_size`.  Returns the
+    :data:`HEADLINE` metrics in the grid's shape for a grid of one or two names
+    (for the plots), else None.
     """
-    base = validate(base)
+    base = same_road(validate(base), grid)
     check_grid(grid, base)
+    chunk = chunk or chunk_size(grid)
     kept = {m: np.full(grid.shape, np.nan) for m in HEADLINE} if len(grid.names) <= 2 else None
     tasks = ((base, grid.names, grid.rows(begin, end)) for begin, end in grid.chunks(chunk))
     done = 0

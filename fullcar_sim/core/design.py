@@ -17,10 +17,12 @@ from typing import Iterator, Mapping, Sequence
 
 import numpy as np
 
-from .batch import sweep_metrics
-from .integrator import check_stability
-from .metrics import METRIC_UNITS
-from .schema import SPECS, ParameterError, Value, irrelevant, unknown_name, validate
+from .batch import SHARED, sweep_metrics
+from .contract import samples_from_record
+from .integrator import check_stability, simulate
+from .metrics import METRIC_UNITS, compute_metrics, step_info
+from .schema import (SPECS, ParameterError, Value, distance_covered, irrelevant, unknown_name,
+                     validate)
 
 #: Schema groups whose double parameters a search may set free.
 FREE_GROUPS = ('vehicle', 'control', 'tire')
@@ -152,22 +154,64 @@ def check_bounds(bounds: Sequence[Bound], base: Mapping[str, Value]) -> None:
         raise ParameterError(list(dict.fromkeys(problems)))
 
 
+def batch_key(params: Mapping[str, Value]) -> tuple:
+    """What the variants of one batch call must share: the values of
+    :data:`~fullcar_sim.core.batch.SHARED`, and whether the road is a step (the
+    step metrics exist only there)."""
+    return (*(params[name] for name in SHARED), params['profile'] == 'step')
+
+
 def evaluate(base: Mapping[str, Value], names: Sequence[str],
              rows: Sequence[Sequence[Value]]) -> dict[str, np.ndarray]:
     """The metrics of ``base`` (validated) with ``names`` set to each of ``rows``: one array
     per metric of :data:`~fullcar_sim.core.metrics.METRIC_UNITS`, one value per
     row, NaN where a metric does not apply (the step metrics off a step road).
 
-    Step roads and the others go into a batch call each (their metrics
-    differ); all of a chunk's rows otherwise go into one.
+    The rows go into one batch call per :func:`batch_key`, in the order of their
+    first row; a car whose road passes at the speed of its horizontal model,
+    which no batch takes, runs alone (:func:`~fullcar_sim.core.integrator.simulate`).
     """
     variants = [{**base, **dict(zip(names, row))} for row in rows]
-    step = np.array([v['profile'] == 'step' for v in variants])
+    groups: dict[tuple, list[int]] = {}
+    for index, variant in enumerate(variants):
+        groups.setdefault(batch_key(variant), []).append(index)
     result = {name: np.full(len(rows), np.nan) for name in METRIC_UNITS}
-    for group in (np.nonzero(step)[0], np.nonzero(~step)[0]):
-        if group.size == 0:
-            continue
-        for k, metrics in zip(group, sweep_metrics([variants[i] for i in group])):
+    for group in groups.values():
+        first = variants[group[0]]
+        if first['road_speed_source'] == 'constant':
+            found = sweep_metrics([variants[i] for i in group])
+        else:
+            found = [single_metrics(variants[i]) for i in group]
+        for k, metrics in zip(group, found):
             for name, value in metrics.items():
                 result[name][k] = value
     return result
+
+
+def single_metrics(params: Mapping[str, Value]) -> dict[str, float]:
+    """The metrics of one car run alone in process."""
+    params = validate(params)
+    samples = samples_from_record(simulate(params), params)
+    return {name: float(value) for name, value in
+            compute_metrics(samples, step_info(params)).items()}
+
+
+def same_road(base: Mapping[str, Value], grid: Grid) -> dict[str, Value]:
+    """``base`` with the ``road_length`` that gives every variant of ``grid`` the same
+    random road: the longest distance any of them covers.
+
+    An ISO 8608 realisation depends on its length, which a run takes from its
+    speed and duration (``road_length`` 0); a sweep over either would otherwise
+    compare each variant on a road of its own.  ``base`` is returned unchanged
+    where no variant drives a random road or its length is already set.
+    """
+    if float(base['road_length']) or not {'speed', 'duration'} & set(grid.names):
+        return dict(base)
+    values = dict(zip(grid.names, grid.values))
+    if 'iso8608' not in values.get('profile', (base['profile'],)):
+        return dict(base)
+    longest = {name: max(values.get(name, (base[name],))) for name in ('speed', 'duration')}
+    modes = values.get('road_speed_source', (base['road_speed_source'],))
+    needed = max(distance_covered({**base, **longest, 'road_speed_source': mode})
+                 for mode in modes)
+    return {**base, 'road_length': float(math.ceil(needed))}

@@ -23,7 +23,7 @@ from .manoeuvre import steering_angle, wheel_torques
 from .model import (COL, CORNERS, LAW_PASSIVE, N_OUT, N_XH, XH_ACT, Vehicle,
                     vehicle_from_params)
 from .road import RoadProfile, build_profile, corner_heights
-from .schema import ParameterError, Value, check_run_time_change, validate
+from .schema import ParameterError, Value, check_run_time_change, distance_covered, validate
 
 #: Called with the fraction done (0..1) during long runs.
 Progress = Callable[[float], None]
@@ -276,10 +276,9 @@ def check_stability(params: Mapping[str, Value]) -> None:
 
 
 def road_length(params: Mapping[str, Value]) -> float:
-    """Distance (m) the front axle covers in a run, with a margin for the horizontal
-    model and for the road sample after the last."""
-    margin = 1.5 if params['road_speed_source'] == 'vehicle' else 1.0
-    return float(params['speed']) * (float(params['duration']) + 1.0) * margin + 1.0
+    """Length (m) of the road a run is built on: ``road_length``, or where it is 0
+    the distance the run covers (:func:`fullcar_sim.core.schema.distance_covered`)."""
+    return float(params['road_length']) or distance_covered(params)
 
 
 def road_samples(profile: RoadProfile, params: Mapping[str, Value], first: int, count: int,

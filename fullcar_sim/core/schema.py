@@ -278,6 +278,11 @@ SCHEMA: tuple[ParamSpec, ...] = (
        'independent stream of the same seed', minimum=0.0, maximum=2.0**31 - 1, live=False),
     _p('tracks_correlated', False, '', 'road',
        'Random road: use the left track for the right track too (default: independent)', live=False),
+    _p('road_length', 0.0, 'm', 'road',
+       'Length of the random road, whose realisation depends on it; 0: the distance '
+       'the run covers. A sweep over speed or duration sets it to its longest '
+       "variant's, so that every variant drives the same road",
+       minimum=0.0, maximum=1e7, live=False),
     _p('profile_file', '', '', 'road',
        'CSV file for profile=file: columns distance (m), height left (m) and '
        'optionally height right (m)', live=False),
@@ -402,7 +407,8 @@ _RELEVANCE: tuple[tuple[tuple[str, ...], Any, str], ...] = (
     (('bump_height', 'bump_length', 'bump_distance'), lambda v: v['profile'] == 'bump',
      "profile='bump'"),
     (('sine_amplitude', 'sine_wavelength'), lambda v: v['profile'] == 'sine', "profile='sine'"),
-    (('road_class', 'seed', 'tracks_correlated'), lambda v: v['profile'] == 'iso8608',
+    (('road_class', 'seed', 'tracks_correlated', 'road_length'),
+     lambda v: v['profile'] == 'iso8608',
      "profile='iso8608'"),
     (('profile_file',), lambda v: v['profile'] == 'file', "profile='file'"),
     (('steer_amplitude', 'steer_start'),
@@ -477,9 +483,21 @@ def cross_check(values: Mapping[str, Value]) -> list[str]:
     if 0.0 < lag < 2.0 * step:
         problems.append(f'actuator_time_constant={lag!r} is shorter than 2 physics steps '
                         f'(allowed: 0, or [{2.0 * step:g}, 10] s at physics_rate={physics})')
+    length, needed = float(values['road_length']), distance_covered(values)
+    if length and length < needed:
+        problems.append(f'road_length={length!r} is shorter than the {needed:g} m the run '
+                        f"covers at speed={values['speed']!r} for duration="
+                        f"{values['duration']!r} (allowed: 0, or [{needed:g}, 1e+07] m)")
     if values['profile'] == 'file' and not values['profile_file']:
         problems.append("profile='file' needs profile_file, the path of a CSV file")
     return problems
+
+
+def distance_covered(values: Mapping[str, Value]) -> float:
+    """Distance (m) the front axle covers in a run, with a margin for the horizontal
+    model and for the road sample after the last: the road a run needs."""
+    margin = 1.5 if values['road_speed_source'] == 'vehicle' else 1.0
+    return float(values['speed']) * (float(values['duration']) + 1.0) * margin + 1.0
 
 
 def parse_override(text: str) -> tuple[str, Value]:
