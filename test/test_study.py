@@ -55,3 +55,29 @@ def test_the_answer_table_gives_the_penalty_each_remedy_wins_back(study):
             assert cell == f'{won:.0f} %'
     assert (output / 'retune' / 'pareto.png').is_file()
     assert (output / 'plots' / 'remedies.png').is_file()
+
+
+def test_the_speed_sweep_drives_each_case_at_every_speed_on_one_road():
+    from fullcar_sim.app.study import SPEED_CASES, speed_sweep
+    from fullcar_sim.core.metrics import step_info
+    speeds = (5.0, 35.0)
+    tables = speed_sweep(speeds=speeds)
+    assert list(tables) == list(SPEED_CASES)
+    for case, table in tables.items():
+        # 35 m/s for the scenario's 20 s, plus a second and a metre of margin.
+        assert table['road_length'] == [35.0 * 21.0 + 1.0] * 2
+        files = [config_file('fullcar.yaml')] + [config_file(f) for f in {
+            'standard': (), 'in_wheel': ('in_wheel_motor.yaml',),
+            'in_wheel_damped': ('in_wheel_motor_damped.yaml',)}[case]]
+        for k, speed in enumerate(speeds):
+            params = resolve(files, [], {'profile': 'iso8608', 'road_class': 'C',
+                                         'duration': 20.0, 'speed': speed,
+                                         'road_length': table['road_length'][k]})
+            alone = compute_metrics(samples_from_record(simulate(params), params),
+                                    step_info(params))
+            assert table['rms_body_accel_wk'][k] == pytest.approx(alone['rms_body_accel_wk'],
+                                                                  rel=1e-7)
+    # The rigid motors cost road holding at every speed.
+    for k in range(len(speeds)):
+        assert (tables['in_wheel']['dyn_load_coefficient_rear'][k]
+                > tables['standard']['dyn_load_coefficient_rear'][k])

@@ -18,6 +18,7 @@ import numpy as np
 
 from ..core.batch import sweep_metrics
 from ..core.contract import samples_from_record
+from ..core.design import Grid, evaluate, same_road
 from ..core.integrator import simulate
 from ..core.metrics import METRIC_UNITS, Samples, compute_metrics, step_info
 from ..core.model import den_hartog_mount
@@ -55,6 +56,9 @@ RETUNE_SEARCH = {'population': 32, 'generations': 16, 'road_seeds': 2, 'search_s
 #: Road holding as the search scores it: the dynamic load over the static load.
 ANSWER_METRICS = ('dyn_load_coefficient_front', 'dyn_load_coefficient_rear')
 SWEEP_MASSES = tuple(float(m) for m in range(0, 61, 5))
+#: Speeds of the study's speed sweep (m/s), and the cases it compares.
+SWEEP_SPEEDS = tuple(float(v) for v in range(5, 36, 5))
+SPEED_CASES = ('standard', 'in_wheel', 'in_wheel_damped')
 #: Metrics the sweep plots: comfort on the left, road holding on the right.
 SWEEP_METRICS = (('rms_body_accel_wk', 'vdv', 'rms_pitch'),
                  ('rms_dyn_tire_load_front', 'rms_dyn_tire_load_rear', 'wheel_off_ground_fraction'))
@@ -292,6 +296,26 @@ def motor_mass_sweep(base: Mapping[str, Value], masses: Sequence[float] = SWEEP_
             for k, mount in enumerate(variants)}
 
 
+def speed_sweep(base_files: Sequence[Path] = (), overrides: Sequence[str] = (),
+                speeds: Sequence[float] = SWEEP_SPEEDS) -> dict[str, dict[str, list]]:
+    """Metrics of :data:`SPEED_CASES` on the ISO 8608 scenario against ``speed``.
+
+    Every speed drives the same road, built for the longest distance
+    (:func:`fullcar_sim.core.design.same_road`): the comparison is of speeds, not
+    of road realisations.
+    """
+    grid = Grid(('speed',), (tuple(speeds),))
+    tables = {}
+    for case in SPEED_CASES:
+        scenario = same_road(validate({**case_params(case, base_files, overrides),
+                                       **SCENARIOS['iso8608']}), grid)
+        metrics = evaluate(scenario, grid.names, grid.rows(0, grid.size))
+        tables[case] = {'speed': list(speeds),
+                        'road_length': [scenario['road_length']] * len(speeds),
+                        **{name: values.tolist() for name, values in metrics.items()}}
+    return tables
+
+
 def plot_sweep(tables: Mapping[str, Mapping[str, Sequence[float]]], path: Path, title: str,
                name: str = 'motor_mass') -> Path:
     """Comfort and road-holding metrics against the swept parameter ``name``, one
@@ -364,4 +388,10 @@ def run_study(output: Path, runner: Runner = in_process, base_files: Sequence[Pa
         plot_sweep({f'{mount} mount': t for mount, t in table.items()},
                    output / 'plots' / 'sweep_motor_mass.png',
                    road_title({**base, **SCENARIOS['iso8608']}))
+        print(f'speed sweep: {SWEEP_SPEEDS[0]:g} to {SWEEP_SPEEDS[-1]:g} m/s on one road, '
+              f'{", ".join(SPEED_CASES)} ...', flush=True)
+        speeds = speed_sweep(base_files, overrides)
+        atomic_write_json(output / 'sweep_speed.json', speeds)
+        plot_sweep(speeds, output / 'plots' / 'sweep_speed.png',
+                   road_title({**base, **SCENARIOS['iso8608']}, with_speed=False), name='speed')
     return summary
