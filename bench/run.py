@@ -624,7 +624,7 @@ REALTIME_ROWS = (('pipeline_realtime_events', 'EventsExecutor'),
 
 
 def _independent_lines(label: str, row: dict) -> list[str]:
-    """The README rows of what the independent subscriber saw in a real-time run."""
+    """The benchmark table's rows of what the independent subscriber saw in a real-time run."""
     independent = row['independent']
     if 'SCHED_FIFO' in label and not independent['subscriber_fifo_priority']:
         label += ' (refused: no privilege; it ran as it is)'
@@ -666,7 +666,7 @@ def _independent_lines(label: str, row: dict) -> list[str]:
 
 
 def markdown(results: dict) -> str:
-    """The README's benchmark table of one run's results."""
+    """The benchmark table (doc/benchmarks.md) of one run's results."""
     core = results['core_speed']
     ours = core[CORE_ROW]
     lines = [f"Machine: {results['machine']}. Command: `make bench` "

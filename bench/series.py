@@ -1,7 +1,7 @@
 """The run-by-run table of the real-time goals over several `make bench` runs.
 
 Issue 16 asks for three `make bench` runs in a row that meet the goals at an
-independent subscriber, or for the README to show, run by run, which stage
+independent subscriber, or for doc/benchmarks.md to show, run by run, which stage
 still misses and why. This prints that table from the runs' results files::
 
     make bench ARGS='--output run1.json'   # and run2, run3

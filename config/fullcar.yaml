@@ -1,19 +1,19 @@
 # fullcar_sim: the default vehicle and run, read by every node (/**).
-# Units and allowed ranges: README "Parameters" (generated from fullcar_sim/schema.py).
-# Values marked ASSUMPTION are not in the seed paper; the README gives their sources.
+# Units and allowed ranges: doc/parameters.md (generated from fullcar_sim/core/schema.py).
+# Values marked ASSUMPTION are not in the seed paper; doc/parameters.md gives their sources.
 /**:
   ros__parameters:
     # --- vehicle
     sprung_mass: 1013.0  # [kg] Table 1, m_b
     pitch_inertia: 614.0  # [kg m^2] Table 1, I_b (read as the body pitch inertia)
-    roll_inertia: 400.0  # [kg m^2] ASSUMPTION, see README "Parameter sources"
+    roll_inertia: 400.0  # [kg m^2] ASSUMPTION, see doc/parameters.md "Parameter sources"
     yaw_inertia: 2156.0  # [kg m^2] ASSUMPTION: m * L_f * L_r (dynamic index 1), m = 1136 kg of Table 1
     unsprung_mass_front: 63.0  # [kg] Table 1, m_u1 = m_u2
     unsprung_mass_rear: 60.0  # [kg] Table 1, m_u3 = m_u4
     motor_mass: 0.0  # [kg] standard car: no in-wheel motor (see in_wheel_motor.yaml)
     motor_axles: 'all'
     motor_mount: 'rigid'  # bolted to the wheel (see in_wheel_motor_damped.yaml)
-    # ASSUMPTION: Den Hartog's tuning for a 30 kg motor on this car (README "Parameter sources");
+    # ASSUMPTION: Den Hartog's tuning for a 30 kg motor on this car (doc/parameters.md "Parameter sources");
     # used only with motor_mount 'dynamic_damper'
     motor_mount_stiffness_front: 51636.0  # [N/m]
     motor_mount_stiffness_rear: 48804.0  # [N/m]
@@ -23,15 +23,15 @@
     spring_rate_rear: 19620.0  # [N/m] Table 1, K_r
     damping_front: 3924.0  # [N s/m] Table 1, B_f
     damping_rear: 2943.0  # [N s/m] Table 1, B_r
-    tire_stiffness_front: 200000.0  # [N/m] ASSUMPTION, see README
-    tire_stiffness_rear: 200000.0  # [N/m] ASSUMPTION, see README
+    tire_stiffness_front: 200000.0  # [N/m] ASSUMPTION, see doc/parameters.md
+    tire_stiffness_rear: 200000.0  # [N/m] ASSUMPTION, see doc/parameters.md
     tire_damping: 0.0  # [N s/m] the paper has no tire damping
     cg_to_front_axle: 1.15  # [m] Table 1, L_f
     cg_to_rear_axle: 1.65  # [m] Table 1, L_r
     track_width: 1.082  # [m] Table 1, L_w
     cg_height: 0.59  # [m] Table 1, h_f = h_r
     wheel_radius: 0.365  # [m] Table 1, r_eff
-    # --- suspension control (ASSUMPTIONS: README "Parameter sources")
+    # --- suspension control (ASSUMPTIONS: doc/parameters.md "Parameter sources")
     suspension_control: 'passive'
     skyhook_damping: 4000.0  # [N s/m]
     groundhook_damping: 2000.0  # [N s/m]
@@ -46,8 +46,8 @@
     controller_law: 'skyhook'  # the example suspension_controller's law
     # --- tire
     friction_coefficient: 1.0  # ASSUMPTION: dry asphalt
-    cornering_stiffness_max: 70000.0  # [N/rad] ASSUMPTION, see README
-    cornering_stiffness_peak_load: 7000.0  # [N] ASSUMPTION, see README
+    cornering_stiffness_max: 70000.0  # [N/rad] ASSUMPTION, see doc/parameters.md
+    cornering_stiffness_peak_load: 7000.0  # [N] ASSUMPTION, see doc/parameters.md
     tire_shape_factor: 1.3  # ASSUMPTION: Pacejka lateral C
     # --- road
     profile: 'step'

@@ -1,6 +1,6 @@
 # fullcar_sim: the in-wheel-motor car (30 kg, rigid) with an active skyhook actuator
 # beside each passive spring and damper.  Use it on top of fullcar.yaml.  The gain and
-# limit are ASSUMPTIONS (README "Parameter sources").
+# limit are ASSUMPTIONS (doc/parameters.md "Parameter sources").
 /**:
   ros__parameters:
     motor_mass: 30.0  # [kg] as in in_wheel_motor.yaml

@@ -5,6 +5,6 @@
 /**:
   ros__parameters:
     # ASSUMPTION: 30 kg per wheel, inside the 25-40 kg of production in-wheel
-    # motors (README "Parameter sources"), on all four wheels.
+    # motors (doc/parameters.md "Parameter sources"), on all four wheels.
     motor_mass: 30.0  # [kg]
     motor_axles: 'all'

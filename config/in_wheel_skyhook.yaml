@@ -1,5 +1,5 @@
 # fullcar_sim: the in-wheel-motor car (30 kg, rigid) with semi-active skyhook dampers.
-# Use it on top of fullcar.yaml.  The gains and bounds are ASSUMPTIONS (README
+# Use it on top of fullcar.yaml.  The gains and bounds are ASSUMPTIONS (doc/parameters.md
 # "Parameter sources"): the schema's defaults, repeated here to be seen.
 /**:
   ros__parameters:

@@ -33,7 +33,7 @@ ONE_THREAD = {'NUMBA_NUM_THREADS': '1', 'OMP_NUM_THREADS': '1', 'OPENBLAS_NUM_TH
 #: every 20 ms, the memory monitor every 100 ms, the statistical profiler every
 #: 10 ms) the task needed 18-30 % more CPU time than the same call in a plain
 #: process; at these it needs the same.  Workers started with `dask worker`
-#: get them from the environment (README).
+#: get them from the environment (doc/optimize.md).
 QUIET_WORKER = {'distributed.admin.tick.interval': '1s',
                 'distributed.worker.memory.monitor-interval': '1s',
                 'distributed.admin.system-monitor.interval': '2s',

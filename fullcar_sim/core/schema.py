@@ -3,7 +3,7 @@
 Every parameter of every node and of the in-process core is listed once in
 :data:`SCHEMA`, with its default, unit, allowed range and description.  The
 ROS parameter declarations (:mod:`fullcar_sim.nodes.ros_common`), the YAML loader,
-the validation and the README's parameter table are all generated from it.
+the validation and the parameter table of doc/parameters.md are all generated from it.
 
 Types follow ROS 2 parameter semantics strictly, so that a value that works in
 a Python call also works on the command line: a ``float`` parameter refuses an
@@ -23,7 +23,7 @@ import yaml
 
 Value = Union[float, int, str, bool]
 
-#: Groups a parameter can belong to; the README table is ordered by them.
+#: Groups a parameter can belong to; the parameter table is ordered by them.
 GROUPS = ('vehicle', 'control', 'tire', 'road', 'manoeuvre', 'simulator', 'recorder',
           'analysis', 'visualizer')
 
@@ -66,7 +66,7 @@ class ParamSpec:
         return type(self.default)
 
     def range_text(self) -> str:
-        """The allowed values, as written in error messages and the README."""
+        """The allowed values, as written in error messages and doc/parameters.md."""
         if self.choices is not None:
             return 'one of ' + ', '.join(repr(c) for c in self.choices)
         if self.kind is str:
@@ -122,10 +122,10 @@ def _p(name: str, default: Value, unit: str, group: str, description: str,
 
 _POSITIVE = {'minimum': 0.0, 'exclusive_minimum': True}
 
-#: The parameters.  Sources of the defaults are in the README ("Parameter
+#: The parameters.  Sources of the defaults are in the doc/parameters.md ("Parameter
 #: sources"); values marked there as assumptions are not in the paper.
 SCHEMA: tuple[ParamSpec, ...] = (
-    # Vehicle: Table 1 of the seed paper unless the README says otherwise.
+    # Vehicle: Table 1 of the seed paper unless doc/parameters.md says otherwise.
     _p('sprung_mass', 1013.0, 'kg', 'vehicle', 'Sprung (body) mass, m_b',
        maximum=20000.0, **_POSITIVE, live=False),
     _p('pitch_inertia', 614.0, 'kg m^2', 'vehicle',
@@ -193,7 +193,7 @@ SCHEMA: tuple[ParamSpec, ...] = (
     _p('wheel_radius', 0.365, 'm', 'vehicle',
        'Effective rolling radius, r_eff: drive torque / radius = tire force',
        maximum=2.0, **_POSITIVE, live=False),
-    # Suspension control: the gains and bounds are assumptions (README "Parameter sources").
+    # Suspension control: the gains and bounds are assumptions (doc/parameters.md "Parameter sources").
     _p('suspension_control', 'passive', '', 'control',
        'Where the controlled force between body and wheel comes from: none (passive), the '
        'semi-active laws (skyhook, groundhook: a damper whose coefficient varies within '
@@ -232,7 +232,7 @@ SCHEMA: tuple[ParamSpec, ...] = (
        'First-order lag of the semi-active coefficient or the active force (real dampers '
        'and actuators: 5-20 ms); 0 is none. At least 2 physics steps', minimum=0.0,
        maximum=10.0),
-    # Tire (horizontal): assumptions, see README.
+    # Tire (horizontal): assumptions, see doc/parameters.md.
     _p('friction_coefficient', 1.0, '', 'tire',
        'Peak tire-road friction coefficient (dry asphalt)', maximum=3.0, **_POSITIVE),
     _p('cornering_stiffness_max', 70000.0, 'N/rad', 'tire',
@@ -568,7 +568,7 @@ def resolve(params_files: Iterable[Union[str, Path]] = (),
 
 
 def markdown_table() -> str:
-    """The README's parameter table, generated from :data:`SCHEMA`."""
+    """The parameter table of doc/parameters.md, generated from :data:`SCHEMA`."""
     lines = ['| name | default | unit | allowed | run-time change | description |',
              '|---|---|---|---|---|---|']
     for group in GROUPS:

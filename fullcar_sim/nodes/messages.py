@@ -2,7 +2,7 @@
 
 The simulator builds its messages here; the analysis node and the bag
 analyser read them back here, so both see the same numbers.  Field meanings
-are documented in the README's topic table.
+are documented in the topic table of doc/ros.md.
 """
 
 from __future__ import annotations
