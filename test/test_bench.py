@@ -1,7 +1,9 @@
 """Smoke test of the benchmarks: `make bench QUICK=1` runs and writes valid JSON.
 
 It checks that the benchmark works, not how fast anything is: speed goals
-live in bench/, as ratios measured in one run.
+live in bench/, as ratios measured in one run.  It takes two minutes (real-time
+pipelines, a Dask cluster, the optimizer), so it belongs to `make soak`: run
+that after changing bench/.
 """
 
 import json
@@ -16,6 +18,7 @@ import pytest
 REPO = Path(__file__).resolve().parent.parent
 
 
+@pytest.mark.slow
 @pytest.mark.ros
 def test_quick_bench_writes_valid_json(tmp_path):
     pytest.importorskip('rclpy')

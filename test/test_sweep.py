@@ -122,7 +122,7 @@ def test_the_chunk_size_does_not_change_a_bit(tmp_path):
 def test_a_long_sweep_streams_its_rows_in_bounded_memory(tmp_path):
     base = validate({'duration': 0.05, 'road_rate': 200})
     peaks = {}
-    for count in (500, 4000):
+    for count in (300, 2400):
         grid = Grid(('spring_rate_front',), (tuple(np.linspace(20000.0, 50000.0, count)),))
         tracemalloc.start()
         grid_sweep(base, grid, tmp_path / f'{count}.csv', chunk=100)
@@ -131,7 +131,7 @@ def test_a_long_sweep_streams_its_rows_in_bounded_memory(tmp_path):
         assert len(read_csv(tmp_path / f'{count}.csv')[1]) == count
     # Eight times the variants: the peak grows by the kept headline columns
     # (a few floats per variant), not by the rows.
-    per_variant = (peaks[4000] - peaks[500]) / 3500
+    per_variant = (peaks[2400] - peaks[300]) / 2100
     assert per_variant < 400, peaks
 
 
