@@ -193,7 +193,8 @@ SCHEMA: tuple[ParamSpec, ...] = (
     _p('wheel_radius', 0.365, 'm', 'vehicle',
        'Effective rolling radius, r_eff: drive torque / radius = tire force',
        maximum=2.0, **_POSITIVE, live=False),
-    # Suspension control: the gains and bounds are assumptions (doc/parameters.md "Parameter sources").
+    # Suspension control: the gains and bounds are assumptions (doc/parameters.md,
+    # "Parameter sources").
     _p('suspension_control', 'passive', '', 'control',
        'Where the controlled force between body and wheel comes from: none (passive), the '
        'semi-active laws (skyhook, groundhook: a damper whose coefficient varies within '
