@@ -23,7 +23,7 @@ setup(
     ],
     install_requires=['setuptools', 'numpy', 'scipy', 'PyYAML', 'matplotlib'],
     extras_require={'fast': ['numba'], 'view': ['foxglove-sdk'], 'optimize': ['pymoo'],
-                    'dask': ['dask', 'distributed']},
+                    'dask': ['dask', 'distributed'], 'control': ['control']},
     zip_safe=True,
     maintainer='fullcar_sim developers',
     maintainer_email='dev@fullcar-sim.local',

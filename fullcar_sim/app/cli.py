@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Optional, Sequence
 
 import numpy as np
 
+from ..core.frequency import INPUTS
 from ..core.schema import SPECS, ParameterError, markdown_table, parse_override
 from ..io.bags import BagError
 from .cluster import ClusterError
@@ -224,6 +225,25 @@ def _modes(args: argparse.Namespace) -> int:
     return 0
 
 
+def _frf(args: argparse.Namespace) -> int:
+    from ..core.frequency import log_frequencies
+    from ..core.schema import resolve
+    from .frf import parse_cases, write_frf
+    files = parse_cases(args.case)
+    cases = ({name: resolve([*args.params_file, path], args.overrides)
+              for name, path in files.items()} if files
+             else {'car': resolve(args.params_file, args.overrides)})
+    low, high = (float(v) for v in args.band.split(':'))
+    if not 0.0 < low < high:
+        raise ValueError(f'--band {args.band!r}: need 0 < LOW < HIGH (Hz)')
+    if args.points < 2:
+        raise ValueError(f'--points {args.points}: need at least 2 frequencies')
+    written = write_frf(cases, args.input, log_frequencies((low, high), args.points),
+                        args.output)
+    print(f'wrote {", ".join(str(p) for p in written)}')
+    return 0
+
+
 def _mount_tuning(args: argparse.Namespace) -> int:
     from ..core.model import den_hartog_mount
     from ..core.schema import resolve
@@ -354,6 +374,24 @@ def build_parser() -> argparse.ArgumentParser:
     modes.add_argument('--shares', type=int, default=3, metavar='N',
                        help='how many energy shares to show per mode (default 3)')
     modes.set_defaults(handler=_modes)
+    frf = commands.add_parser(
+        'frf', help='frequency responses from the road (CSV, Bode plots) and the RMS on '
+                    'the ISO 8608 road, of the linear model (no ROS needed)')
+    _add_params(frf)
+    frf.add_argument('--case', action='append', metavar='NAME=FILE',
+                     help='a case: a parameter file on top of --params-file; repeat to '
+                          'overlay cases (default: one case, "car")')
+    frf.add_argument('--input', nargs='+', default=list(INPUTS), choices=INPUTS,
+                     help='road inputs (default: all): heave (all wheels in phase), pitch '
+                          '(one track, the rear delayed by wheelbase / speed), roll (left '
+                          'against right), corner (the front-left wheel)')
+    frf.add_argument('--band', default='0.1:30', metavar='LOW:HIGH',
+                     help='frequency band (Hz, default 0.1:30), log-spaced')
+    frf.add_argument('--points', type=int, default=500, metavar='N',
+                     help='frequencies in the band (default 500)')
+    frf.add_argument('--output', type=Path, default=Path('results/frf'),
+                     help='directory for frf.csv, frf_<input>.png and iso8608.json')
+    frf.set_defaults(handler=_frf)
     tuning = commands.add_parser('mount-tuning', help="Den Hartog's motor-mount tuning for "
                                                       'a configuration, as YAML lines')
     _add_params(tuning)

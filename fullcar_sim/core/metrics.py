@@ -113,14 +113,20 @@ def _wk_sections() -> dict[str, tuple[list[float], list[float]]]:
         'upward_step': ([1.0, w['f5'] / q5, w['f5'] ** 2], [1.0, w['f6'] / q6, w['f6'] ** 2])}
 
 
+def wk_response(frequency: np.ndarray) -> np.ndarray:
+    """The analog Wk weighting's complex response at ``frequency`` (Hz), band
+    limitation included."""
+    omega = 2.0 * np.pi * np.asarray(frequency, float)
+    response = np.ones_like(omega, dtype=complex)
+    for b, a in _wk_sections().values():
+        response = response * signal.freqs(b, a, worN=omega)[1]
+    return response
+
+
 def wk_gain(frequency: np.ndarray) -> np.ndarray:
     """|Wk| at ``frequency`` (Hz) of the analog weighting, band limitation included
     (as in ISO 2631-1's Table 3)."""
-    omega = 2.0 * np.pi * np.asarray(frequency, float)
-    gain = np.ones_like(omega)
-    for b, a in _wk_sections().values():
-        gain = gain * np.abs(signal.freqs(b, a, worN=omega)[1])
-    return gain
+    return np.abs(wk_response(frequency))
 
 
 def wk_rms(acceleration: np.ndarray, sample_rate: float) -> np.ndarray:
