@@ -171,7 +171,7 @@ def control_law_speed(duration: float, size: int) -> dict:
     seeds (car-seconds per second; a law runs in the kernel, the passive car on
     the road-rate recursion)."""
     results = {}
-    for law in ('passive', 'skyhook', 'groundhook', 'active_skyhook'):
+    for law in ('passive', 'skyhook', 'groundhook', 'active_skyhook', 'lqr'):
         single = case(duration=duration, manoeuvre='straight', motor_mass=30.0,
                       suspension_control=law)
         seconds = best_time(lambda: simulate(single))
@@ -181,6 +181,22 @@ def control_law_speed(duration: float, size: int) -> dict:
         results[law] = {'real_time_factor': duration / seconds, 'variants': size,
                         'batch_car_seconds_per_second': size * duration / batch}
     return results
+
+
+def frequency_speed(duration: float) -> dict:
+    """The frequency domain against the time domain, in one run (the in-wheel car
+    on ISO C): the FRF of 500 frequencies and every output of one input, and the
+    ISO 8608 road's RMS in the frequency domain against a ``duration`` s run."""
+    from fullcar_sim.core.frequency import frequency_response, iso8608_rms, log_frequencies
+    params = case(duration=duration, manoeuvre='straight', motor_mass=30.0)
+    frequency = log_frequencies(count=500)
+    outputs = len(frequency_response(params, 'pitch', frequency[:2]))
+    frf = best_time(lambda: frequency_response(params, 'pitch', frequency))
+    spectral = best_time(lambda: iso8608_rms(params))
+    timed = best_time(lambda: simulate(params), repeats=1)
+    return {'frf_seconds': frf, 'frequencies': int(frequency.size), 'outputs': outputs,
+            'iso_rms_seconds': spectral, 'time_domain_seconds': timed,
+            'time_domain_duration_s': duration, 'speed_up': timed / spectral}
 
 
 def dask_sweep(count: int, duration: float, rounds: int = 3) -> dict:
@@ -729,6 +745,12 @@ def markdown(results: dict) -> str:
                      f"batch of {row['variants']} (ISO C, straight) | "
                      f"{row['real_time_factor']:.0f}x; "
                      f"{row['batch_car_seconds_per_second']:.0f} car-s/s | |")
+    row = results['frequency']
+    lines.append(f"| 9 | FRF of {row['frequencies']} frequencies and {row['outputs']} outputs "
+                 f"(one input) | {row['frf_seconds'] * 1000:.0f} ms | < 1000 ms |")
+    lines.append(f"| 9 | ISO 8608 RMS in the frequency domain against a "
+                 f"{row['time_domain_duration_s']:.0f} s run: wall time, speed-up | "
+                 f"{row['iso_rms_seconds'] * 1000:.0f} ms, {row['speed_up']:.0f}x | |")
     sweep = results['dask_sweep']
     rate = {k: v['car_seconds_per_second'] for k, v in sweep.items() if isinstance(v, dict)}
     count = next(v['variants'] for v in sweep.values() if isinstance(v, dict))
@@ -788,6 +810,7 @@ def main() -> int:
              ('dask_sweep', lambda: dask_sweep(400 if quick else 20000, 1.0 if quick else 2.0,
                                                1 if quick else 3)),
              ('optimizer', lambda: optimizer_speed(8 if quick else 100, 2 if quick else 50)),
+             ('frequency', lambda: frequency_speed(20.0 if quick else 200.0)),
              ('scaling_rate', lambda: scaling_rates(1.0 if quick else 10.0)),
              ('scaling_cars', lambda: scaling_cars(2.0 if quick else 20.0,
                                                    [1, 2] if quick else [1, 2, 3, 4]))]

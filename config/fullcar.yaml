@@ -39,6 +39,10 @@
     damping_max_front: 6000.0  # [N s/m]
     damping_min_rear: 1100.0  # [N s/m]
     damping_max_rear: 4500.0  # [N s/m]
+    lqr_weight_comfort: 1.0  # [s^4/m^2]
+    lqr_weight_road_holding: 1.0e-06  # [1/N^2]
+    lqr_weight_travel: 10000.0  # [1/m^2]
+    lqr_weight_force: 1.0e-07  # [1/N^2]
     actuator_force_limit: 3000.0  # [N]
     actuator_time_constant: 0.0  # [s] 0: no lag
     controller_in_loop: true  # external: lockstep with the controller node

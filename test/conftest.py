@@ -7,12 +7,20 @@ share a domain and never hear each other.
 
 import fcntl
 import os
+import signal
 import tempfile
 from pathlib import Path
 
 import pytest
 
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+
+# A run started in the background by a non-interactive shell (`make test &`, a
+# CI runner's job) inherits SIGINT ignored, and so would every process a test
+# starts: the Ctrl-C tests could not interrupt them.  The tests run with Ctrl-C
+# acting, as at a terminal; their children get the default again at exec.
+if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 def _claim_domain():

@@ -3,6 +3,11 @@ car's odometry only once the car's sim time has passed ``--after`` seconds, with
 the history depth ``--depth`` (rosbag2 asks for keep-last 10 unless told
 otherwise), reliable and transient-local as rosbag2 adapts to these publishers.
 
+So that the run cannot start before the car has discovered it (a reader
+found late would join after the run, whatever its ``--after``), it counts as
+one of the car's ``ack_consumers`` that has already taken every sample: it
+acknowledges the run's last stamp once, and never holds the car back.
+
 It takes nothing from its queue until a line arrives on its standard input,
 which the test sends once the run has ended: by then the simulator has waited
 for every reader to acknowledge every sample (its final flush), so the queue
@@ -21,6 +26,7 @@ import rclpy
 from nav_msgs.msg import Odometry
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import TimeReference
 
 
 def main(argv=None):
@@ -31,14 +37,21 @@ def main(argv=None):
     parser.add_argument('--until', type=float, required=True)
     args = parser.parse_args(argv)
     rclpy.init()
-    node = rclpy.create_node('late_reader_clock')
-    reader = rclpy.create_node('late_reader')
+    node = rclpy.create_node(f'late_reader_clock_{args.depth}')
+    reader = rclpy.create_node(f'late_reader_{args.depth}')
     latest = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
     clock = []
     node.create_subscription(Clock, f'{args.namespace}/sim/clock',
                              lambda m: clock.append(m.clock.sec + m.clock.nanosec * 1e-9), latest)
+    final = int(round(args.until * 1e9))
+    done = TimeReference(source=reader.get_fully_qualified_name())
+    done.time_ref.sec, done.time_ref.nanosec = divmod(final, 10**9)
+    done.header.stamp = done.time_ref
+    node.create_publisher(TimeReference, f'{args.namespace}/sim/ack', QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL)).publish(done)
     stamps = []
     print('waiting', flush=True)
     deadline = time.monotonic() + 120.0
@@ -55,7 +68,6 @@ def main(argv=None):
     print('subscribed', flush=True)
     if sys.stdin.readline().strip() != 'drain':
         return 'the test did not say drain'
-    final = int(round(args.until * 1e9))
     deadline = time.monotonic() + 30.0
     while not stamps or stamps[-1] < final:
         rclpy.spin_once(reader, timeout_sec=0.01)

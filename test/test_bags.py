@@ -222,8 +222,9 @@ def test_a_late_reader_loses_early_samples_only_with_rosbag2s_default_depth(tmp_
     # the writers' history (transient-local) into its own keep-last queue, and
     # rosbag2's default of 10 keeps only the newest of what it has not yet taken.
     # A depth of the writers' history (config/record_qos.yaml) keeps everything.
-    # The readers take nothing until the run has ended (late_reader.py), so what
-    # their queues hold follows from keep-last alone.
+    # The readers take nothing until the run has ended, and the run starts only
+    # once the car has found them (late_reader.py): what their queues hold
+    # follows from keep-last alone.
     from fullcar_sim.app.runner import node_environment
     readers = {depth: subprocess.Popen(
         [sys.executable, str(LATE_READER), '/car2', '--after', '0.3', '--depth', str(depth),
@@ -231,7 +232,7 @@ def test_a_late_reader_loses_early_samples_only_with_rosbag2s_default_depth(tmp_
         env=node_environment()) for depth in (10, 1100)}
     for reader in readers.values():
         assert reader.stdout.readline().strip() == 'waiting'
-    params = resolve([], [], {**RUN, 'real_time_factor': 1.0})
+    params = resolve([], [], {**RUN, 'real_time_factor': 1.0, 'ack_consumers': 3})
     run_pipeline(params, tmp_path / 'run', timeout=120, namespace='/car2')
     for reader in readers.values():
         assert reader.stdout.readline().strip() == 'subscribed'

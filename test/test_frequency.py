@@ -24,7 +24,10 @@ import frequency_domain
 
 CARS = {'standard': {}, 'in_wheel': {'motor_mass': 30.0},
         'in_wheel_damped': {'motor_mass': 30.0, 'motor_mount': 'dynamic_damper'},
-        'active_skyhook': {'suspension_control': 'active_skyhook'}}
+        'active_skyhook': {'suspension_control': 'active_skyhook'},
+        'lqr': {'motor_mass': 30.0, 'suspension_control': 'lqr'},
+        'lqr_lagged': {'motor_mass': 30.0, 'suspension_control': 'lqr',
+                       'actuator_time_constant': 0.01, 'physics_rate': 3000}}
 
 
 def car(name, **extra):
@@ -40,11 +43,13 @@ def fit(time, values, frequency):
 
 
 @pytest.mark.parametrize('frequency', [1.0, 5.0, 12.0])
-@pytest.mark.parametrize('name', ['standard', 'in_wheel_damped', 'active_skyhook'])
+@pytest.mark.parametrize('name', ['standard', 'in_wheel_damped', 'active_skyhook', 'lqr',
+                                  'lqr_lagged'])
 def test_the_frf_is_the_steady_state_response_to_a_sine_road(name, frequency):
     # A sine road on both tracks at speed: the pitch input.  road_rate at the
     # physics rate, so that the hold between road samples does not count.
     params = car(name, profile='sine', sine_amplitude=0.004, speed=20.0,
+                 actuator_force_limit=1e6,
                  sine_wavelength=20.0 / frequency, road_rate=1000, publish_rate=1000,
                  duration=6.0)
     record = simulate(params)
@@ -66,7 +71,11 @@ def test_the_frf_is_the_steady_state_response_to_a_sine_road(name, frequency):
         assert abs(difference) < 1.0, output
 
 
-@pytest.mark.parametrize('name', list(CARS))
+#: The cars the independent model of ``frequency_domain.py`` knows.
+WRITTEN_OUT = ('standard', 'in_wheel', 'in_wheel_damped', 'active_skyhook')
+
+
+@pytest.mark.parametrize('name', WRITTEN_OUT)
 def test_the_frf_equals_that_of_the_matrices_written_out_from_the_parameters(name):
     params = car(name)
     frequency = np.geomspace(0.1, 30.0, 60)
@@ -84,14 +93,16 @@ def test_the_frf_equals_that_of_the_matrices_written_out_from_the_parameters(nam
                        np.abs(found['body_accel']) * wk_gain(frequency), rtol=1e-12)
 
 
-@pytest.mark.parametrize('name', list(CARS))
+# The LQR's design takes a road height as one that will go (core/lqr.py): it
+# holds a small force against a height that stays, and the body rises less.
+@pytest.mark.parametrize('name', WRITTEN_OUT)
 def test_a_static_heave_of_the_road_lifts_the_body_by_as_much(name):
     found = frequency_response(car(name), 'heave', np.array([0.0]))
     assert found['heave'][0] == pytest.approx(1.0, abs=1e-12)
     assert abs(found['susp_travel_front_left'][0]) < 1e-12
 
 
-@pytest.mark.parametrize('name', list(CARS))
+@pytest.mark.parametrize('name', WRITTEN_OUT)
 def test_the_iso_road_rms_equals_the_independent_spectral_model(name):
     params = car(name, profile='iso8608')
     ours = iso8608_rms(params)

@@ -19,7 +19,7 @@ REPO = Path(__file__).resolve().parent.parent
 README = (REPO / 'README.md').read_text()
 PAGES = [REPO / 'README.md', *sorted((REPO / 'doc').glob('*.md'))]
 #: Subcommands that finish in seconds, run as the docs show them.
-QUICK = ('params', 'modes', 'mount-tuning', 'sweep')
+QUICK = ('params', 'modes', 'mount-tuning', 'sweep', 'frf')
 #: The largest sweep run here (variants).
 QUICK_SWEEP = 100
 
@@ -113,6 +113,8 @@ def test_the_quick_commands_of_the_docs_run(entry, tmp_path, monkeypatch, capsys
         arguments += ['--output', str(tmp_path / 'out')]
     if arguments[0] == 'sweep':
         arguments += ['-p', 'duration:=2.0']   # the same command on a shorter road
+    if arguments[0] == 'frf':
+        arguments += ['--input', 'heave', '--points', '60']   # one figure, fewer points
     assert main(arguments) == 0, f'{page}: {shlex.join(tokens)}: {capsys.readouterr().err}'
     assert capsys.readouterr().out.strip()
 

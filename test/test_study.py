@@ -81,3 +81,22 @@ def test_the_speed_sweep_drives_each_case_at_every_speed_on_one_road():
     for k in range(len(speeds)):
         assert (tables['in_wheel']['dyn_load_coefficient_rear'][k]
                 > tables['standard']['dyn_load_coefficient_rear'][k])
+
+
+def test_the_study_sets_each_linear_cases_frequency_domain_rms_beside_its_run(study):
+    from fullcar_sim.core.frequency import iso8608_rms
+    output, summary = study
+    spectral = json.loads((output / 'frequency_domain.json').read_text())
+    assert set(spectral) == set(CASES) - {'in_wheel_skyhook'}   # semi-active: not linear
+    params = resolve([config_file('fullcar.yaml'), config_file('in_wheel_motor_damped.yaml')],
+                     [], {'profile': 'iso8608', 'road_class': 'C', 'speed': 20.0,
+                          'duration': 20.0})
+    assert spectral['in_wheel_damped']['rms_body_accel_wk'] == pytest.approx(
+        iso8608_rms(params)['rms_body_accel_wk'], rel=1e-12)
+    # One 20 s realisation against the expectation: a few percent apart.
+    for case, metrics in spectral.items():
+        assert summary[case]['iso8608']['rms_dyn_tire_load_front'] == pytest.approx(
+            metrics['rms_dyn_tire_load_front'], rel=0.15), case
+    text = (output / 'summary.md').read_text()
+    assert '## iso8608 in the time and the frequency domain' in text
+    assert (output / 'plots' / 'transmissibility.png').stat().st_size > 20000

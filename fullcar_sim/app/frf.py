@@ -106,9 +106,9 @@ def plot_bode(responses: Mapping[str, Mapping[str, np.ndarray]], frequency: np.n
                 if frequency[0] <= mode <= frequency[-1]:
                     magnitude.axvline(mode, color=colour, linestyle=':', linewidth=0.8)
         magnitude.set_title(f'{name} ({OUTPUTS[name]})', fontsize='medium')
-        magnitude.grid(True, which='both', alpha=0.3)
+        magnitude.grid(True, alpha=0.3)
         phase.set_ylabel('phase (deg)', fontsize='small')
-        phase.grid(True, which='both', alpha=0.3)
+        phase.grid(True, alpha=0.3)
         phase.set_xlabel('frequency (Hz)')
     for k in range(len(shown), rows * columns):
         axes[2 * (k // columns), k % columns].set_visible(False)
@@ -116,7 +116,9 @@ def plot_bode(responses: Mapping[str, Mapping[str, np.ndarray]], frequency: np.n
     axes[0, 0].legend(fontsize='small')
     figure.suptitle(f'{title}: magnitude per metre of road height, phase; '
                     'dotted: the modes (fullcar-sim modes)')
-    figure.tight_layout()
+    # Fixed margins: tight_layout takes seconds on this many log axes.
+    figure.subplots_adjust(left=0.05, right=0.99, bottom=0.05, top=0.93, wspace=0.25,
+                           hspace=0.35)
     atomic_save_figure(path, lambda stream: figure.savefig(stream, format='png', dpi=100))
     plt.close(figure)
     return path

@@ -19,12 +19,16 @@ import numpy as np
 from ..core.batch import sweep_metrics
 from ..core.contract import samples_from_record
 from ..core.design import Grid, evaluate, same_road
+from ..core.frequency import frequency_response, iso8608_rms, log_frequencies
 from ..core.integrator import simulate
 from ..core.metrics import METRIC_UNITS, Samples, compute_metrics, step_info
 from ..core.model import den_hartog_mount
+from ..core.modes import modes
 from ..core.schema import SPECS, Value, resolve, validate
+from ..core.statespace import LINEAR_LAWS
 from ..io.files import ProgressBar, atomic_save_figure, atomic_write_json, atomic_write_text
 from ..io.resources import config_file
+from .frf import by_axle, plot_bode
 from .scenarios import SCENARIOS, road_title
 
 #: Each case's parameter files, on top of ``fullcar.yaml``; the first is the baseline.
@@ -33,12 +37,14 @@ CASE_FILES: dict[str, tuple[str, ...]] = {
     'in_wheel_retuned': ('in_wheel_motor.yaml',),
     'in_wheel_damped': ('in_wheel_motor_damped.yaml',),
     'in_wheel_skyhook': ('in_wheel_skyhook.yaml',),
-    'in_wheel_active': ('in_wheel_active.yaml',)}
+    'in_wheel_active': ('in_wheel_active.yaml',),
+    'in_wheel_lqr': ('in_wheel_lqr.yaml',)}
 CASES = tuple(CASE_FILES)
 #: How each case is drawn in the overlaid figures.
 CASE_STYLES = {'standard': '-', 'in_wheel': '--', 'in_wheel_retuned': (0, (5, 1)),
                'in_wheel_damped': ':',
-               'in_wheel_skyhook': '-.', 'in_wheel_active': (0, (1, 3))}
+               'in_wheel_skyhook': '-.', 'in_wheel_active': (0, (1, 3)),
+               'in_wheel_lqr': (0, (3, 1, 1, 1))}
 #: The remedies table's columns: comfort, road holding, and what it costs.
 REMEDY_METRICS = ('rms_body_accel_wk', 'vdv', 'rms_pitch', 'rms_dyn_tire_load_front',
                   'rms_dyn_tire_load_rear', 'wheel_off_ground_fraction', 'actuator_energy',
@@ -296,6 +302,44 @@ def motor_mass_sweep(base: Mapping[str, Value], masses: Sequence[float] = SWEEP_
             for k, mount in enumerate(variants)}
 
 
+#: The metrics the study compares between the time and the frequency domain.
+SPECTRAL_METRICS = ('rms_body_accel_wk', 'rms_pitch', 'rms_dyn_tire_load_front',
+                    'rms_dyn_tire_load_rear', 'rms_susp_travel_front', 'rms_susp_travel_rear')
+
+
+def spectral_table(summary: Mapping[str, Mapping[str, Mapping[str, float]]],
+                   spectral: Mapping[str, Mapping[str, Optional[float]]]) -> list[str]:
+    """Markdown rows: each linear case's ISO 8608 metrics from its time-domain run
+    and from the frequency domain (the expectation over every realisation)."""
+    lines = ['| case | ' + ' | '.join(f'`{m}` ({METRIC_UNITS[m]}): time / frequency'
+                                      for m in SPECTRAL_METRICS) + ' |',
+             '|---|' + '---|' * len(SPECTRAL_METRICS)]
+    for case, metrics in spectral.items():
+        cells = [f'{_value(summary[case]["iso8608"][m])} / {_value(metrics[m])}'
+                 for m in SPECTRAL_METRICS]
+        lines.append(f'| {case} | ' + ' | '.join(cells) + ' |')
+    return lines
+
+
+def frequency_domain(output: Path, base_files: Sequence[Path] = (),
+                     overrides: Sequence[str] = (), retuned: Optional[Path] = None
+                     ) -> dict[str, dict[str, Optional[float]]]:
+    """The transmissibility figure of the cases whose law is linear (the road's
+    pitch input: one track, the rear delayed) and their RMS on the ISO 8608
+    scenario in the frequency domain (:func:`fullcar_sim.core.frequency.iso8608_rms`)."""
+    cases = {case: validate({**case_params(case, base_files, overrides, retuned),
+                             **SCENARIOS['iso8608']}) for case in CASES}
+    linear = {case: params for case, params in cases.items()
+              if params['suspension_control'] in LINEAR_LAWS}
+    frequency = log_frequencies()
+    plot_bode({case: by_axle(frequency_response(params, 'pitch', frequency))
+               for case, params in linear.items()}, frequency,
+              {case: [m.frequency for m in modes(params)] for case, params in linear.items()},
+              output / 'plots' / 'transmissibility.png',
+              f'{road_title(next(iter(linear.values())))}, road (pitch) input')
+    return {case: iso8608_rms(params) for case, params in linear.items()}
+
+
 def speed_sweep(base_files: Sequence[Path] = (), overrides: Sequence[str] = (),
                 speeds: Sequence[float] = SWEEP_SPEEDS) -> dict[str, dict[str, list]]:
     """Metrics of :data:`SPEED_CASES` on the ISO 8608 scenario against ``speed``.
@@ -368,6 +412,8 @@ def run_study(output: Path, runner: Runner = in_process, base_files: Sequence[Pa
             summary[case][scenario] = compute_metrics(samples[case], step_info(params))
         plot_cases(samples, scenario, output / 'plots' / scenario)
     atomic_write_json(output / 'summary.json', summary)
+    spectral = frequency_domain(output, base_files, overrides, retuned)
+    atomic_write_json(output / 'frequency_domain.json', spectral)
     atomic_write_text(output / 'summary.md', markdown_summary(summary) + '\n'.join(
         ['', '## Remedies on iso8608', '',
          'Each remedy against standard, then against in_wheel (rigid motors).', '']
@@ -377,7 +423,12 @@ def run_study(output: Path, runner: Runner = in_process, base_files: Sequence[Pa
            '`fullcar-sim optimize` found best for road holding (retune/, tuned on the next '
            "two road seeds, judged here on the cases' own). The penalty is the rise of the "
            'dynamic load coefficient from standard to in_wheel.', '']
-        + answer_table(summary)) + '\n')
+        + answer_table(summary)
+        + ['', '## iso8608 in the time and the frequency domain', '',
+           "Each linear case's metrics from its 20 s run, then the frequency domain's (the "
+           'expectation over every realisation of the road: `fullcar-sim frf`). The '
+           'semi-active laws are not linear and have none.', '']
+        + spectral_table(summary, spectral)) + '\n')
     plot_remedies(summary, output / 'plots' / 'remedies.png')
     if sweep:
         print('motor-mass sweep: 0 to 60 kg, rigid and retuned damper mounts, one batch '

@@ -20,10 +20,11 @@ from . import kernel
 from .commands import CommandInput
 from .controllers import Controller, observation_from_row
 from .manoeuvre import steering_angle, wheel_torques
-from .model import (COL, CORNERS, LAW_PASSIVE, N_OUT, N_XH, XH_ACT, Vehicle,
+from .model import (COL, CORNERS, LAW_LQR, LAW_PASSIVE, N_OUT, N_XH, XH_ACT, Vehicle,
                     vehicle_from_params)
 from .road import RoadProfile, build_profile, corner_heights
 from .schema import ParameterError, Value, check_run_time_change, distance_covered, validate
+from .statespace import vehicle_state_space
 
 #: Called with the fraction done (0..1) during long runs.
 Progress = Callable[[float], None]
@@ -248,11 +249,15 @@ def stable_rate(params: Mapping[str, Value]) -> float:
 
     A control law's force is explicit too: the fastest mode is also sought with
     the strongest damper the law can reach (a semi-active damper's highest
-    coefficient; the passive damper plus the skyhook gain for the active law).
+    coefficient; the passive damper plus the skyhook gain for the active law and
+    an external controller), and in the LQR's closed loop.
     """
     vehicle = vehicle_from_params(params)
     fastest = float(vehicle.natural_frequencies()[-1]) * 2.0 * np.pi
-    if vehicle.control_law != LAW_PASSIVE:
+    if vehicle.control_law == LAW_LQR:
+        a = vehicle_state_space(vehicle).a
+        fastest = max(fastest, float(np.max(np.abs(np.linalg.eigvals(a)))))
+    elif vehicle.control_law != LAW_PASSIVE:
         strongest = (vehicle.damping_max if vehicle.semi_active
                      else vehicle.damping + vehicle.skyhook_gain)
         a = dataclasses.replace(vehicle, damping=strongest).state_space()[0]

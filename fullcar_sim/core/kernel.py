@@ -21,8 +21,8 @@ import math
 import numpy as np
 
 from ._jit import dot_njit, inline_njit, njit, parallel_njit, prange
-from .model import (LAW_ACTIVE_SKYHOOK, LAW_EXTERNAL, LAW_GROUNDHOOK, LAW_PASSIVE,
-                    LAW_SKYHOOK,
+from .model import (LAW_ACTIVE_SKYHOOK, LAW_EXTERNAL, LAW_GROUNDHOOK, LAW_LQR, LAW_PASSIVE,
+                    LAW_SKYHOOK, P_GAIN,
                     N_BASE_Q, N_HORIZONTAL, N_NL, N_OUT, N_XH, O_ACC, O_ACT, O_AXY, O_COEF,
                     O_LOAD, O_MFORCE, O_MTRAVEL,
                     O_MTRAVEL_RATE, O_RATES, O_ROAD, O_ROAD_RATE, O_SFORCE, O_TDEFL,
@@ -37,14 +37,16 @@ SLOW_SPEED = 1.0
 
 
 @inline_njit
-def _actuators(xv, xh, command, p, law, forces, rates, act, coef):
+def _actuators(xv, xh, road, command, p, law, forces, rates, act, coef):
     """Add each corner's controlled force to ``forces`` (doc/model.md, "Suspension
     control"): ``act`` gets the force u (N, + pushes the body up), ``coef`` the
-    semi-active damper's coefficient (N s/m; 0 for the active law), and ``rates``
+    semi-active damper's coefficient (N s/m; 0 for the active laws), and ``rates``
     the actuator lags' derivatives.  Only the part beyond the linear model's
-    damper (the lowest coefficient, for a semi-active law) is added."""
+    damper (the lowest coefficient, for a semi-active law) is added.  The LQR's
+    force is ``-K [xv, road, lags]`` (:func:`fullcar_sim.core.lqr.lqr_gain`)."""
     n_q = xv.shape[0] // 2
     lag = p[P_TAU]
+    n_gain = 2 * n_q + 8
     for i in range(4):
         body = xv[n_q] + p[P_Y + i] * xv[n_q + 1] - p[P_X + i] * xv[n_q + 2]
         wheel = xv[n_q + WHEEL_Q + i]
@@ -54,6 +56,15 @@ def _actuators(xv, xh, command, p, law, forces, rates, act, coef):
         elif law == LAW_ACTIVE_SKYHOOK:
             target = -p[P_SKY] * body
             target = min(max(target, -p[P_FMAX]), p[P_FMAX])
+        elif law == LAW_LQR:
+            row = P_GAIN + i * n_gain
+            total = 0.0
+            for k in range(2 * n_q):
+                total += p[row + k] * xv[k]
+            for k in range(4):
+                total += p[row + 2 * n_q + k] * road[k]
+                total += p[row + 2 * n_q + 4 + k] * xh[XH_ACT + k]
+            target = min(max(-total, -p[P_FMAX]), p[P_FMAX])
         else:
             low = p[P_CMIN + i]
             target = low
@@ -69,7 +80,7 @@ def _actuators(xv, xh, command, p, law, forces, rates, act, coef):
         if lag > 0.0:
             value = xh[XH_ACT + i]
             rates[XH_ACT + i] = (target - value) / lag
-        if law == LAW_ACTIVE_SKYHOOK or law == LAW_EXTERNAL:
+        if law == LAW_ACTIVE_SKYHOOK or law == LAW_EXTERNAL or law == LAW_LQR:
             force = value
             extra = value
             coef[i] = 0.0
@@ -165,7 +176,7 @@ def nonlinear_forces(xv, xh, road, road_rate, steer, torque, command, p, forces,
             coef[i] = 0.0
             rates[XH_ACT + i] = 0.0
     else:
-        _actuators(xv, xh, command, p, law, forces, rates, act, coef)
+        _actuators(xv, xh, road, command, p, law, forces, rates, act, coef)
 
 
 #: Rows of a :func:`workspace`, each one scratch vector of at most the state's size.

@@ -21,11 +21,15 @@ corner's actuator lag (the semi-active coefficient or the active force).
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Mapping
 
 import numpy as np
+
+from .lqr import lqr_gain
+from .road import ISO8608_BAND
 
 #: Gravitational acceleration of Table 1 (m/s^2).
 GRAVITY = 9.81
@@ -41,8 +45,9 @@ N_HORIZONTAL = 7
 XH_ACT = N_HORIZONTAL
 N_XH = N_HORIZONTAL + 4
 #: The suspension-control laws, by their code in the packed parameters.
-CONTROL_LAWS = ('passive', 'skyhook', 'groundhook', 'active_skyhook', 'external')
-LAW_PASSIVE, LAW_SKYHOOK, LAW_GROUNDHOOK, LAW_ACTIVE_SKYHOOK, LAW_EXTERNAL = range(5)
+CONTROL_LAWS = ('passive', 'skyhook', 'groundhook', 'active_skyhook', 'external', 'lqr')
+(LAW_PASSIVE, LAW_SKYHOOK, LAW_GROUNDHOOK, LAW_ACTIVE_SKYHOOK, LAW_EXTERNAL,
+ LAW_LQR) = range(6)
 #: Generalised forces the nonlinear part adds: heave force, roll moment,
 #: pitch moment, then the four tire lift-off corrections (on the wheels).
 N_NL = 7
@@ -58,6 +63,9 @@ P_KM, P_CM, P_FM0, P_MOTOR = (40 + 4 * i for i in range(4))
 P_LAW, P_SKY, P_GND, P_FMAX, P_TAU = range(56, 61)
 P_CMIN, P_CMAX = 61, 65
 N_P = 69
+#: Then, for the LQR, its feedback gains row by row (4 corners x the design
+#: state of :func:`fullcar_sim.core.lqr.lqr_gain`: 2 n_q + 8); none for the other laws.
+P_GAIN = N_P
 
 #: Columns of one output sample, as written by the kernel.  Groups of four
 #: are per corner.  The first ``2 * N_BASE_Q`` are the base coordinates and
@@ -141,7 +149,10 @@ class Vehicle:
     ``mount_stiffness`` and ``mount_damping``.  ``control_law`` indexes
     :data:`CONTROL_LAWS`; with a semi-active law ``damping`` is the damper's
     lowest coefficient (the law adds the rest), with the others the passive
-    damper's.
+    damper's.  ``lqr_weights`` (comfort, road holding, travel, force),
+    ``road_corner`` (rad/s, the road filter's corner at the car's speed) and
+    ``feedback_gain`` are the LQR's (:mod:`fullcar_sim.core.lqr`); the gain
+    has no columns for the other laws.
     """
 
     sprung_mass: float
@@ -171,6 +182,9 @@ class Vehicle:
     time_constant: float
     damping_min: np.ndarray
     damping_max: np.ndarray
+    lqr_weights: tuple[float, float, float, float]
+    road_corner: float
+    feedback_gain: np.ndarray
 
     @property
     def semi_active(self) -> bool:
@@ -283,7 +297,7 @@ class Vehicle:
 
     def packed(self) -> np.ndarray:
         """The parameter vector the kernels read (layout: the ``P_*`` indices)."""
-        packed = np.zeros(N_P)
+        packed = np.zeros(N_P + self.feedback_gain.size)
         motor = [float(self.layout.motor_coordinate(i)) for i in range(4)]
         for start, values in ((P_X, self.corner_x), (P_Y, self.corner_y),
                               (P_FT0, self.static_tire_load), (P_KT, self.tire_stiffness),
@@ -306,6 +320,7 @@ class Vehicle:
         packed[P_GND] = self.groundhook_gain
         packed[P_FMAX] = self.force_limit
         packed[P_TAU] = self.time_constant
+        packed[P_GAIN:] = self.feedback_gain.ravel()
         return packed
 
     def natural_frequencies(self) -> np.ndarray:
@@ -350,7 +365,11 @@ def vehicle_from_params(params: Mapping[str, object]) -> Vehicle:
     law = CONTROL_LAWS.index(str(p['suspension_control']))
     damping_min = per_axle(p['damping_min_front'], p['damping_min_rear'])
     semi_active = law in (LAW_SKYHOOK, LAW_GROUNDHOOK)
-    return Vehicle(
+    vehicle = Vehicle(
+        lqr_weights=(float(p['lqr_weight_comfort']), float(p['lqr_weight_road_holding']),
+                     float(p['lqr_weight_travel']), float(p['lqr_weight_force'])),
+        road_corner=2.0 * np.pi * ISO8608_BAND[0] * float(p['speed']),
+        feedback_gain=np.zeros((4, 0)),
         control_law=law, skyhook_gain=float(p['skyhook_damping']),
         groundhook_gain=float(p['groundhook_damping']),
         force_limit=float(p['actuator_force_limit']),
@@ -378,6 +397,9 @@ def vehicle_from_params(params: Mapping[str, object]) -> Vehicle:
         cornering_c2=float(p['cornering_stiffness_peak_load']),
         shape_factor=float(p['tire_shape_factor']),
     )
+    if law == LAW_LQR:
+        vehicle = dataclasses.replace(vehicle, feedback_gain=lqr_gain(vehicle))
+    return vehicle
 
 
 def den_hartog_mount(params: Mapping[str, object]) -> dict[str, float]:

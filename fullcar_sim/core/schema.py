@@ -199,9 +199,11 @@ SCHEMA: tuple[ParamSpec, ...] = (
        'Where the controlled force between body and wheel comes from: none (passive), the '
        'semi-active laws (skyhook, groundhook: a damper whose coefficient varies within '
        'damping_min/max) or an ideal actuator beside the passive spring and damper '
-       '(active_skyhook), or an actuator beside them whose force a controller node sends '
-       'on control/suspension (external)',
-       choices=('passive', 'skyhook', 'groundhook', 'active_skyhook', 'external'), live=False),
+       '(active_skyhook; lqr, the optimal full-state feedback of the lqr_weight_* cost), or '
+       'an actuator beside them whose force a controller node sends on control/suspension '
+       '(external)',
+       choices=('passive', 'skyhook', 'groundhook', 'active_skyhook', 'lqr', 'external'),
+       live=False),
     _p('controller_in_loop', True, '', 'control',
        'external: true runs in lockstep (the simulator waits for the command that answers '
        'each sample: deterministic); false uses whatever command has arrived, as hardware '
@@ -227,6 +229,18 @@ SCHEMA: tuple[ParamSpec, ...] = (
        'Lowest coefficient of a rear semi-active damper', minimum=0.0, maximum=1e6),
     _p('damping_max_rear', 4500.0, 'N s/m', 'control',
        'Highest coefficient of a rear semi-active damper', minimum=0.0, maximum=1e6),
+    _p('lqr_weight_comfort', 1.0, 's^4/m^2', 'control',
+       'lqr: weight of the squared vertical body acceleration at the CG in the cost',
+       minimum=0.0, maximum=1e12),
+    _p('lqr_weight_road_holding', 1e-6, '1/N^2', 'control',
+       'lqr: weight of each corner\'s squared dynamic tire load in the cost',
+       minimum=0.0, maximum=1e12),
+    _p('lqr_weight_travel', 1e4, '1/m^2', 'control',
+       'lqr: weight of each corner\'s squared suspension travel in the cost',
+       minimum=0.0, maximum=1e12),
+    _p('lqr_weight_force', 1e-7, '1/N^2', 'control',
+       'lqr: weight of each corner\'s squared actuator force in the cost; large: the '
+       'passive car', maximum=1e12, **_POSITIVE),
     _p('actuator_force_limit', 3000.0, 'N', 'control',
        'Largest force of an active actuator, either way', maximum=1e6, **_POSITIVE),
     _p('actuator_time_constant', 0.0, 's', 'control',
@@ -430,7 +444,11 @@ _RELEVANCE: tuple[tuple[tuple[str, ...], Any, str], ...] = (
     (('groundhook_damping',), lambda v: v['suspension_control'] == 'groundhook',
      "suspension_control='groundhook'"),
     (('actuator_force_limit',),
-     lambda v: v['suspension_control'] in ('active_skyhook', 'external'), 'an active law'),
+     lambda v: v['suspension_control'] in ('active_skyhook', 'lqr', 'external'),
+     'an active law'),
+    (('lqr_weight_comfort', 'lqr_weight_road_holding', 'lqr_weight_travel',
+      'lqr_weight_force'), lambda v: v['suspension_control'] == 'lqr',
+     "suspension_control='lqr'"),
     (('actuator_time_constant',), lambda v: v['suspension_control'] != 'passive',
      'a control law'),
 )

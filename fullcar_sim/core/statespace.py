@@ -14,8 +14,9 @@ their rates, then, for a controlled car whose actuator has a lag, each
 corner's actuator force.  Inputs are the road height and its rate under each
 wheel and a force per corner beside the suspension (N, + pushes the body up
 and the wheel down: the ``control/suspension`` convention), added to what the
-car's own law asks for.  A controlled car is its closed loop: the active
-skyhook without its force limit.  The semi-active laws are not linear (the
+car's own law asks for.  A controlled car is its closed loop, without its
+force limit: the active skyhook, or the LQR (:mod:`fullcar_sim.core.lqr`),
+whose feedback of the road height is a feedthrough of the road input.  The semi-active laws are not linear (the
 damper's coefficient depends on the motion) and are refused, and so is an
 external controller, whose law the model does not know.  The horizontal
 model is not part of it.  No ROS.
@@ -28,14 +29,15 @@ from typing import Mapping
 
 import numpy as np
 
-from .model import CORNERS, LAW_ACTIVE_SKYHOOK, LAW_PASSIVE, Vehicle, vehicle_from_params
+from .model import (CORNERS, LAW_ACTIVE_SKYHOOK, LAW_LQR, LAW_PASSIVE, Vehicle,
+                    vehicle_from_params)
 from .schema import ParameterError, Value
 
 #: The body's outputs and their units, each at the CG; the corners' follow them.
 BODY_OUTPUTS = {'body_accel': 'm/s^2', 'roll_accel': 'rad/s^2', 'pitch_accel': 'rad/s^2',
                 'heave': 'm', 'roll': 'rad', 'pitch': 'rad', 'pitch_rate': 'rad/s'}
 #: The laws whose closed loop is linear.
-LINEAR_LAWS = ('passive', 'active_skyhook')
+LINEAR_LAWS = ('passive', 'active_skyhook', 'lqr')
 
 
 @dataclass(frozen=True)
@@ -87,28 +89,37 @@ def vehicle_state_space(vehicle: Vehicle) -> StateSpace:
     # A corner force u acts as -S^T u on q (up on the body, down on the wheel).
     b_force = np.zeros((2 * n_q, 4))
     b_force[n_q:] = -mass_inv @ deflection.T
-    controlled = vehicle.control_law == LAW_ACTIVE_SKYHOOK
+    controlled = vehicle.control_law in (LAW_ACTIVE_SKYHOOK, LAW_LQR)
     lagged = controlled and vehicle.time_constant > 0.0
     n_x = 2 * n_q + (4 if lagged else 0)
     a = np.zeros((n_x, n_x))
     a[:2 * n_q, :2 * n_q] = a_v
     b = np.zeros((n_x, 12))
     b[:2 * n_q, :4], b[:2 * n_q, 4:8], b[:2 * n_q, 8:] = b_height, b_rate, b_force
-    # The law's force, a row per corner over the states: the active skyhook
-    # pushes against the body's absolute vertical velocity at the corner.
-    law = np.zeros((4, n_x))
-    if controlled:
+    # The law's force (its command, with a lag), a row per corner over the
+    # states and over the road heights: the active skyhook pushes against the
+    # body's absolute vertical velocity at the corner; the LQR is -K.
+    law, law_road = np.zeros((4, n_x)), np.zeros((4, 4))
+    if vehicle.control_law == LAW_ACTIVE_SKYHOOK:
         law[:, n_q:n_q + 3] = -vehicle.skyhook_gain * vehicle.corner_map()
+    elif vehicle.control_law == LAW_LQR:
+        gain = vehicle.feedback_gain
+        law[:, :2 * n_q] = -gain[:, :2 * n_q]
+        law_road = -gain[:, 2 * n_q:2 * n_q + 4]
+        if lagged:
+            law[:, 2 * n_q:] = -gain[:, 2 * n_q + 4:]
     if lagged:
         rows = slice(2 * n_q, n_x)
         a[rows] = law / vehicle.time_constant
         a[rows, rows] -= np.eye(4) / vehicle.time_constant
+        b[rows, :4] = law_road / vehicle.time_constant
         a[:2 * n_q, rows] = b_force
-        force = np.zeros((4, n_x))
+        force, force_road = np.zeros((4, n_x)), np.zeros((4, 4))
         force[:, rows] = np.eye(4)
     else:
         a[:2 * n_q] += b_force @ law
-        force = law
+        b[:2 * n_q, :4] += b_force @ law_road
+        force, force_road = law, law_road
     # Outputs: rows of C over x and D over u.
     rows_c, rows_d, names, units = [], [], [], {}
     zeros_u = np.zeros(12)
@@ -150,6 +161,7 @@ def vehicle_state_space(vehicle: Vehicle) -> StateSpace:
     if vehicle.control_law != LAW_PASSIVE:
         for i, corner in enumerate(CORNERS):
             d_row = zeros_u.copy()
+            d_row[:4] = force_road[i]
             d_row[8 + i] = 1.0
             add(f'actuator_force_{corner}', force[i], d_row, 'N')
     states = (layout.coordinates + tuple(f'{name}_rate' for name in layout.coordinates)
