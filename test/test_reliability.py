@@ -262,3 +262,20 @@ def test_soak_ten_minutes_memory_flat_and_every_sample_accounted_for(tmp_path):
     assert result.road.shape[0] == 120001
     for name, value in growth.items():
         assert value < 0.05, (name, growth)
+
+
+@pytest.mark.ros
+def test_a_teardown_that_hangs_ends_within_its_budget_with_the_files_written(tmp_path):
+    pytest.importorskip('rclpy')
+    from fullcar_sim.app.runner import node_environment
+    from fullcar_sim.nodes.ros_common import TEARDOWN_BUDGET
+    marker = tmp_path / 'finished'
+    start = time.monotonic()
+    completed = subprocess.run([sys.executable, str(Path(__file__).parent / 'hanging_node.py'),
+                                str(marker)], capture_output=True, text=True, timeout=60,
+                               env=node_environment())
+    assert completed.returncode == 0, completed.stderr
+    assert marker.read_text() == 'finished'
+    assert 'the DDS teardown did not finish' in completed.stderr
+    # Python and rclpy take a few seconds to start; the hang costs only the budget.
+    assert time.monotonic() - start < 30.0 + TEARDOWN_BUDGET

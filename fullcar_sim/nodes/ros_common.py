@@ -7,8 +7,10 @@ here and in the credit rules of the nodes; ``doc/flow_control.md`` explains it.
 from __future__ import annotations
 
 import gc
+import os
 import signal
 import sys
+import threading
 import time
 from typing import Any, Callable, Iterable, Optional
 
@@ -26,6 +28,9 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from ..core.schema import (SCHEMA, SPECS, ParameterError, ParamSpec, Value, check_run_time_change,
                            load_yaml, unknown_name, validate)
 from ..io.results import stamp_of
+
+#: Seconds a stopping node's DDS teardown may take once its files are written.
+TEARDOWN_BUDGET = 1.0
 
 #: Road samples the road node may publish ahead of the simulator's clock.
 ROAD_WINDOW = 100
@@ -189,6 +194,11 @@ def run_node(factory: Callable[[], Node], args: Optional[list[str]] = None) -> i
     stop it without a traceback; its ``finish()`` runs in every case while
     the context is still valid, so output files are complete and the final
     messages still go out.  Bad parameters print their message and exit 2.
+
+    The teardown after ``finish()`` (executor, node, context) gets
+    :data:`TEARDOWN_BUDGET` seconds: once in the twenty test runs of one day an
+    analysis node hung in it for good, its files written, so a watchdog then
+    ends the process with the node's status.
     """
     try:
         check_params_files(sys.argv if args is None else args)
@@ -203,6 +213,7 @@ def run_node(factory: Callable[[], Node], args: Optional[list[str]] = None) -> i
 
     previous = {s: signal.signal(s, request_stop) for s in (signal.SIGINT, signal.SIGTERM)}
     node = None
+    executor = None
     status = 0
     try:
         node = factory()
@@ -226,8 +237,26 @@ def run_node(factory: Callable[[], Node], args: Optional[list[str]] = None) -> i
     finally:
         if node is not None:
             node.finish()
+        watchdog = threading.Timer(TEARDOWN_BUDGET, _exit_now, args=(status,))
+        watchdog.daemon = True
+        watchdog.start()
+        if executor is not None:
+            if node is not None:
+                executor.remove_node(node)
+            executor.shutdown()
+        if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+        watchdog.cancel()
         for number, handler in previous.items():
             signal.signal(number, handler)
     return status
+
+
+def _exit_now(status: int) -> None:
+    """End the process at once, its output flushed: a teardown that hangs."""
+    print('[fullcar_sim] the DDS teardown did not finish within '
+          f'{TEARDOWN_BUDGET:g} s; exiting', file=sys.stderr)
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(status)
