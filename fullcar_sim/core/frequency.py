@@ -83,17 +83,12 @@ def frequency_response(params: Mapping[str, Value], kind: str,
     ``body_accel_wk``, the body acceleration weighted by ISO 2631-1 Wk."""
     model = state_space(params)
     frequency = np.asarray(frequency, float)
-    delay = wheelbase(params) / float(params['speed'])
+    delay = vehicle_from_params(params).wheelbase / float(params['speed'])
     responses = np.einsum('nok,nk->no', corner_responses(model, frequency),
                           road_shape(kind, frequency, delay))
     result = {name: responses[:, k] for k, name in enumerate(model.outputs)}
     result['body_accel_wk'] = result['body_accel'] * wk_response(frequency)
     return result
-
-
-def wheelbase(params: Mapping[str, Value]) -> float:
-    """Front to rear axle (m)."""
-    return float(params['cg_to_front_axle']) + float(params['cg_to_rear_axle'])
 
 
 def _image_bands(image: int, rate: float, low: float, high: float
@@ -118,7 +113,7 @@ def iso8608_rms(params: Mapping[str, Value], images: int = ROAD_IMAGES,
     apply (the motor travel of an axle without damper-mounted motors)."""
     model = state_space(params)
     speed, rate = float(params['speed']), float(params['road_rate'])
-    delay = wheelbase(params) / speed
+    delay = vehicle_from_params(params).wheelbase / speed
     low, high = (n * speed for n in ISO8608_BAND)
     wanted = ['body_accel', 'pitch', 'pitch_rate'] + [
         name for name in model.outputs if name.startswith(

@@ -50,9 +50,7 @@ def design_matrices(vehicle: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, n
     n_q = vehicle.layout.n_q
     n_xv = 2 * n_q
     a_v, b_height, b_rate, _ = vehicle.state_space()
-    mass_inv = np.diag(1.0 / np.diag(vehicle.mass_matrix()))
-    b_force = np.zeros((n_xv, 4))
-    b_force[n_q:] = -mass_inv @ vehicle.deflection_map().T
+    b_force = vehicle.corner_force_map()
     alpha = vehicle.road_corner
     lagged = vehicle.time_constant > 0.0
     n_x = n_xv + 4 + (4 if lagged else 0)
@@ -69,7 +67,7 @@ def design_matrices(vehicle: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, n
         b[force] = np.eye(4) / vehicle.time_constant
     else:
         b[:n_xv] = b_force
-    wheel = vehicle.wheel_map()
+    wheel, deflection = vehicle.wheel_map(), vehicle.deflection_map()
     c_z = np.zeros((9, n_x))
     d_z = np.zeros((9, 4))
     c_z[0], d_z[0] = a[n_q], b[n_q]
@@ -78,7 +76,7 @@ def design_matrices(vehicle: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, n
         c_z[1 + i, :n_q] = -k_t * wheel[i]
         c_z[1 + i, n_q:n_xv] = -c_t * wheel[i]
         c_z[1 + i, n_xv + i] = k_t - c_t * alpha
-        c_z[5 + i, :n_q] = vehicle.deflection_map()[i]
+        c_z[5 + i, :n_q] = deflection[i]
     return a, b, c_z, d_z
 
 

@@ -267,6 +267,14 @@ class Vehicle:
             damping = damping + shape.T @ np.diag(damper) @ shape
         return stiffness, damping
 
+    def corner_force_map(self) -> np.ndarray:
+        """(2 n_q x 4): the state's rate per unit force of each corner's actuator
+        (+ pushes the body up and the wheel down: -S^T u on q)."""
+        n_q = self.layout.n_q
+        rates = np.zeros((2 * n_q, 4))
+        rates[n_q:] = -np.diag(1.0 / np.diag(self.mass_matrix())) @ self.deflection_map().T
+        return rates
+
     def force_map(self) -> np.ndarray:
         """``E`` (n_q x N_NL): where the nonlinear generalised forces act: the
         body's heave, roll and pitch, and the four wheels."""

@@ -84,11 +84,8 @@ def vehicle_state_space(vehicle: Vehicle) -> StateSpace:
     layout = vehicle.layout
     n_q = layout.n_q
     a_v, b_height, b_rate, _ = vehicle.state_space()
-    mass_inv = np.diag(1.0 / np.diag(vehicle.mass_matrix()))
     deflection = vehicle.deflection_map()
-    # A corner force u acts as -S^T u on q (up on the body, down on the wheel).
-    b_force = np.zeros((2 * n_q, 4))
-    b_force[n_q:] = -mass_inv @ deflection.T
+    b_force = vehicle.corner_force_map()
     controlled = vehicle.control_law in (LAW_ACTIVE_SKYHOOK, LAW_LQR)
     lagged = controlled and vehicle.time_constant > 0.0
     n_x = 2 * n_q + (4 if lagged else 0)
