@@ -61,6 +61,20 @@ def best_time(function: Callable[[], object], repeats: int = 3) -> float:
     return min(times)
 
 
+def best_times(functions: dict[str, Callable[[], object]], repeats: int) -> dict[str, float]:
+    """Shortest wall time (s) of each of ``functions`` over ``repeats`` rounds that
+    call each once in turn, after one warm-up round: a slow spell of a shared host
+    then slows every one of them, not only the one it fell on, so their ratios hold."""
+    times: dict[str, list[float]] = {name: [] for name in functions}
+    for round_ in range(repeats + 1):
+        for name, function in functions.items():
+            start = time.perf_counter()
+            function()
+            if round_:
+                times[name].append(time.perf_counter() - start)
+    return {name: min(values) for name, values in times.items()}
+
+
 def rk4(model: ContinuousModel, step: float) -> np.ndarray:
     """A plain per-step Python RK4: states at every road sample."""
     state = model.initial_state()
@@ -170,15 +184,17 @@ def control_law_speed(duration: float, size: int) -> dict:
     real-time factor (ISO C, straight, 30 kg motors) and a batch of ``size`` road
     seeds (car-seconds per second; a law runs in the kernel, the passive car on
     the road-rate recursion)."""
+    laws = ('passive', 'skyhook', 'groundhook', 'active_skyhook', 'lqr')
+    cases = {law: case(duration=duration, manoeuvre='straight', motor_mass=30.0,
+                       suspension_control=law) for law in laws}
+    singles = best_times({law: (lambda single=single: simulate(single))
+                          for law, single in cases.items()}, repeats=15)
     results = {}
-    for law in ('passive', 'skyhook', 'groundhook', 'active_skyhook', 'lqr'):
-        single = case(duration=duration, manoeuvre='straight', motor_mass=30.0,
-                      suspension_control=law)
-        seconds = best_time(lambda: simulate(single), repeats=7)
+    for law, single in cases.items():
         variants = [{**single, 'seed': seed} for seed in range(size)]
         sweep_metrics(variants[:2])
         batch = best_time(lambda: sweep_metrics(variants), repeats=1)
-        results[law] = {'real_time_factor': duration / seconds, 'variants': size,
+        results[law] = {'real_time_factor': duration / singles[law], 'variants': size,
                         'batch_car_seconds_per_second': size * duration / batch}
     return results
 

@@ -91,7 +91,8 @@ def test_the_gains_follow_a_damper_changed_during_a_run():
     assert not np.allclose(before, after)
     assert np.array_equal(after, lqr_gain(simulation.vehicle))
     packed = simulation.discretization.packed
-    assert np.array_equal(packed[-after.size:], after.ravel())
+    # Stored by column (model.P_GAIN): the kernel sums the four corners side by side.
+    assert np.array_equal(packed[-after.size:].reshape(-1, 4).T, after)
 
 
 def test_an_actuator_lag_is_a_state_of_the_design_and_the_rate_check_counts_it():

@@ -47,6 +47,24 @@ def _actuators(xv, xh, road, command, p, law, forces, rates, act, coef):
     n_q = xv.shape[0] // 2
     lag = p[P_TAU]
     n_gain = 2 * n_q + 8
+    f0 = f1 = f2 = f3 = 0.0
+    if law == LAW_LQR:
+        # The four corners' sums side by side, from gains stored by column
+        # (model.P_GAIN): four independent chains in one vector, each summed
+        # in its own order, where one chain waits on each add.
+        n_xv = 2 * n_q
+        for k in range(n_gain):
+            if k < n_xv:
+                value = xv[k]
+            elif k < n_xv + 4:
+                value = road[k - n_xv]
+            else:
+                value = xh[XH_ACT + k - n_xv - 4]
+            column = P_GAIN + 4 * k
+            f0 += p[column] * value
+            f1 += p[column + 1] * value
+            f2 += p[column + 2] * value
+            f3 += p[column + 3] * value
     for i in range(4):
         body = xv[n_q] + p[P_Y + i] * xv[n_q + 1] - p[P_X + i] * xv[n_q + 2]
         wheel = xv[n_q + WHEEL_Q + i]
@@ -57,13 +75,7 @@ def _actuators(xv, xh, road, command, p, law, forces, rates, act, coef):
             target = -p[P_SKY] * body
             target = min(max(target, -p[P_FMAX]), p[P_FMAX])
         elif law == LAW_LQR:
-            row = P_GAIN + i * n_gain
-            total = 0.0
-            for k in range(2 * n_q):
-                total += p[row + k] * xv[k]
-            for k in range(4):
-                total += p[row + 2 * n_q + k] * road[k]
-                total += p[row + 2 * n_q + 4 + k] * xh[XH_ACT + k]
+            total = f0 if i == 0 else f1 if i == 1 else f2 if i == 2 else f3
             target = min(max(-total, -p[P_FMAX]), p[P_FMAX])
         else:
             low = p[P_CMIN + i]

@@ -38,6 +38,7 @@ imports nothing of the model, which calls it.
 
 from __future__ import annotations
 
+import dataclasses
 from collections import OrderedDict
 from typing import Any
 
@@ -104,20 +105,27 @@ def _padded(vehicle: Any, gain: np.ndarray) -> np.ndarray:
     return full
 
 
-#: Gains already designed, by their design problem: a run builds its vehicle
-#: more than once, and a sweep or a search many cars of one design.
+#: Gains already designed, by the vehicle they were designed for: a run builds
+#: its vehicle more than once, and a sweep or a search many cars of one design.
 _DESIGNED: OrderedDict[bytes, np.ndarray] = OrderedDict()
 _DESIGNS_KEPT = 64
+
+
+def _design_key(vehicle: Any) -> bytes:
+    # Every field but the gain itself: building the design's matrices only to
+    # look them up cost more than the run of a short simulation.
+    return b''.join(np.asarray(getattr(vehicle, field.name), float).tobytes()
+                    for field in dataclasses.fields(vehicle) if field.name != 'feedback_gain')
 
 
 def lqr_gain(vehicle: Any) -> np.ndarray:
     """The feedback ``K`` (4 x (2 n_q + 8)) of ``u = -K [q, dq/dt, h, f]``; the ``f``
     columns are zero without a lag."""
-    a, b, q, r, cross = cost_matrices(vehicle)
-    key = repr(a.shape).encode() + b''.join(m.tobytes() for m in (a, b, q, r, cross))
+    key = _design_key(vehicle)
     if key in _DESIGNED:
         _DESIGNED.move_to_end(key)
         return _DESIGNED[key].copy()
+    a, b, q, r, cross = cost_matrices(vehicle)
     riccati = solve_continuous_are(a, b, q, r, s=cross)
     gain = _padded(vehicle, np.linalg.solve(r, b.T @ riccati + cross.T))
     _DESIGNED[key] = gain

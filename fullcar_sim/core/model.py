@@ -63,8 +63,9 @@ P_KM, P_CM, P_FM0, P_MOTOR = (40 + 4 * i for i in range(4))
 P_LAW, P_SKY, P_GND, P_FMAX, P_TAU = range(56, 61)
 P_CMIN, P_CMAX = 61, 65
 N_P = 69
-#: Then, for the LQR, its feedback gains row by row (4 corners x the design
-#: state of :func:`fullcar_sim.core.lqr.lqr_gain`: 2 n_q + 8); none for the other laws.
+#: Then, for the LQR, its feedback gains column by column (the design state of
+#: :func:`fullcar_sim.core.lqr.lqr_gain`, 2 n_q + 8, x 4 corners): the four corners'
+#: sums then run side by side on one vector of the core; none for the other laws.
 P_GAIN = N_P
 
 #: Columns of one output sample, as written by the kernel.  Groups of four
@@ -328,7 +329,7 @@ class Vehicle:
         packed[P_GND] = self.groundhook_gain
         packed[P_FMAX] = self.force_limit
         packed[P_TAU] = self.time_constant
-        packed[P_GAIN:] = self.feedback_gain.ravel()
+        packed[P_GAIN:] = self.feedback_gain.T.ravel()
         return packed
 
     def natural_frequencies(self) -> np.ndarray:
