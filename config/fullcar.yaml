@@ -31,6 +31,11 @@
     track_width: 1.082  # [m] Table 1, L_w
     cg_height: 0.59  # [m] Table 1, h_f = h_r
     wheel_radius: 0.365  # [m] Table 1, r_eff
+    wheel_inertia: 2.765  # [kg m^2] Table 1, I_0 = I_p (read as a wheel's spin inertia)
+    motor_rotor_inertia: 0.2  # [kg m^2] ASSUMPTION; used only with motor_mass > 0
+    # ASSUMPTIONS (doc/parameters.md); they act only where the speed is free, not in 'straight'
+    drag_area: 0.65  # [m^2] C_d A
+    drag_height_above_cg: 0.0  # [m] drag through the CG
     # --- suspension control (ASSUMPTIONS: doc/parameters.md "Parameter sources")
     suspension_control: 'passive'
     skyhook_damping: 4000.0  # [N s/m]
@@ -53,6 +58,10 @@
     cornering_stiffness_max: 70000.0  # [N/rad] ASSUMPTION, see doc/parameters.md
     cornering_stiffness_peak_load: 7000.0  # [N] ASSUMPTION, see doc/parameters.md
     tire_shape_factor: 1.3  # ASSUMPTION: Pacejka lateral C
+    longitudinal_slip_stiffness: 20.0  # ASSUMPTION: C_kappa / F_z, see doc/parameters.md
+    tire_shape_factor_longitudinal: 1.65  # ASSUMPTION: Pacejka longitudinal C
+    tire_relaxation_length: 0.15  # [m] ASSUMPTION, see doc/parameters.md
+    rolling_resistance_coefficient: 0.012  # ASSUMPTION; acts only where the speed is free
     # --- road
     profile: 'step'
     speed: 20.0  # [m/s]

@@ -38,7 +38,7 @@ LIFT_OFF = params(profile='bump', bump_height=0.12, bump_length=0.6, bump_distan
 
 
 def test_converges_at_second_order_on_a_smooth_run():
-    errors = [max_error(SMOOTH, rate) for rate in (250, 500, 1000)]
+    errors = [max_error(SMOOTH, rate) for rate in (500, 1000, 2000)]
     assert errors[2] < 1e-4
     assert errors[0] / errors[1] > 3.0 and errors[1] / errors[2] > 3.0
 
@@ -46,7 +46,7 @@ def test_converges_at_second_order_on_a_smooth_run():
 def test_converges_through_lift_off():
     record = simulate({**LIFT_OFF, 'physics_rate': 1000})
     assert np.all(record.off_time > 0)
-    errors = [max_error(LIFT_OFF, rate) for rate in (250, 1000, 4000)]
+    errors = [max_error(LIFT_OFF, rate) for rate in (500, 1000, 4000)]
     assert errors[2] < 2e-3
     assert errors[0] > errors[1] > errors[2]
 

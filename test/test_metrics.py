@@ -135,14 +135,16 @@ def test_thread_times_tell_running_from_sleeping():
     if math.isnan(times.read()[0]):
         pytest.skip(f'no {ThreadTimes.PATH} on this kernel')
     ran, waited = times.read()
-    end = time.monotonic() + 0.05
-    while time.monotonic() < end:      # busy for 50 ms
+    # Busy until the thread has run 50 ms by Python's own clock: on a loaded
+    # machine 50 ms of wall time can hold much less than that on a core.
+    end = time.thread_time() + 0.05
+    while time.thread_time() < end:
         pass
     busy, _ = times.read()
     time.sleep(0.05)                   # the state under test, not a wait for anything
     asleep, waited_after = times.read()
     times.close()
-    assert busy - ran > 0.025          # most of the 50 ms on a core (2 cores, shared)
+    assert busy - ran > 0.045
     assert asleep - busy < 0.01
     assert waited_after >= waited
 

@@ -20,8 +20,7 @@ from . import kernel
 from .commands import CommandInput
 from .controllers import Controller, observation_from_row
 from .manoeuvre import steering_angle, wheel_torques
-from .model import (COL, CORNERS, LAW_LQR, LAW_PASSIVE, N_OUT, N_XH, XH_ACT, Vehicle,
-                    vehicle_from_params)
+from .model import COL, CORNERS, LAW_LQR, LAW_PASSIVE, N_OUT, Vehicle, vehicle_from_params
 from .road import RoadProfile, build_profile, corner_heights
 from .schema import ParameterError, Value, check_run_time_change, distance_covered, validate
 from .statespace import vehicle_state_space
@@ -146,9 +145,8 @@ class Simulation:
         self.discretization = discretize(self.vehicle, self.physics_rate)
         check_stability(self.params)
         self.xv = np.zeros(self.vehicle.layout.n_xv)
-        self.xh = np.zeros(N_XH)
-        self.xh[3] = float(self.params['speed'])
-        self.xh[XH_ACT:] = self.vehicle.initial_lag
+        self.xh = kernel.initial_horizontal(float(self.params['speed']),
+                                            self.vehicle.initial_lag)
         self.off_time = np.zeros(4)
         self.step_index = 0
         self._torque = wheel_torques(self.params)
@@ -250,6 +248,11 @@ class DivergenceError(RuntimeError):
                          f'a physics_rate of at least {rate:.0f} Hz would be stable')
 
 
+#: Tire load, as a multiple of the static one, up to which the wheel-spin mode
+#: is checked: ``C_k`` and so the mode's frequency grow with the load.
+SPIN_LOAD_MARGIN = 2.0
+
+
 def stable_rate(params: Mapping[str, Value]) -> float:
     """The lowest physics rate (Hz) at which the explicit part stays well inside
     its stability limit: 4x the fastest natural frequency in rad/s, rounded up.
@@ -258,6 +261,12 @@ def stable_rate(params: Mapping[str, Value]) -> float:
     the strongest damper the law can reach (a semi-active damper's highest
     coefficient; the passive damper plus the skyhook gain for the active law and
     an external controller), and in the LQR's closed loop.
+
+    Each wheel's spin and carcass states are explicit as well: their mode, at
+    rest and at ``speed`` with up to :data:`SPIN_LOAD_MARGIN` times the static
+    load, must keep ``|lambda| h <= 1``.  Heun's method is stable to
+    ``|lambda| h = 2`` in the directions of that mode's damping, so this keeps
+    a margin of two.
     """
     vehicle = vehicle_from_params(params)
     fastest = float(vehicle.natural_frequencies()[-1]) * 2.0 * np.pi
@@ -269,7 +278,10 @@ def stable_rate(params: Mapping[str, Value]) -> float:
                      else vehicle.damping + vehicle.skyhook_gain)
         a = dataclasses.replace(vehicle, damping=strongest).state_space()[0]
         fastest = max(fastest, float(np.max(np.abs(np.linalg.eigvals(a)))))
-    return max(4.0 * fastest, 10.0)
+    load = SPIN_LOAD_MARGIN * vehicle.static_tire_load
+    spin = max(float(np.max(np.abs(vehicle.spin_eigenvalues(speed, load))))
+               for speed in (0.0, float(params['speed'])))
+    return max(4.0 * fastest, spin, 10.0)
 
 
 def check_stability(params: Mapping[str, Value]) -> None:

@@ -29,11 +29,36 @@ from .model import (LAW_ACTIVE_SKYHOOK, LAW_EXTERNAL, LAW_GROUNDHOOK, LAW_LQR, L
                     O_TRAVEL, O_TRAVEL_RATE, P_C, P_C1, P_C2, P_CM, P_CT, P_FM0, P_FS0,
                     P_FT0, P_HCG, P_IZ, P_K, P_KM, P_KT, P_MASS, P_MOTOR, P_MU, P_RW,
                     P_SHAPE, P_X, P_Y, WHEEL_Q, P_LAW, P_SKY, P_GND, P_FMAX, P_TAU, P_CMIN,
-                    P_CMAX, XH_ACT)
+                    P_CMAX, XH_ACT, XH_SLIP, XH_SPIN, P_J, P_DX, P_SIGMA, P_KX, P_SHAPE_X,
+                    P_ROLL, P_DRAG, P_DRAG_H, N_TIRE, O_SPIN, O_TIRE, T_LOAD, T_FX, T_FY,
+                    T_ALPHA, T_KAPPA, T_TORQUE)
 
-#: Below this wheel speed (m/s) slip angles and brake forces are regularised,
-#: so that a car at rest has no slip singularity and a brake never pushes back.
+#: Below this speed (m/s) slip angles, slip ratios, brake torques and rolling
+#: resistance are regularised, so that a car at rest has no slip singularity and
+#: a brake never turns its wheel back.
 SLOW_SPEED = 1.0
+
+
+@njit
+def free_rolling(xh, speed):
+    """Set ``xh`` to straight motion at ``speed`` (m/s) on free-rolling wheels:
+    each wheel's circumferential speed is the car's, its carcass undeflected.
+    Position, heading and the actuator lags are left as they are."""
+    xh[3] = speed
+    xh[4] = 0.0
+    xh[5] = 0.0
+    for i in range(4):
+        xh[XH_SPIN + i] = speed
+        xh[XH_SLIP + i] = 0.0
+
+
+def initial_horizontal(speed: float, lag: np.ndarray) -> np.ndarray:
+    """The explicit state ``xh`` at the start of a run: at the origin, rolling
+    freely at ``speed`` (m/s), each actuator lag at ``lag``."""
+    xh = np.zeros(N_XH)
+    free_rolling(xh, speed)
+    xh[XH_ACT:] = lag
+    return xh
 
 
 @inline_njit
@@ -109,15 +134,18 @@ def _actuators(xv, xh, road, command, p, law, forces, rates, act, coef):
 
 @njit
 def nonlinear_forces(xv, xh, road, road_rate, steer, torque, command, p, forces, rates,
-                     loads, accel, act, coef):
+                     tires, accel, act, coef):
     """Evaluate the nonlinear part of the model at one instant.
 
     Writes the generalised forces ``forces`` (heave, roll, pitch, four tire
-    corrections), the explicit states' derivative ``rates``, the absolute
-    tire loads ``loads``, the horizontal accelerations ``accel`` (ax, ay), and
+    corrections), the explicit states' derivative ``rates``, each tire's
+    quantities ``tires`` (:data:`fullcar_sim.core.model.TIRE_QUANTITIES`: the
+    absolute load first), the horizontal accelerations ``accel`` (ax, ay), and
     each corner's controlled force ``act`` and damper coefficient ``coef``
-    (zeros when passive).  ``command`` is an external controller's force per
-    corner (N), used with the external law.
+    (zeros when passive).  ``torque`` is the torque (N m) on each wheel, and
+    ``command`` an external controller's force per corner (N), used with the
+    external law.  The tire and wheel equations are doc/model.md's "Wheel spin
+    and combined slip".
     """
     n_q = xv.shape[0] // 2
     sum_fx = 0.0
@@ -130,11 +158,13 @@ def nonlinear_forces(xv, xh, road, road_rate, steer, torque, command, p, forces,
     yaw_rate = xh[5]
     mu = p[P_MU]
     shape = p[P_SHAPE]
+    radius = p[P_RW]
+    sigma = p[P_SIGMA]
     for i in range(4):
         tire = (p[P_FT0 + i] + p[P_KT + i] * (road[i] - xv[WHEEL_Q + i])
                 + p[P_CT + i] * (road_rate[i] - xv[n_q + WHEEL_Q + i]))
         load = tire if tire > 0.0 else 0.0
-        loads[i] = load
+        tires[T_LOAD + i] = load
         forces[3 + i] = load - tire
         c = cos_steer if i < 2 else 1.0
         s = sin_steer if i < 2 else 0.0
@@ -143,33 +173,54 @@ def nonlinear_forces(xv, xh, road, road_rate, steer, torque, command, p, forces,
         v_long = wheel_vx * c + wheel_vy * s
         v_lat = -wheel_vx * s + wheel_vy * c
         limit = mu * load
-        f_long = torque[i] / p[P_RW]
-        if f_long < 0.0 and v_long < SLOW_SPEED:
-            f_long *= max(v_long, 0.0) / SLOW_SPEED
-        if f_long > limit:
-            f_long = limit
-        elif f_long < -limit:
-            f_long = -limit
+        # Transient longitudinal slip: the carcass deflection u relaxes over
+        # the relaxation length, kappa' = u / sigma.
+        spin = xh[XH_SPIN + i]
+        deflection = xh[XH_SLIP + i]
+        slip_speed = v_long - spin
+        deflection_rate = -slip_speed - abs(v_long) * deflection / sigma
+        rates[XH_SLIP + i] = deflection_rate
+        f_long = 0.0
+        # A free-rolling wheel's tire has no longitudinal force: skipping it
+        # keeps a ride run's cost.
+        if (deflection != 0.0 or deflection_rate != 0.0) and limit > 0.0:
+            b_x = p[P_KX] * load / (p[P_SHAPE_X] * limit)
+            f_long = (limit * math.sin(p[P_SHAPE_X] * math.atan(b_x * deflection / sigma))
+                      + p[P_DX + i] * deflection_rate)
+            f_long = min(max(f_long, -limit), limit)
+        wheel_torque = torque[i]
+        if wheel_torque < 0.0 and spin < SLOW_SPEED:
+            wheel_torque *= max(spin, 0.0) / SLOW_SPEED
+        rolling = p[P_ROLL] * load * radius * min(max(spin / SLOW_SPEED, -1.0), 1.0)
+        rates[XH_SPIN + i] = radius * (wheel_torque - radius * f_long - rolling) / p[P_J + i]
         peak_lat = math.sqrt(max(limit * limit - f_long * f_long, 0.0))
         f_lat = 0.0
+        slip = 0.0
         # Without lateral slip there is no lateral force: skipping it saves
         # the transcendental calls on every straight run.
-        if peak_lat > 0.0 and v_lat != 0.0:
-            # c1 sin(2 atan(load / c2)), written without the two calls.
-            ratio = load / p[P_C2]
-            stiffness = p[P_C1] * 2.0 * ratio / (1.0 + ratio * ratio)
+        if v_lat != 0.0:
             slip = math.atan2(v_lat, max(abs(v_long), SLOW_SPEED))
-            b = stiffness / (shape * peak_lat)
-            f_lat = -peak_lat * math.sin(shape * math.atan(b * slip))
+            if peak_lat > 0.0:
+                # c1 sin(2 atan(load / c2)), written without the two calls.
+                ratio = load / p[P_C2]
+                stiffness = p[P_C1] * 2.0 * ratio / (1.0 + ratio * ratio)
+                b = stiffness / (shape * peak_lat)
+                f_lat = -peak_lat * math.sin(shape * math.atan(b * slip))
+        tires[T_FX + i] = f_long
+        tires[T_FY + i] = f_lat
+        tires[T_ALPHA + i] = slip
+        tires[T_KAPPA + i] = -slip_speed / max(abs(v_long), SLOW_SPEED)
+        tires[T_TORQUE + i] = wheel_torque
         fx = f_long * c - f_lat * s
         fy = f_long * s + f_lat * c
         sum_fx += fx
         sum_fy += fy
         yaw_moment += p[P_X + i] * fy - p[P_Y + i] * fx
+    drag = p[P_DRAG] * vx * abs(vx)
     forces[0] = 0.0
     forces[1] = p[P_HCG] * sum_fy
-    forces[2] = -p[P_HCG] * sum_fx
-    ax = sum_fx / p[P_MASS]
+    forces[2] = -p[P_HCG] * sum_fx - p[P_DRAG_H] * drag
+    ax = (sum_fx - drag) / p[P_MASS]
     ay = sum_fy / p[P_MASS]
     accel[0] = ax
     accel[1] = ay
@@ -192,9 +243,9 @@ def nonlinear_forces(xv, xh, road, road_rate, steer, torque, command, p, forces,
 
 
 #: Rows of a :func:`workspace`, each one scratch vector of at most the state's size.
-(_W_FORCES0, _W_FORCES1, _W_FORCE_CHANGE, _W_RATES0, _W_RATES1, _W_LOADS, _W_ACCEL,
+(_W_FORCES0, _W_FORCES1, _W_FORCE_CHANGE, _W_RATES0, _W_RATES1, _W_TIRES, _W_ACCEL,
  _W_ROAD_RATE, _W_ROAD_CHANGE, _W_PREDICTED, _W_PREDICTED_H, _W_OUT_FORCES, _W_OUT_RATES,
- _W_OUT_LOADS, _W_OUT_ACCEL, _W_ACT, _W_COEF, _W_OUT_ACT, _W_OUT_COEF, N_WORK) = range(20)
+ _W_OUT_TIRES, _W_OUT_ACCEL, _W_ACT, _W_COEF, _W_OUT_ACT, _W_OUT_COEF, N_WORK) = range(20)
 
 
 @njit
@@ -205,7 +256,7 @@ def workspace(n_xv):
     It is passed in rather than allocated in every call: a road interval of
     a batch is only a few steps, and the allocations cost more than them.
     """
-    return np.empty((N_WORK, n_xv))
+    return np.empty((N_WORK, max(n_xv, N_XH, N_TIRE)))
 
 
 @njit
@@ -221,11 +272,11 @@ def write_output(row, xv, xh, road, road_rate, steer, torque, command, a_body, b
     n_q = n_xv // 2
     forces = work[_W_OUT_FORCES, :N_NL]
     rates = work[_W_OUT_RATES, :N_XH]
-    loads = work[_W_OUT_LOADS, :4]
+    tires = work[_W_OUT_TIRES, :N_TIRE]
     accel = work[_W_OUT_ACCEL, :2]
     act = work[_W_OUT_ACT, :4]
     coef = work[_W_OUT_COEF, :4]
-    nonlinear_forces(xv, xh, road, road_rate, steer, torque, command, p, forces, rates, loads,
+    nonlinear_forces(xv, xh, road, road_rate, steer, torque, command, p, forces, rates, tires,
                      accel, act, coef)
     for k in range(N_BASE_Q):
         row[k] = xv[k]
@@ -248,7 +299,10 @@ def write_output(row, xv, xh, road, road_rate, steer, torque, command, a_body, b
         travel_rate = xv[n_q + WHEEL_Q + i] - corner_rate
         row[O_ROAD + i] = road[i]
         row[O_ROAD_RATE + i] = road_rate[i]
-        row[O_LOAD + i] = loads[i]
+        row[O_LOAD + i] = tires[T_LOAD + i]
+        row[O_SPIN + i] = xh[XH_SPIN + i] / p[P_RW]
+        for k in range(1, N_TIRE // 4):
+            row[O_TIRE + 4 * (k - 1) + i] = tires[4 * k + i]
         row[O_TRAVEL + i] = travel
         row[O_TRAVEL_RATE + i] = travel_rate
         # a semi-active damper's whole force is act; the linear model has its lowest part
@@ -303,7 +357,7 @@ def integrate(xv, xh, off_time, first_step, road, steer, torque, command, phi, g
     force_change = work[_W_FORCE_CHANGE, :N_NL]
     rates0 = work[_W_RATES0, :N_XH]
     rates1 = work[_W_RATES1, :N_XH]
-    loads = work[_W_LOADS, :4]
+    tires = work[_W_TIRES, :N_TIRE]
     accel = work[_W_ACCEL, :2]
     road_rate = work[_W_ROAD_RATE, :4]
     road_change = work[_W_ROAD_CHANGE, :4]
@@ -328,9 +382,9 @@ def integrate(xv, xh, off_time, first_step, road, steer, torque, command, phi, g
             road_change[i] = road[k + 1, i] - road[k, i]
             road_rate[i] = road_change[i] / step
         nonlinear_forces(xv, xh, road[k], road_rate, steer[k], torque[k], command[k], p,
-                         forces0, rates0, loads, accel, act, coef)
+                         forces0, rates0, tires, accel, act, coef)
         for i in range(4):
-            if loads[i] == 0.0:
+            if tires[T_LOAD + i] == 0.0:
                 off_time[i] += step
         _affine(phi, xv, g_road0, road[k], g_road1, road_change, predicted)
         # Most forces are zero most of the time (no lift-off, no load transfer
@@ -342,7 +396,7 @@ def integrate(xv, xh, off_time, first_step, road, steer, torque, command, phi, g
         for r in range(N_XH):
             predicted_h[r] = xh[r] + step * rates0[r]
         nonlinear_forces(predicted, predicted_h, road[k + 1], road_rate, steer[k], torque[k],
-                         command[k], p, forces1, rates1, loads, accel, act, coef)
+                         command[k], p, forces1, rates1, tires, accel, act, coef)
         for j in range(N_NL):
             force_change[j] = forces1[j] - forces0[j]
         for j in range(N_NL):
@@ -516,8 +570,8 @@ def linear_batch(step_map, state_maps, load_maps, load_slack, load_values, load_
                     road_block[ratio, i] = z[n_x + 4 + i]
                 for r in range(n_x):
                     xv[r] = z[r]
+                free_rolling(xh, speed)
                 xh[0] = speed * step * (m * ratio)
-                xh[3] = speed
                 xh[6] = xh[0]
                 written = integrate(xv, xh, off_c, m * ratio, road_block, no_steer, no_torque,
                                     no_torque, phi[c], g_road0[c], g_road1[c], g_force0[c],

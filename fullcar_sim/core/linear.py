@@ -27,7 +27,7 @@ import numpy as np
 from . import kernel
 from .integrator import Discretization
 from .manoeuvre import wheel_torques
-from .model import COL, N_OUT, N_XH, O_LOAD
+from .model import COL, N_OUT, O_LOAD
 #: Step of the probes that read the output row's coefficients (m, m/s, rad).
 #: Small enough that no tire unloads, large enough for rounding not to matter.
 _PROBE = 1e-3
@@ -63,8 +63,7 @@ def output_map(discretization: Discretization, speed: float) -> tuple[np.ndarray
     d = discretization
     n_arg, start, end = arguments(d)
     n_xv = start.start
-    xh = np.zeros(N_XH)
-    xh[3] = speed
+    xh = kernel.initial_horizontal(speed, np.zeros(4))
     torque = np.zeros(4)
     work = kernel.workspace(n_xv)
 

@@ -13,10 +13,13 @@ coordinate is a deviation from the static equilibrium under gravity.
 Vertical state ``xv``: the coordinates ``q`` of the vehicle's :class:`Layout`
 (``heave, roll, pitch``, the four wheels, then one motor body per corner whose
 motor hangs on a dynamic-damper mount), then ``dq/dt``.  Explicit state
-``xh`` (11), integrated by Heun's method: the horizontal model ``[x, y, yaw,
-vx, vy, yaw_rate, distance]`` with x, y, yaw in the ``odom`` frame, vx, vy in
-the body frame and ``distance`` the path length travelled, then each
-corner's actuator lag (the semi-active coefficient or the active force).
+``xh`` (:data:`N_XH`), integrated by Heun's method: the horizontal model
+``[x, y, yaw, vx, vy, yaw_rate, distance]`` with x, y, yaw in the ``odom``
+frame, vx, vy in the body frame and ``distance`` the path length travelled;
+then each wheel's circumferential speed ``r_eff ω`` (m/s, so that a free-rolling
+wheel's slip is exactly zero) and its tire's longitudinal carcass deflection
+``u`` (m, the transient slip ``κ' = u / σ``); then each corner's actuator lag
+(the semi-active coefficient or the active force).
 """
 
 from __future__ import annotations
@@ -33,6 +36,11 @@ from .road import ISO8608_BAND
 
 #: Gravitational acceleration of Table 1 (m/s^2).
 GRAVITY = 9.81
+#: Air density (kg/m^3) of the ISO 2533 standard atmosphere at sea level, 15 °C.
+AIR_DENSITY = 1.225
+#: Damping ratio of each wheel's spin mode at rest and static load, which the
+#: tire's carcass damping is set to (an ASSUMPTION, doc/parameters.md).
+SPIN_DAMPING_RATIO = 0.5
 #: Corner names, in the order used by every array and topic.
 CORNERS = ('front_left', 'front_right', 'rear_left', 'rear_right')
 #: Coordinates every car has: body heave, roll, pitch, then the four wheels.
@@ -40,10 +48,20 @@ BASE_COORDINATES = ('heave', 'roll', 'pitch') + tuple(f'wheel_{c}' for c in CORN
 N_BASE_Q = len(BASE_COORDINATES)
 #: Index of the first wheel coordinate.
 WHEEL_Q = 3
-#: The horizontal model's states, then one actuator lag per corner.
+#: The horizontal model's states, then per wheel its spin and its tire's
+#: carcass deflection, then one actuator lag per corner.
 N_HORIZONTAL = 7
-XH_ACT = N_HORIZONTAL
-N_XH = N_HORIZONTAL + 4
+XH_SPIN = N_HORIZONTAL
+XH_SLIP = XH_SPIN + 4
+XH_ACT = XH_SLIP + 4
+N_XH = XH_ACT + 4
+#: What the kernel reports of each tire, four values (one per corner) each: the
+#: normal load (N), the longitudinal and lateral forces in the wheel's frame (N),
+#: the slip angle (rad), the slip ratio and the torque that acts on the wheel (N m).
+TIRE_QUANTITIES = ('tire_load', 'tire_force_long', 'tire_force_lat', 'slip_angle',
+                   'slip_ratio', 'wheel_torque')
+(T_LOAD, T_FX, T_FY, T_ALPHA, T_KAPPA, T_TORQUE) = (4 * i for i in range(6))
+N_TIRE = 4 * len(TIRE_QUANTITIES)
 #: The suspension-control laws, by their code in the packed parameters.
 CONTROL_LAWS = ('passive', 'skyhook', 'groundhook', 'active_skyhook', 'external', 'lqr')
 (LAW_PASSIVE, LAW_SKYHOOK, LAW_GROUNDHOOK, LAW_ACTIVE_SKYHOOK, LAW_EXTERNAL,
@@ -62,7 +80,14 @@ P_KM, P_CM, P_FM0, P_MOTOR = (40 + 4 * i for i in range(4))
 #: damper's bounds per corner.
 P_LAW, P_SKY, P_GND, P_FMAX, P_TAU = range(56, 61)
 P_CMIN, P_CMAX = 61, 65
-N_P = 69
+#: Wheel spin (doc/model.md, "Wheel spin and combined slip"): per corner the
+#: wheel's inertia and its carcass damping; the relaxation length, the slip
+#: stiffness per unit load, the longitudinal shape factor, the rolling
+#: resistance coefficient, the drag factor 0.5 rho C_d A and the drag's height
+#: above the CG.
+P_J, P_DX = 69, 73
+P_SIGMA, P_KX, P_SHAPE_X, P_ROLL, P_DRAG, P_DRAG_H = range(77, 83)
+N_P = 83
 #: Then, for the LQR, its feedback gains column by column (the design state of
 #: :func:`fullcar_sim.core.lqr.lqr_gain`, 2 n_q + 8, x 4 corners): the four corners'
 #: sums then run side by side on one vector of the core; none for the other laws.
@@ -85,6 +110,8 @@ OUTPUT_FIELDS: tuple[str, ...] = (
     + tuple(f'motor_force_{c}' for c in CORNERS)
     + tuple(f'actuator_force_{c}' for c in CORNERS)
     + tuple(f'damper_coefficient_{c}' for c in CORNERS)
+    + tuple(f'wheel_speed_{c}' for c in CORNERS)
+    + tuple(f'{name}_{c}' for name in TIRE_QUANTITIES[1:] for c in CORNERS)
 )
 COL = {name: i for i, name in enumerate(OUTPUT_FIELDS)}
 N_OUT = len(OUTPUT_FIELDS)
@@ -103,6 +130,9 @@ O_MTRAVEL_RATE = COL['motor_travel_rate_front_left']
 O_MFORCE = COL['motor_force_front_left']
 O_ACT = COL['actuator_force_front_left']
 O_COEF = COL['damper_coefficient_front_left']
+O_SPIN = COL['wheel_speed_front_left']
+#: The tire quantities after the load, in :data:`TIRE_QUANTITIES` order.
+O_TIRE = COL['tire_force_long_front_left']
 
 
 @dataclass(frozen=True)
@@ -153,7 +183,9 @@ class Vehicle:
     damper's.  ``lqr_weights`` (comfort, road holding, travel, force),
     ``road_corner`` (rad/s, the road filter's corner at the car's speed) and
     ``feedback_gain`` are the LQR's (:mod:`fullcar_sim.core.lqr`); the gain
-    has no columns for the other laws.
+    has no columns for the other laws.  ``wheel_inertia`` is each wheel's spin
+    inertia, its motor's rotor included; ``drag_factor`` is 0.5 rho C_d A
+    (N s^2/m^2), zero, like ``rolling_resistance``, where the speed is imposed.
     """
 
     sprung_mass: float
@@ -186,6 +218,13 @@ class Vehicle:
     lqr_weights: tuple[float, float, float, float]
     road_corner: float
     feedback_gain: np.ndarray
+    wheel_inertia: np.ndarray
+    relaxation_length: float
+    slip_stiffness: float
+    shape_factor_long: float
+    rolling_resistance: float
+    drag_factor: float
+    drag_height: float
 
     @property
     def semi_active(self) -> bool:
@@ -224,6 +263,28 @@ class Vehicle:
     def static_tire_load(self) -> np.ndarray:
         """Static normal load of each tire (N): the wheel carries its motor either way."""
         return self.static_spring_force + (self.unsprung_mass + self.motor_body_mass) * GRAVITY
+
+    @property
+    def carcass_damping(self) -> np.ndarray:
+        """Each tire's longitudinal carcass damping (N s/m): a wheel-spin mode
+        damped at :data:`SPIN_DAMPING_RATIO` at static load and at rest
+        (doc/model.md, "Wheel spin and combined slip")."""
+        stiffness = self.slip_stiffness * self.static_tire_load
+        return (2.0 * SPIN_DAMPING_RATIO
+                * np.sqrt(stiffness * self.wheel_inertia / self.relaxation_length)
+                / self.wheel_radius)
+
+    def spin_eigenvalues(self, speed: float, load: np.ndarray) -> np.ndarray:
+        """Eigenvalues (1/s) of each wheel's linearised spin and carcass states at
+        ``speed`` (m/s) and tire ``load`` (N), in the transient slip's linear range."""
+        r, sigma = self.wheel_radius, self.relaxation_length
+        values = []
+        for j, d, stiffness in zip(self.wheel_inertia, self.carcass_damping,
+                                   self.slip_stiffness * np.asarray(load, float)):
+            a = np.array([[-r * r * d / j, -r * (stiffness - d * speed) / (sigma * j)],
+                          [r, -speed / sigma]])
+            values.append(np.linalg.eigvals(a))
+        return np.concatenate(values)
 
     def mass_matrix(self) -> np.ndarray:
         """Diagonal mass matrix of ``q``."""
@@ -329,6 +390,14 @@ class Vehicle:
         packed[P_GND] = self.groundhook_gain
         packed[P_FMAX] = self.force_limit
         packed[P_TAU] = self.time_constant
+        packed[P_J:P_J + 4] = self.wheel_inertia
+        packed[P_DX:P_DX + 4] = self.carcass_damping
+        packed[P_SIGMA] = self.relaxation_length
+        packed[P_KX] = self.slip_stiffness
+        packed[P_SHAPE_X] = self.shape_factor_long
+        packed[P_ROLL] = self.rolling_resistance
+        packed[P_DRAG] = self.drag_factor
+        packed[P_DRAG_H] = self.drag_height
         packed[P_GAIN:] = self.feedback_gain.T.ravel()
         return packed
 
@@ -369,6 +438,8 @@ def vehicle_from_params(params: Mapping[str, object]) -> Vehicle:
         return float(front_value) * front + float(rear_value) * rear
 
     motors = float(p['motor_mass']) * axle_mask(str(p['motor_axles']))
+    # The ride literature's constant speed: where it is imposed, nothing slows the car.
+    free = p['manoeuvre'] != 'straight'
     hung = p['motor_mount'] == 'dynamic_damper'
     unsprung = per_axle(p['unsprung_mass_front'], p['unsprung_mass_rear'])
     law = CONTROL_LAWS.index(str(p['suspension_control']))
@@ -405,6 +476,14 @@ def vehicle_from_params(params: Mapping[str, object]) -> Vehicle:
         cornering_c1=float(p['cornering_stiffness_max']),
         cornering_c2=float(p['cornering_stiffness_peak_load']),
         shape_factor=float(p['tire_shape_factor']),
+        wheel_inertia=float(p['wheel_inertia'])
+        + float(p['motor_rotor_inertia']) * (motors > 0.0),
+        relaxation_length=float(p['tire_relaxation_length']),
+        slip_stiffness=float(p['longitudinal_slip_stiffness']),
+        shape_factor_long=float(p['tire_shape_factor_longitudinal']),
+        rolling_resistance=float(p['rolling_resistance_coefficient']) if free else 0.0,
+        drag_factor=0.5 * AIR_DENSITY * float(p['drag_area']) if free else 0.0,
+        drag_height=float(p['drag_height_above_cg']),
     )
     if law == LAW_LQR:
         vehicle = dataclasses.replace(vehicle, feedback_gain=lqr_gain(vehicle))

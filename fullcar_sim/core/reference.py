@@ -16,15 +16,15 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from .integrator import road_length, road_samples
-from .kernel import nonlinear_forces
+from .kernel import initial_horizontal, nonlinear_forces
 from .manoeuvre import steering_angle, wheel_torques
-from .model import N_NL, N_XH, XH_ACT, vehicle_from_params
+from .model import N_NL, N_TIRE, N_XH, vehicle_from_params
 from .road import build_profile
 from .schema import Value, validate
 
 
 class ContinuousModel:
-    """``dstate/dt`` of the full model; state = ``[xv (the layout's), xh (7)]``."""
+    """``dstate/dt`` of the full model; state = ``[xv (the layout's), xh]``."""
 
     def __init__(self, params: Mapping[str, Value]) -> None:
         self.params = validate(params)
@@ -40,17 +40,15 @@ class ContinuousModel:
                                  self.vehicle.wheelbase)
         self._forces = np.empty(N_NL)
         self._horizontal = np.empty(N_XH)
-        self._loads = np.empty(4)
+        self._tires = np.empty(N_TIRE)
         self._accel = np.empty(2)
         self._act = np.empty(4)
         self._coef = np.empty(4)
 
     def initial_state(self) -> np.ndarray:
         """Static equilibrium, moving at ``speed``."""
-        state = np.zeros(self.n_xv + N_XH)
-        state[self.n_xv + 3] = float(self.params['speed'])
-        state[self.n_xv + XH_ACT:] = self.vehicle.initial_lag
-        return state
+        return np.concatenate((np.zeros(self.n_xv), initial_horizontal(
+            float(self.params['speed']), self.vehicle.initial_lag)))
 
     def road_at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """Road heights and their rate under the wheels at time ``t`` (s)."""
@@ -64,7 +62,7 @@ class ContinuousModel:
         steer = float(steering_angle(self.params, np.array([t]), self.vehicle.wheelbase)[0])
         xv, xh = state[:self.n_xv], state[self.n_xv:]
         nonlinear_forces(xv, xh, heights, slope, steer, self.torque, np.zeros(4), self.packed,
-                         self._forces, self._horizontal, self._loads, self._accel, self._act,
+                         self._forces, self._horizontal, self._tires, self._accel, self._act,
                          self._coef)
         return np.concatenate((self.a @ xv + self.b_height @ heights + self.b_rate @ slope
                                + self.b_force @ self._forces, self._horizontal))

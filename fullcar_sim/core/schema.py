@@ -191,8 +191,22 @@ SCHEMA: tuple[ParamSpec, ...] = (
        'Height of the CG above the ground, used for load transfer (h_f = h_r)',
        maximum=5.0, **_POSITIVE, live=False),
     _p('wheel_radius', 0.365, 'm', 'vehicle',
-       'Effective rolling radius, r_eff: drive torque / radius = tire force',
+       'Effective rolling radius, r_eff: wheel speed x radius = the speed of free rolling',
        maximum=2.0, **_POSITIVE, live=False),
+    # Wheel spin (Table 1's I_0), drag and rolling resistance (assumptions:
+    # doc/parameters.md, "Parameter sources").
+    _p('wheel_inertia', 2.765, 'kg m^2', 'vehicle',
+       'Spin inertia of one wheel with its tire, brake disc and hub (Table 1, I_0)',
+       maximum=100.0, **_POSITIVE),
+    _p('motor_rotor_inertia', 0.2, 'kg m^2', 'vehicle',
+       "Spin inertia an in-wheel motor's rotor adds to its wheel", minimum=0.0, maximum=100.0),
+    _p('drag_area', 0.65, 'm^2', 'vehicle',
+       'Aerodynamic drag area C_d A; drag = 0.5 rho C_d A v^2 at rho = 1.225 kg/m^3. Acts '
+       "only where the speed is free (not with manoeuvre='straight')",
+       minimum=0.0, maximum=20.0),
+    _p('drag_height_above_cg', 0.0, 'm', 'vehicle',
+       "Height of the drag's line of action above the CG (0: through the CG, no pitch "
+       'moment)', minimum=-5.0, maximum=5.0),
     # Suspension control: the gains and bounds are assumptions (doc/parameters.md,
     # "Parameter sources").
     _p('suspension_control', 'passive', '', 'control',
@@ -259,6 +273,17 @@ SCHEMA: tuple[ParamSpec, ...] = (
        maximum=1e6, **_POSITIVE),
     _p('tire_shape_factor', 1.3, '', 'tire',
        'Magic Formula shape factor C of the lateral force', minimum=1.0, maximum=2.0),
+    _p('longitudinal_slip_stiffness', 20.0, '', 'tire',
+       "Longitudinal slip stiffness per unit load, C_k / F_z: the slope of F_x over the "
+       'slip ratio, divided by the tire load', maximum=200.0, **_POSITIVE),
+    _p('tire_shape_factor_longitudinal', 1.65, '', 'tire',
+       'Magic Formula shape factor C of the longitudinal force', minimum=1.0, maximum=2.0),
+    _p('tire_relaxation_length', 0.15, 'm', 'tire',
+       "Longitudinal relaxation length sigma: the distance rolled for the tire's force to "
+       'settle after a change of slip', minimum=0.01, maximum=2.0),
+    _p('rolling_resistance_coefficient', 0.012, '', 'tire',
+       "Rolling resistance moment / (load x radius). Acts only where the speed is free "
+       "(not with manoeuvre='straight')", minimum=0.0, maximum=0.2),
     # Road.
     _p('profile', 'step', '', 'road', 'Road profile',
        choices=('step', 'bump', 'sine', 'iso8608', 'file', 'crg'), live=False),
@@ -457,6 +482,10 @@ _RELEVANCE: tuple[tuple[tuple[str, ...], Any, str], ...] = (
      "suspension_control='lqr'"),
     (('actuator_time_constant',), lambda v: v['suspension_control'] != 'passive',
      'a control law'),
+    (('drag_area', 'drag_height_above_cg', 'rolling_resistance_coefficient'),
+     lambda v: v['manoeuvre'] != 'straight',
+     "a manoeuvre other than 'straight' (which imposes the speed)"),
+    (('motor_rotor_inertia',), lambda v: float(v['motor_mass']) > 0.0, 'motor_mass > 0'),
 )
 
 

@@ -37,7 +37,7 @@ UNITS: dict[str, dict[str, int]] = {
     's': {'s': 1}, 'Hz': {'s': -1}, 'N': {'kg': 1, 'm': 1, 's': -2},
     'N m': {'kg': 1, 'm': 2, 's': -2}, 'N/m': {'kg': 1, 's': -2}, 'N s/m': {'kg': 1, 's': -1},
     'N/rad': {'kg': 1, 'm': 1, 's': -2, 'rad': -1}, '1/N^2': {'kg': -2, 'm': -2, 's': 4},
-    '1/m^2': {'m': -2}, 's^4/m^2': {'s': 4, 'm': -2},
+    '1/m^2': {'m': -2}, 's^4/m^2': {'s': 4, 'm': -2}, 'm^2': {'m': 2},
 }
 _CORE = Path(__file__).resolve().parent.parent / 'core'
 _SLAVE = Path(__file__).resolve().parent / 'fullcar_fmu.py'

@@ -1,0 +1,111 @@
+"""Wheel spin and combined slip (doc/model.md), each judged by a calculation of its own:
+free rolling, a coast-down against drag and rolling resistance, braking to rest,
+the steady slip a drive torque needs at 40 m/s, the friction ellipse, and the
+stability check that counts the spin mode."""
+
+import math
+
+import numpy as np
+import pytest
+
+from fullcar_sim.core.integrator import simulate, stable_rate
+from fullcar_sim.core.model import AIR_DENSITY, GRAVITY, vehicle_from_params
+from fullcar_sim.core.schema import ParameterError, defaults
+
+FLAT = {'profile': 'step', 'step_height': 0.0}
+#: A free-speed run without steering: the step steer of zero amplitude.
+COAST = {**FLAT, 'manoeuvre': 'step_steer', 'steer_amplitude': 0.0}
+
+
+def params(**changes):
+    return {**defaults(), **changes}
+
+
+def test_a_free_rolling_wheel_has_no_slip_and_the_car_keeps_its_speed():
+    case = params(**COAST, drag_area=0.0, rolling_resistance_coefficient=0.0, duration=2.0)
+    record = simulate(case)
+    speed, radius = case['speed'], case['wheel_radius']
+    assert np.all(record.corners('slip_ratio') == 0.0)
+    assert np.all(record.corners('tire_force_long') == 0.0)
+    np.testing.assert_array_equal(record.corners('wheel_speed'), speed / radius)
+    np.testing.assert_array_equal(record['vx'], speed)
+
+
+def test_straight_imposes_the_speed_so_the_ride_model_is_untouched():
+    # Drag and rolling resistance at their defaults do not act in a ride run.
+    record = simulate(params(profile='iso8608', duration=2.0))
+    assert np.all(record.corners('tire_force_long') == 0.0)
+    np.testing.assert_array_equal(record['vx'], defaults()['speed'])
+
+
+def test_the_coast_down_deceleration_is_drag_and_rolling_resistance_over_the_rolling_mass():
+    case = params(**COAST, speed=30.0, duration=4.0, publish_rate=100)
+    record = simulate(case)
+    vehicle = vehicle_from_params(case)
+    time, speed = record.time, record['vx']
+    deceleration = -np.gradient(speed, time)
+    # The drag at each sample's speed, and the rolling resistance moment
+    # f_r F_z r on each wheel: a force f_r m g at the ground in all.
+    resisting = (0.5 * AIR_DENSITY * case['drag_area'] * speed ** 2
+                 + case['rolling_resistance_coefficient'] * vehicle.total_mass * GRAVITY)
+    rolling_mass = vehicle.total_mass + 4 * case['wheel_inertia'] / case['wheel_radius'] ** 2
+    # After the first second the wheels have settled on their slip.
+    settled = (time > 1.0) & (time < time[-1] - 0.05)
+    np.testing.assert_allclose(deceleration[settled], (resisting / rolling_mass)[settled],
+                               rtol=0.01)
+
+
+def test_braking_to_rest_from_one_metre_per_second_stops_and_never_turns_a_wheel_back():
+    case = params(**COAST, speed=1.0, drive_torque=-400.0, duration=3.0)
+    record = simulate(case)
+    assert np.all(np.isfinite(record.rows))
+    assert abs(record['vx'][-1]) < 0.02
+    assert np.all(record.corners('wheel_speed') > -1e-3)
+    assert np.all(record['vx'] > -0.02)
+
+
+@pytest.mark.parametrize('torque', [300.0, -600.0])
+def test_the_slip_at_40_m_s_is_what_the_wheel_needs_for_its_torque(torque):
+    """The force each wheel's equation of motion asks for, (T - M_roll - J dw/dt) / r,
+    against the Magic Formula at the slip its speeds give, inverted here."""
+    case = params(**COAST, speed=40.0, drive_torque=torque, duration=2.0, publish_rate=200)
+    record = simulate(case)
+    radius, inertia = case['wheel_radius'], case['wheel_inertia']
+    spin, load = record.corners('wheel_speed'), record.corners('tire_load')
+    acceleration = np.gradient(spin, record.time, axis=0)
+    rolling = case['rolling_resistance_coefficient'] * load * radius
+    needed = (torque - rolling - inertia * acceleration) / radius
+    peak = case['friction_coefficient'] * load
+    shape = case['tire_shape_factor_longitudinal']
+    stiffness = case['longitudinal_slip_stiffness'] * load / (shape * peak)
+    slip = np.tan(np.arcsin(needed / peak) / shape) / stiffness
+    kinematic = (spin * radius - record['vx'][:, None]) / record['vx'][:, None]
+    settled = record.time > 1.0
+    # The transient slip lags the kinematic one by sigma / v: 4 ms here, over
+    # which the slip changes by far less than this tolerance.
+    np.testing.assert_allclose(kinematic[settled], slip[settled], rtol=0.02, atol=1e-5)
+    assert np.sign(kinematic[settled]).tolist() == [[np.sign(torque)] * 4] * int(settled.sum())
+
+
+def test_the_friction_ellipse_holds_sample_by_sample_while_braking_in_a_turn():
+    case = params(**FLAT, manoeuvre='step_steer', steer_amplitude=0.08, steer_start=0.2,
+                  drive_torque=-1200.0, speed=25.0, duration=2.0, publish_rate=500)
+    record = simulate(case)
+    total = np.hypot(record.corners('tire_force_long'), record.corners('tire_force_lat'))
+    limit = case['friction_coefficient'] * record.corners('tire_load')
+    assert np.all(total <= limit * (1.0 + 1e-12) + 1e-9)
+    # ... and the test means something: some wheel reached the limit.
+    assert np.max(total / np.maximum(limit, 1.0)) > 0.99
+
+
+def test_the_stability_check_counts_the_spin_mode():
+    case = params(wheel_inertia=0.05, manoeuvre='step_steer')
+    vehicle = vehicle_from_params(case)
+    load = 2.0 * vehicle.static_tire_load.max()
+    # The undamped spin mode: the wheel's inertia against the carcass spring.
+    spin = case['wheel_radius'] * math.sqrt(
+        case['longitudinal_slip_stiffness'] * load / (case['tire_relaxation_length'] * 0.05))
+    needed = stable_rate(case)
+    assert needed >= spin > 1000.0
+    with pytest.raises(ParameterError, match=r'physics_rate=1000 is too low.*allowed: \['):
+        simulate({**case, 'duration': 0.1})
