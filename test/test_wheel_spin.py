@@ -109,3 +109,40 @@ def test_the_stability_check_counts_the_spin_mode():
     assert needed >= spin > 1000.0
     with pytest.raises(ParameterError, match=r'physics_rate=1000 is too low.*allowed: \['):
         simulate({**case, 'duration': 0.1})
+
+
+def test_the_wheels_power_goes_into_kinetic_energy_slip_drag_and_rolling_resistance():
+    """The energy balance over a run, on a smooth road: what the torques put in,
+    sum T w, against the change of the car's kinetic energy (translation, yaw and
+    the wheels' spin) and what slip, drag and rolling resistance take out.  The
+    vertical model's share (the pitch and roll that load transfer gives) is a
+    few joules here, against hundreds of kilojoules."""
+    from fullcar_sim.core.manoeuvre import steering_angle
+    case = params(**FLAT, manoeuvre='step_steer', steer_amplitude=0.04, steer_start=0.5,
+                  drive_torque=250.0, speed=15.0, duration=4.0, publish_rate=1000)
+    record = simulate(case)
+    vehicle = vehicle_from_params(case)
+    time, radius = record.time, case['wheel_radius']
+    vx, vy, yaw_rate = record['vx'], record['vy'], record['yaw_rate']
+    spin, torque = record.corners('wheel_speed'), record.corners('wheel_torque')
+    force_long, force_lat = record.corners('tire_force_long'), record.corners('tire_force_lat')
+    # Each wheel centre's velocity in its own frame, from the body's motion.
+    steer = steering_angle(case, time, vehicle.wheelbase)[:, None] * (np.arange(4) < 2)
+    wheel_vx = vx[:, None] - vehicle.corner_y * yaw_rate[:, None]
+    wheel_vy = vy[:, None] + vehicle.corner_x * yaw_rate[:, None]
+    v_long = wheel_vx * np.cos(steer) + wheel_vy * np.sin(steer)
+    v_lat = -wheel_vx * np.sin(steer) + wheel_vy * np.cos(steer)
+    inertia = np.full(4, case['wheel_inertia'])
+    kinetic = (0.5 * vehicle.total_mass * (vx ** 2 + vy ** 2)
+               + 0.5 * vehicle.inertia_yaw * yaw_rate ** 2 + 0.5 * (spin ** 2) @ inertia)
+    power_in = np.sum(torque * spin, axis=1)
+    losses = (np.sum(force_long * (spin * radius - v_long) - force_lat * v_lat, axis=1)
+              + 0.5 * AIR_DENSITY * case['drag_area'] * np.abs(vx) ** 3
+              + np.sum(case['rolling_resistance_coefficient'] * record.corners('tire_load')
+                       * radius * spin, axis=1))
+    supplied = np.trapezoid(power_in, time)
+    used = kinetic[-1] - kinetic[0] + np.trapezoid(losses, time)
+    assert supplied > 1e5
+    assert used == pytest.approx(supplied, rel=0.01)
+    # The turn took something: lateral slip power is part of the balance.
+    assert np.trapezoid(-np.sum(force_lat * v_lat, axis=1), time) > 0.001 * supplied
