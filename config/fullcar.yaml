@@ -87,6 +87,7 @@
     steer_frequency: 0.5  # [Hz]
     drive_torque: 0.0  # [N m]
     driven_axles: 'all'
+    speed_control: 'off'  # 'hold': the driver holds speed (not in 'straight', which imposes it)
     # --- simulator
     physics_rate: 1000  # [Hz]
     publish_rate: 100  # [Hz]

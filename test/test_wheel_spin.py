@@ -146,3 +146,27 @@ def test_the_wheels_power_goes_into_kinetic_energy_slip_drag_and_rolling_resista
     assert used == pytest.approx(supplied, rel=0.01)
     # The turn took something: lateral slip power is part of the balance.
     assert np.trapezoid(-np.sum(force_lat * v_lat, axis=1), time) > 0.001 * supplied
+
+
+def test_the_speed_hold_settles_on_the_torque_that_drag_and_rolling_resistance_need():
+    # 12 s: the PI's start-up transient decays as t exp(-t), to 1e-4 of itself.
+    case = params(**COAST, speed=30.0, speed_control='hold', driven_axles='rear',
+                  duration=12.0)
+    record = simulate(case)
+    vehicle = vehicle_from_params(case)
+    # What holding 30 m/s on a level road takes, at the rear wheels alone.
+    resisting = (0.5 * AIR_DENSITY * case['drag_area'] * 30.0 ** 2
+                 + case['rolling_resistance_coefficient'] * vehicle.total_mass * GRAVITY)
+    torque = record.corners('wheel_torque')[-1]
+    np.testing.assert_allclose(torque, np.array([0.0, 0.0, 0.5, 0.5]) * resisting
+                               * case['wheel_radius'], rtol=1e-4)
+    assert abs(record['vx'][-1] - 30.0) < 1e-4
+
+
+def test_the_speed_hold_keeps_the_speed_through_a_sine_steer_that_coasting_loses():
+    case = params(**FLAT, manoeuvre='sine_steer', steer_amplitude=0.03, speed=25.0,
+                  duration=8.0)
+    coasting = simulate(case)['vx']
+    held = simulate({**case, 'speed_control': 'hold'})['vx']
+    assert 25.0 - coasting[-1] > 2.0
+    assert np.max(np.abs(held - 25.0)) < 0.1

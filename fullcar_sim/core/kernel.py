@@ -21,17 +21,20 @@ import math
 import numpy as np
 
 from ._jit import dot_njit, inline_njit, njit, parallel_njit, prange
-from .model import (LAW_ACTIVE_SKYHOOK, LAW_EXTERNAL, LAW_GROUNDHOOK, LAW_LQR, LAW_PASSIVE,
-                    LAW_SKYHOOK, P_GAIN,
-                    N_BASE_Q, N_HORIZONTAL, N_NL, N_OUT, N_XH, O_ACC, O_ACT, O_AXY, O_COEF,
-                    O_LOAD, O_MFORCE, O_MTRAVEL,
-                    O_MTRAVEL_RATE, O_RATES, O_ROAD, O_ROAD_RATE, O_SFORCE, O_TDEFL,
-                    O_TRAVEL, O_TRAVEL_RATE, P_C, P_C1, P_C2, P_CM, P_CT, P_FM0, P_FS0,
-                    P_FT0, P_HCG, P_IZ, P_K, P_KM, P_KT, P_MASS, P_MOTOR, P_MU, P_RW,
-                    P_SHAPE, P_X, P_Y, WHEEL_Q, P_LAW, P_SKY, P_GND, P_FMAX, P_TAU, P_CMIN,
-                    P_CMAX, XH_ACT, XH_SLIP, XH_SPIN, P_J, P_DX, P_SIGMA, P_KX, P_SHAPE_X,
-                    P_ROLL, P_DRAG, P_DRAG_H, N_TIRE, O_SPIN, O_TIRE, T_LOAD, T_FX, T_FY,
-                    T_ALPHA, T_KAPPA, T_TORQUE)
+from .model import (GRAVITY, LAW_ACTIVE_SKYHOOK, LAW_EXTERNAL, LAW_GROUNDHOOK, LAW_LQR,
+                    LAW_PASSIVE, LAW_SKYHOOK, N_BASE_Q, N_HORIZONTAL, N_NL, N_OUT, N_TIRE, N_XH,
+                    O_ACC, O_ACT, O_AXY, O_COEF, O_LOAD, O_MFORCE, O_MTRAVEL, O_MTRAVEL_RATE,
+                    O_RATES, O_ROAD, O_ROAD_RATE, O_SFORCE, O_SPIN, O_TDEFL, O_TIRE, O_TRAVEL,
+                    O_TRAVEL_RATE, P_C, P_C1, P_C2, P_CM, P_CMAX, P_CMIN, P_CT, P_DRAG, P_DRAG_H,
+                    P_DX, P_FM0, P_FMAX, P_FS0, P_FT0, P_GAIN, P_GND, P_HCG, P_IZ, P_J, P_K, P_KM,
+                    P_KT, P_KX, P_LAW, P_MASS, P_MOTOR, P_MROLL, P_MU, P_ROLL, P_RW, P_SHAPE,
+                    P_SHAPE_X, P_SHARE, P_SIGMA, P_SKY, P_TAU, P_VHOLD, P_X, P_Y, T_ALPHA, T_FX,
+                    T_FY, T_KAPPA, T_LOAD, T_TORQUE, WHEEL_Q, XH_ACT, XH_DRIVE, XH_SLIP, XH_SPIN)
+
+#: Gains of the driver's speed hold, 1/s and 1/s^2: a critically damped loop
+#: of 1 rad/s on the speed error (doc/model.md, "The driver's speed hold").
+SPEED_GAIN_P = 2.0
+SPEED_GAIN_I = 1.0
 
 #: Below this speed (m/s) slip angles, slip ratios, brake torques and rolling
 #: resistance are regularised, so that a car at rest has no slip singularity and
@@ -42,14 +45,16 @@ SLOW_SPEED = 1.0
 @njit
 def free_rolling(xh, speed):
     """Set ``xh`` to straight motion at ``speed`` (m/s) on free-rolling wheels:
-    each wheel's circumferential speed is the car's, its carcass undeflected.
-    Position, heading and the actuator lags are left as they are."""
+    each wheel's circumferential speed is the car's, its carcass undeflected,
+    the speed hold without error.  Position, heading and the actuator lags are
+    left as they are."""
     xh[3] = speed
     xh[4] = 0.0
     xh[5] = 0.0
     for i in range(4):
         xh[XH_SPIN + i] = speed
         xh[XH_SLIP + i] = 0.0
+    xh[XH_DRIVE] = 0.0
 
 
 def initial_horizontal(speed: float, lag: np.ndarray) -> np.ndarray:
@@ -160,6 +165,15 @@ def nonlinear_forces(xv, xh, road, road_rate, steer, torque, command, p, forces,
     shape = p[P_SHAPE]
     radius = p[P_RW]
     sigma = p[P_SIGMA]
+    hold = p[P_VHOLD]
+    drive = 0.0
+    rates[XH_DRIVE] = 0.0
+    if hold > 0.0:
+        # The driver's speed hold: the resistance it expects, and a PI on the error.
+        error = hold - vx
+        rates[XH_DRIVE] = error
+        drive = radius * (p[P_DRAG] * vx * abs(vx) + p[P_ROLL] * p[P_MASS] * GRAVITY
+                          + p[P_MROLL] * (SPEED_GAIN_P * error + SPEED_GAIN_I * xh[XH_DRIVE]))
     for i in range(4):
         tire = (p[P_FT0 + i] + p[P_KT + i] * (road[i] - xv[WHEEL_Q + i])
                 + p[P_CT + i] * (road_rate[i] - xv[n_q + WHEEL_Q + i]))
@@ -188,7 +202,7 @@ def nonlinear_forces(xv, xh, road, road_rate, steer, torque, command, p, forces,
             f_long = (limit * math.sin(p[P_SHAPE_X] * math.atan(b_x * deflection / sigma))
                       + p[P_DX + i] * deflection_rate)
             f_long = min(max(f_long, -limit), limit)
-        wheel_torque = torque[i]
+        wheel_torque = torque[i] + p[P_SHARE + i] * drive
         if wheel_torque < 0.0 and spin < SLOW_SPEED:
             wheel_torque *= max(spin, 0.0) / SLOW_SPEED
         rolling = p[P_ROLL] * load * radius * min(max(spin / SLOW_SPEED, -1.0), 1.0)
@@ -344,7 +358,8 @@ def integrate(xv, xh, off_time, first_step, road, steer, torque, command, phi, g
 
     ``road`` holds the road heights at the physics grid points from the
     current instant on (one more row than steps).  ``steer``, ``torque`` and
-    an external controller's ``command`` (steps, 4) are held over each step.  A row is written into ``out`` after every step
+    an external controller's ``command`` (steps, 4) are held over each step.  A row
+    is written into ``out`` after every step
     whose global index ``first_step + k + 1`` is a multiple of ``out_every``,
     and first of all for the current instant when ``emit_first``.
     ``off_time`` accumulates the time (s) each wheel spends off the road;

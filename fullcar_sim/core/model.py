@@ -18,8 +18,9 @@ motor hangs on a dynamic-damper mount), then ``dq/dt``.  Explicit state
 frame, vx, vy in the body frame and ``distance`` the path length travelled;
 then each wheel's circumferential speed ``r_eff ω`` (m/s, so that a free-rolling
 wheel's slip is exactly zero) and its tire's longitudinal carcass deflection
-``u`` (m, the transient slip ``κ' = u / σ``); then each corner's actuator lag
-(the semi-active coefficient or the active force).
+``u`` (m, the transient slip ``κ' = u / σ``); then the speed hold's integral
+of its speed error (m); then each corner's actuator lag (the semi-active
+coefficient or the active force).
 """
 
 from __future__ import annotations
@@ -53,7 +54,8 @@ WHEEL_Q = 3
 N_HORIZONTAL = 7
 XH_SPIN = N_HORIZONTAL
 XH_SLIP = XH_SPIN + 4
-XH_ACT = XH_SLIP + 4
+XH_DRIVE = XH_SLIP + 4
+XH_ACT = XH_DRIVE + 1
 N_XH = XH_ACT + 4
 #: What the kernel reports of each tire, four values (one per corner) each: the
 #: normal load (N), the longitudinal and lateral forces in the wheel's frame (N),
@@ -87,7 +89,11 @@ P_CMIN, P_CMAX = 61, 65
 #: above the CG.
 P_J, P_DX = 69, 73
 P_SIGMA, P_KX, P_SHAPE_X, P_ROLL, P_DRAG, P_DRAG_H = range(77, 83)
-N_P = 83
+#: The speed hold (doc/model.md, "The driver's speed hold"): its target speed
+#: (m/s; 0 is off), the rolling mass m + sum J / r^2 it accelerates, and each
+#: wheel's share of the drive torque.
+P_VHOLD, P_MROLL, P_SHARE = 83, 84, 85
+N_P = 89
 #: Then, for the LQR, its feedback gains column by column (the design state of
 #: :func:`fullcar_sim.core.lqr.lqr_gain`, 2 n_q + 8, x 4 corners): the four corners'
 #: sums then run side by side on one vector of the core; none for the other laws.
@@ -186,6 +192,8 @@ class Vehicle:
     has no columns for the other laws.  ``wheel_inertia`` is each wheel's spin
     inertia, its motor's rotor included; ``drag_factor`` is 0.5 rho C_d A
     (N s^2/m^2), zero, like ``rolling_resistance``, where the speed is imposed.
+    ``speed_hold`` is the speed (m/s) the driver holds with the drive torque
+    split by ``drive_share`` (0: no speed hold).
     """
 
     sprung_mass: float
@@ -219,6 +227,8 @@ class Vehicle:
     road_corner: float
     feedback_gain: np.ndarray
     wheel_inertia: np.ndarray
+    speed_hold: float
+    drive_share: np.ndarray
     relaxation_length: float
     slip_stiffness: float
     shape_factor_long: float
@@ -263,6 +273,12 @@ class Vehicle:
     def static_tire_load(self) -> np.ndarray:
         """Static normal load of each tire (N): the wheel carries its motor either way."""
         return self.static_spring_force + (self.unsprung_mass + self.motor_body_mass) * GRAVITY
+
+    @property
+    def rolling_mass(self) -> float:
+        """The mass a longitudinal force accelerates (kg): the car's, plus each
+        wheel's spin inertia over its radius squared."""
+        return self.total_mass + float(self.wheel_inertia.sum()) / self.wheel_radius ** 2
 
     @property
     def carcass_damping(self) -> np.ndarray:
@@ -398,6 +414,9 @@ class Vehicle:
         packed[P_ROLL] = self.rolling_resistance
         packed[P_DRAG] = self.drag_factor
         packed[P_DRAG_H] = self.drag_height
+        packed[P_VHOLD] = self.speed_hold
+        packed[P_MROLL] = self.rolling_mass
+        packed[P_SHARE:P_SHARE + 4] = self.drive_share
         packed[P_GAIN:] = self.feedback_gain.T.ravel()
         return packed
 
@@ -440,6 +459,7 @@ def vehicle_from_params(params: Mapping[str, object]) -> Vehicle:
     motors = float(p['motor_mass']) * axle_mask(str(p['motor_axles']))
     # The ride literature's constant speed: where it is imposed, nothing slows the car.
     free = p['manoeuvre'] != 'straight'
+    driven = axle_mask(str(p['driven_axles'])).astype(float)
     hung = p['motor_mount'] == 'dynamic_damper'
     unsprung = per_axle(p['unsprung_mass_front'], p['unsprung_mass_rear'])
     law = CONTROL_LAWS.index(str(p['suspension_control']))
@@ -478,6 +498,8 @@ def vehicle_from_params(params: Mapping[str, object]) -> Vehicle:
         shape_factor=float(p['tire_shape_factor']),
         wheel_inertia=float(p['wheel_inertia'])
         + float(p['motor_rotor_inertia']) * (motors > 0.0),
+        speed_hold=float(p['speed']) if p['speed_control'] == 'hold' and free else 0.0,
+        drive_share=driven / driven.sum(),
         relaxation_length=float(p['tire_relaxation_length']),
         slip_stiffness=float(p['longitudinal_slip_stiffness']),
         shape_factor_long=float(p['tire_shape_factor_longitudinal']),

@@ -343,8 +343,14 @@ SCHEMA: tuple[ParamSpec, ...] = (
     _p('drive_torque', 0.0, 'N m', 'manoeuvre',
        'Drive (positive) or brake (negative) torque on each driven wheel',
        minimum=-5000.0, maximum=5000.0),
-    _p('driven_axles', 'all', '', 'manoeuvre', 'Which wheels drive_torque acts on',
+    _p('driven_axles', 'all', '', 'manoeuvre',
+       'Which wheels drive_torque and the speed hold act on (split equally)',
        choices=('all', 'front', 'rear')),
+    _p('speed_control', 'off', '', 'manoeuvre',
+       "The driver's speed: off (only drive_torque acts; drag and rolling resistance slow "
+       'the car) or hold (a drive torque on the driven wheels holds speed, added to '
+       "drive_torque). With manoeuvre='straight' the speed is imposed either way",
+       choices=('off', 'hold')),
     # Simulator.
     _p('physics_rate', 1000, 'Hz', 'simulator', 'Integration rate (fixed step)',
        minimum=10.0, maximum=100000.0, read_only=True),
@@ -486,6 +492,8 @@ _RELEVANCE: tuple[tuple[tuple[str, ...], Any, str], ...] = (
      lambda v: v['manoeuvre'] != 'straight',
      "a manoeuvre other than 'straight' (which imposes the speed)"),
     (('motor_rotor_inertia',), lambda v: float(v['motor_mass']) > 0.0, 'motor_mass > 0'),
+    (('speed_control',), lambda v: v['manoeuvre'] != 'straight',
+     "a manoeuvre other than 'straight' (which imposes the speed)"),
 )
 
 
