@@ -199,6 +199,22 @@ def control_law_speed(duration: float, size: int) -> dict:
     return results
 
 
+def handling_speed(duration: float) -> dict:
+    """The free-speed manoeuvres, with the wheels' spin, slip and the driver's
+    speed hold at work, beside the straight ride run (the speed imposed, the
+    wheels rolling freely), in interleaved rounds: one car's real-time factor on
+    ISO C, and its ratio to the straight run's."""
+    base = case(duration=duration, manoeuvre='straight')
+    cases = {'straight': base}
+    for manoeuvre in ('step_steer', 'sine_steer', 'double_lane_change'):
+        cases[manoeuvre] = {**base, 'manoeuvre': manoeuvre, 'speed_control': 'hold'}
+    times = best_times({name: (lambda c=c: simulate(c)) for name, c in cases.items()},
+                       repeats=7)
+    return {name: {'real_time_factor': duration / seconds,
+                   'ratio_to_straight': times['straight'] / seconds}
+            for name, seconds in times.items()}
+
+
 def frequency_speed(duration: float) -> dict:
     """The frequency domain against the time domain, in one run (the in-wheel car
     on ISO C): the FRF of 500 frequencies and every output of one input, and the
@@ -681,6 +697,9 @@ def print_table(results: dict) -> None:
     for mount, row in results['motor_mount'].items():
         print(f"6. {mount} motor mount: one car {row['real_time_factor']:.0f} x real time, "
               f"batch of {row['variants']} {row['batch_car_seconds_per_second']:.0f} car-s per s")
+    for name, row in results['handling'].items():
+        print(f"11. {name}: one car {row['real_time_factor']:.0f} x real time, "
+              f"{row['ratio_to_straight']:.2f} of straight")
     row = results['fmu']
     print(f"10. FMU at 10 ms steps: {row['fmu_real_time_factor']:.0f} x real time, "
           f"{row['ratio']:.2f} of simulate()")
@@ -816,6 +835,10 @@ def markdown(results: dict) -> str:
                      f"batch of {row['variants']} (ISO C, straight) | "
                      f"{row['real_time_factor']:.0f}x; "
                      f"{row['batch_car_seconds_per_second']:.0f} car-s/s | |")
+    for name, row in results['handling'].items():
+        lines.append(f"| 11 | {name}: one car's real-time factor, ratio to straight (ISO C"
+                     + ('' if name == 'straight' else ', speed hold') + ") | "
+                     f"{row['real_time_factor']:.0f}x, {row['ratio_to_straight']:.2f} | |")
     row = results['frequency']
     lines.append(f"| 9 | FRF of {row['frequencies']} frequencies and {row['outputs']} outputs "
                  f"(one input) | {row['frf_seconds'] * 1000:.0f} ms | < 1000 ms |")
@@ -887,6 +910,7 @@ def main() -> int:
              ('optimizer', lambda: optimizer_speed(8 if quick else 100, 2 if quick else 50)),
              ('frequency', lambda: frequency_speed(20.0 if quick else 200.0)),
              ('fmu', lambda: fmu_speed(2.0 if quick else 20.0)),
+             ('handling', lambda: handling_speed(2.0 if quick else 20.0)),
              ('scaling_rate', lambda: scaling_rates(1.0 if quick else 10.0)),
              ('scaling_cars', lambda: scaling_cars(2.0 if quick else 20.0,
                                                    [1, 2] if quick else [1, 2, 3, 4]))]
