@@ -14,3 +14,6 @@
 /tire/deflection: {history: keep_last, depth: 1100, reliability: reliable, durability: transient_local}
 /motor/travel: {history: keep_last, depth: 1100, reliability: reliable, durability: transient_local}
 /suspension/actuator: {history: keep_last, depth: 1100, reliability: reliable, durability: transient_local}
+/wheel/state: {history: keep_last, depth: 1100, reliability: reliable, durability: transient_local}
+/tire/force: {history: keep_last, depth: 1100, reliability: reliable, durability: transient_local}
+/tire/slip: {history: keep_last, depth: 1100, reliability: reliable, durability: transient_local}

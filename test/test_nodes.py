@@ -119,6 +119,34 @@ def test_in_process_pipeline_equals_the_core():
     np.testing.assert_allclose(result.samples.body_accel, core.body_accel, atol=1e-9)
 
 
+def test_a_free_speed_run_publishes_its_wheels_and_tires_and_a_ride_run_does_not():
+    from fullcar_sim.core.model import CORNERS
+    from fullcar_sim.io.results import HANDLING_TOPICS, output_topic_names
+    from fullcar_sim.nodes.messages import output_messages
+    params = resolve([], [], {'manoeuvre': 'step_steer', 'steer_start': 0.1,
+                              'drive_torque': -300.0, 'duration': 0.5, 'step_height': 0.0})
+    assert set(HANDLING_TOPICS) <= set(output_topic_names(params))
+    assert not set(HANDLING_TOPICS) & set(output_topic_names({**params,
+                                                                'manoeuvre': 'straight'}))
+    record = simulate(params)
+    row = record.rows[-1]
+    messages = output_messages(int(record.stamps_ns[-1]), row, handling=True)
+    wheel, force, slip = (messages[t] for t in HANDLING_TOPICS)
+    assert list(wheel.name) == list(CORNERS)
+    assert wheel.position[0] == wheel.position[1] == record['steer_angle'][-1] > 0.0
+    assert wheel.position[2] == wheel.position[3] == 0.0
+    np.testing.assert_array_equal(wheel.velocity, record.corners('wheel_speed')[-1])
+    np.testing.assert_array_equal(wheel.effort, record.corners('wheel_torque')[-1])
+    np.testing.assert_array_equal(force.position, record.corners('tire_force_long')[-1])
+    np.testing.assert_array_equal(force.velocity, record.corners('tire_force_lat')[-1])
+    np.testing.assert_array_equal(force.effort, record.corners('tire_load')[-1])
+    np.testing.assert_array_equal(slip.position, record.corners('slip_ratio')[-1])
+    np.testing.assert_array_equal(slip.velocity, record.corners('slip_angle')[-1])
+    # Braking: every tire pulls back, and slips.
+    assert max(force.position) < 0.0 and max(slip.position) < 0.0
+    assert not set(HANDLING_TOPICS) & set(output_messages(0, row))
+
+
 def test_a_divergence_inside_a_long_call_still_publishes_what_came_before(make):
     from fullcar_sim.core.integrator import DivergenceError
     from fullcar_sim.core.model import CORNERS

@@ -24,12 +24,13 @@ from ._jit import dot_njit, inline_njit, njit, parallel_njit, prange
 from .model import (GRAVITY, LAW_ACTIVE_SKYHOOK, LAW_EXTERNAL, LAW_GROUNDHOOK, LAW_LQR,
                     LAW_PASSIVE, LAW_SKYHOOK, N_BASE_Q, N_HORIZONTAL, N_NL, N_OUT, N_TIRE, N_XH,
                     O_ACC, O_ACT, O_AXY, O_COEF, O_LOAD, O_MFORCE, O_MTRAVEL, O_MTRAVEL_RATE,
-                    O_RATES, O_ROAD, O_ROAD_RATE, O_SFORCE, O_SPIN, O_TDEFL, O_TIRE, O_TRAVEL,
-                    O_TRAVEL_RATE, P_C, P_C1, P_C2, P_CM, P_CMAX, P_CMIN, P_CT, P_DRAG, P_DRAG_H,
-                    P_DX, P_FM0, P_FMAX, P_FS0, P_FT0, P_GAIN, P_GND, P_HCG, P_IZ, P_J, P_K, P_KM,
-                    P_KT, P_KX, P_LAW, P_MASS, P_MOTOR, P_MROLL, P_MU, P_ROLL, P_RW, P_SHAPE,
-                    P_SHAPE_X, P_SHARE, P_SIGMA, P_SKY, P_TAU, P_VHOLD, P_X, P_Y, T_ALPHA, T_FX,
-                    T_FY, T_KAPPA, T_LOAD, T_TORQUE, WHEEL_Q, XH_ACT, XH_DRIVE, XH_SLIP, XH_SPIN)
+                    O_RATES, O_ROAD, O_ROAD_RATE, O_SFORCE, O_SPIN, O_STEER, O_TDEFL, O_TIRE,
+                    O_TRAVEL, O_TRAVEL_RATE, P_C, P_C1, P_C2, P_CM, P_CMAX, P_CMIN, P_CT, P_DRAG,
+                    P_DRAG_H, P_DX, P_FM0, P_FMAX, P_FS0, P_FT0, P_GAIN, P_GND, P_HCG, P_IZ, P_J,
+                    P_K, P_KM, P_KT, P_KX, P_LAW, P_MASS, P_MOTOR, P_MROLL, P_MU, P_ROLL, P_RW,
+                    P_SHAPE, P_SHAPE_X, P_SHARE, P_SIGMA, P_SKY, P_TAU, P_VHOLD, P_X, P_Y,
+                    T_ALPHA, T_FX, T_FY, T_KAPPA, T_LOAD, T_TORQUE, WHEEL_Q, XH_ACT, XH_DRIVE,
+                    XH_SLIP, XH_SPIN)
 
 #: Gains of the driver's speed hold, 1/s and 1/s^2: a critically damped loop
 #: of 1 rad/s on the speed error (doc/model.md, "The driver's speed hold").
@@ -296,6 +297,7 @@ def write_output(row, xv, xh, road, road_rate, steer, torque, command, a_body, b
         row[k] = xv[k]
         row[O_RATES + k] = xv[n_q + k]
     row[O_RATES + N_BASE_Q:O_RATES + N_BASE_Q + N_HORIZONTAL] = xh[:N_HORIZONTAL]
+    row[O_STEER] = steer
     semi_active = int(p[P_LAW]) == LAW_SKYHOOK or int(p[P_LAW]) == LAW_GROUNDHOOK
     for j in range(3):
         total = 0.0

@@ -118,6 +118,7 @@ OUTPUT_FIELDS: tuple[str, ...] = (
     + tuple(f'damper_coefficient_{c}' for c in CORNERS)
     + tuple(f'wheel_speed_{c}' for c in CORNERS)
     + tuple(f'{name}_{c}' for name in TIRE_QUANTITIES[1:] for c in CORNERS)
+    + ('steer_angle',)
 )
 COL = {name: i for i, name in enumerate(OUTPUT_FIELDS)}
 N_OUT = len(OUTPUT_FIELDS)
@@ -137,6 +138,7 @@ O_MFORCE = COL['motor_force_front_left']
 O_ACT = COL['actuator_force_front_left']
 O_COEF = COL['damper_coefficient_front_left']
 O_SPIN = COL['wheel_speed_front_left']
+O_STEER = COL['steer_angle']
 #: The tire quantities after the load, in :data:`TIRE_QUANTITIES` order.
 O_TIRE = COL['tire_force_long_front_left']
 

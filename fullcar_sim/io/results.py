@@ -24,11 +24,15 @@ from .files import PathLike, atomic_write_bytes, atomic_write_csv, atomic_write_
 #: The simulator's output topics (relative names), in the order of their types in
 #: :data:`fullcar_sim.nodes.messages.OUTPUT_TOPICS`.
 OUTPUT_TOPIC_NAMES = ('body/odom', 'body/imu', 'body/attitude', 'suspension/travel',
-                      'tire/deflection', 'motor/travel', 'suspension/actuator')
+                      'tire/deflection', 'motor/travel', 'suspension/actuator', 'wheel/state',
+                      'tire/force', 'tire/slip')
 #: Published only by a car whose motors hang on dynamic-damper mounts.
 MOTOR_TOPIC = 'motor/travel'
 #: Published only by a car with a suspension-control law.
 ACTUATOR_TOPIC = 'suspension/actuator'
+#: Published only where the speed is free (any manoeuvre but 'straight'): the
+#: wheels' spin and torque with the steering, and each tire's forces and slip.
+HANDLING_TOPICS = ('wheel/state', 'tire/force', 'tire/slip')
 #: The per-sample values kept of each output sample, in column order.
 SAMPLE_FIELDS = ('heave', 'heave_rate', 'body_accel', 'roll', 'pitch', 'pitch_rate') + tuple(
     f'{kind}_{corner}' for kind in ('susp_travel', 'tire_defl', 'tire_load', 'motor_travel',
@@ -40,8 +44,10 @@ def output_topic_names(params: Mapping[str, Value]) -> tuple[str, ...]:
     """The output topics a car of ``params`` publishes, each one per sample."""
     mounted = vehicle_from_params(params).layout.motors
     controlled = params['suspension_control'] != 'passive'
+    free = params['manoeuvre'] != 'straight'
     return tuple(t for t in OUTPUT_TOPIC_NAMES
-                 if (t != MOTOR_TOPIC or mounted) and (t != ACTUATOR_TOPIC or controlled))
+                 if (t != MOTOR_TOPIC or mounted) and (t != ACTUATOR_TOPIC or controlled)
+                 and (t not in HANDLING_TOPICS or free))
 _COLUMN = {name: i for i, name in enumerate(SAMPLE_FIELDS)}
 
 

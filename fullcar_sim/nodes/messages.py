@@ -26,7 +26,7 @@ from .ros_common import to_time
 #: Output topics of the simulator (relative names) and their types.
 OUTPUT_TOPICS: dict[str, type] = dict(zip(
     OUTPUT_TOPIC_NAMES, (Odometry, Imu, Vector3Stamped, JointState, JointState, JointState,
-                         JointState)))
+                         JointState, JointState, JointState, JointState)))
 _WHEEL_RATE = COL['wheel_rate_front_left']
 ROAD_TOPIC = 'road/heights'
 COMMAND_TOPIC = 'control/command'
@@ -64,13 +64,14 @@ def road_message(stamp_ns: int, heights: np.ndarray, rates: np.ndarray) -> Joint
 
 
 def output_messages(stamp_ns: int, row: np.ndarray, motors: Sequence[int] = (),
-                    controlled: bool = False) -> dict[str, Any]:
+                    controlled: bool = False, handling: bool = False) -> dict[str, Any]:
     """The output messages of one output sample (a kernel output row).
 
     ``motors`` are the corners whose motor hangs on a mount (the vehicle's
     :attr:`~fullcar_sim.core.model.Layout.motors`); with any, ``motor/travel`` is one
     of the messages, with those corners alone.  With ``controlled`` (a control
-    law) ``suspension/actuator`` is one too.
+    law) ``suspension/actuator`` is one too, and with ``handling`` (a free
+    speed) ``wheel/state``, ``tire/force`` and ``tire/slip``.
     """
     roll, pitch, yaw = (float(row[COL[n]]) for n in ('roll', 'pitch', 'yaw'))
     rates = (float(row[COL['roll_rate']]), float(row[COL['pitch_rate']]),
@@ -128,7 +129,22 @@ def output_messages(stamp_ns: int, row: np.ndarray, motors: Sequence[int] = (),
     if controlled:
         messages[ACTUATOR_TOPIC] = _joint_state(stamp_ns, row[O_COEF:O_COEF + 4], np.zeros(4),
                                                 row[O_ACT:O_ACT + 4])
+    if handling:
+        steer = float(row[COL['steer_angle']])
+        messages['wheel/state'] = _joint_state(stamp_ns, [steer, steer, 0.0, 0.0],
+                                               _corners(row, 'wheel_speed'),
+                                               _corners(row, 'wheel_torque'))
+        messages['tire/force'] = _joint_state(stamp_ns, _corners(row, 'tire_force_long'),
+                                              _corners(row, 'tire_force_lat'),
+                                              row[O_LOAD:O_LOAD + 4])
+        messages['tire/slip'] = _joint_state(stamp_ns, _corners(row, 'slip_ratio'),
+                                             _corners(row, 'slip_angle'), np.zeros(4))
     return messages
+
+
+def _corners(row: np.ndarray, kind: str) -> np.ndarray:
+    start = COL[f'{kind}_front_left']
+    return row[start:start + 4]
 
 
 def scene_markers(stamp_ns: int, shapes: Sequence[Primitive],
