@@ -135,8 +135,13 @@ def test_the_visualizer_draws_at_its_rate_and_the_run_loses_nothing():
     with Pipeline(overrides, processes=False, view=True) as pipeline:
         start = time.monotonic()
         result = pipeline.wait(timeout=120)
-        wall = time.monotonic() - start
         visualizer = pipeline.node('visualizer')
+        # The visualizer does not pace the run: the run can end before its last
+        # sample reaches the visualizer, which then draws it.
+        drawn = threading.Event()
+        visualizer.done.add_done_callback(lambda _: drawn.set())
+        assert drawn.wait(60), f'the last sample was never drawn ({visualizer.drawn} ns was)'
+        wall = time.monotonic() - start
         assert visualizer.drawn == 2_000_000_000   # the last sample is always drawn
         assert 5 <= visualizer.frames <= wall * 10.0 + 2
     assert result.columns['time'].size == 201
