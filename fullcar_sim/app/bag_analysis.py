@@ -9,6 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Optional, Sequence
 
+from ..core.handling import handling_info
 from ..core.metrics import compute_metrics, step_info
 from ..io.bags import read_run
 from ..io.files import atomic_write_text
@@ -21,7 +22,7 @@ def analyze_bag(path: Path, output: Path, params_files: Sequence[Path] = (),
                 ) -> dict[str, float]:
     """Metrics and plots of a recorded run, written like the analysis node's."""
     run = read_run(path, params_files, overrides, namespace)
-    metrics = compute_metrics(run.samples, step_info(run.params))
+    metrics = compute_metrics(run.samples, step_info(run.params), handling_info(run.params))
     expected = int(round(float(run.params['duration']) * int(run.params['publish_rate']))) + 1
     write_results(Path(output), metrics, run.stamps_ns, run.values, expected, run.params)
     plot_cases({Path(path).name: run.samples}, Path(path).name, Path(output) / 'plots')
@@ -37,8 +38,10 @@ def compare_bags(path_a: Path, path_b: Path, output: Path,
         label_a, label_b = f'A: {label_a}', f'B: {label_b}'
     run_a = read_run(path_a, (), overrides, namespace)
     run_b = read_run(path_b, (), overrides, namespace)
-    metrics_a = compute_metrics(run_a.samples, step_info(run_a.params))
-    metrics_b = compute_metrics(run_b.samples, step_info(run_b.params))
+    metrics_a = compute_metrics(run_a.samples, step_info(run_a.params),
+                                handling_info(run_a.params))
+    metrics_b = compute_metrics(run_b.samples, step_info(run_b.params),
+                                handling_info(run_b.params))
     table = '\n'.join([f'# {label_b} against {label_a}', ''] +
                       change_table({label_a: metrics_a, label_b: metrics_b})) + '\n'
     atomic_write_text(Path(output) / 'compare.md', table)

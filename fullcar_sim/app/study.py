@@ -21,6 +21,7 @@ from ..core.contract import samples_from_record
 from ..core.design import Grid, evaluate, same_road
 from ..core.frequency import frequency_response, iso8608_rms, log_frequencies
 from ..core.integrator import simulate
+from ..core.handling import handling_info
 from ..core.metrics import METRIC_UNITS, Samples, compute_metrics, step_info
 from ..core.model import den_hartog_mount
 from ..core.modes import modes
@@ -409,7 +410,8 @@ def run_study(output: Path, runner: Runner = in_process, base_files: Sequence[Pa
             params = resolve([], [], {**case_params(case, base_files, overrides, retuned),
                                       **extra})
             samples[case] = runner(params, f'{case}/{scenario}')
-            summary[case][scenario] = compute_metrics(samples[case], step_info(params))
+            summary[case][scenario] = compute_metrics(samples[case], step_info(params),
+                                                       handling_info(params))
         plot_cases(samples, scenario, output / 'plots' / scenario)
     atomic_write_json(output / 'summary.json', summary)
     spectral = frequency_domain(output, base_files, overrides, retuned)

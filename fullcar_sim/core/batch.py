@@ -20,6 +20,7 @@ from . import kernel, linear
 from .contract import METRIC_COLUMNS, samples_from_rows
 from .integrator import (Discretization, Progress, Record, Simulation, check_stability,
                          discretize, interpolate_road, road_length, road_samples, stamp_ns)
+from .handling import handling_info
 from .metrics import compute_metrics, step_info
 from .model import COL, N_OUT, XH_ACT, Vehicle, vehicle_from_params
 from .road import RoadProfile, build_profile
@@ -226,7 +227,8 @@ def sweep_metrics(variants: Sequence[Mapping[str, Value]],
             metrics = compute_metrics(
                 samples_from_rows(batch.time, rows, METRIC_COLUMNS,
                                   static[batch.vehicle_of[which]], mounted),
-                None if steps[0] is None else [steps[i] for i in which])
+                None if steps[0] is None else [steps[i] for i in which],
+                handling_info(batch.params[which[0]]))
             for k, i in enumerate(which):
                 results[i] = {name: float(value[k]) for name, value in metrics.items()}
             done += which.size

@@ -45,6 +45,13 @@ def vertical_accel(roll: np.ndarray, pitch: np.ndarray, force: np.ndarray) -> np
     return np.einsum('...ij,...j->...i', rotation, np.asarray(force))[..., 2] - GRAVITY
 
 
+def lateral_accel(roll: np.ndarray, pitch: np.ndarray, force: np.ndarray) -> np.ndarray:
+    """The lateral acceleration (m/s^2, yaw-aligned frame) behind an IMU reading:
+    gravity has no part in it there."""
+    rotation = _roll_pitch(np.asarray(roll), np.asarray(pitch))
+    return np.einsum('...ij,...j->...i', rotation, np.asarray(force))[..., 1]
+
+
 def quaternion(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
     """Quaternion (x, y, z, w) of roll, pitch and yaw (rad, ZYX)."""
     cr, sr = np.cos(0.5 * roll), np.sin(0.5 * roll)
@@ -56,7 +63,8 @@ def quaternion(roll: float, pitch: float, yaw: float) -> tuple[float, float, flo
 
 #: The output columns (:data:`fullcar_sim.core.model.OUTPUT_FIELDS`) the metrics read.
 METRIC_COLUMNS: tuple[str, ...] = (
-    ('heave', 'heave_rate', 'heave_acc', 'pitch', 'pitch_rate')
+    ('heave', 'heave_rate', 'heave_acc', 'pitch', 'pitch_rate', 'yaw_rate', 'ay',
+     'steer_angle')
     + tuple(f'{kind}_{corner}' for kind in ('susp_travel', 'tire_defl', 'tire_load',
                                             'motor_travel', 'actuator_force', 'susp_rate')
             for corner in CORNERS))
@@ -83,7 +91,8 @@ def samples_from_rows(time: np.ndarray, rows: np.ndarray, columns: Sequence[str]
         susp_travel=corners('susp_travel'), tire_defl=corners('tire_defl'),
         tire_load=corners('tire_load'), static_tire_load=static_tire_load,
         motor_travel=corners('motor_travel'), motor_mounted=motor_mounted,
-        actuator_force=corners('actuator_force'), susp_rate=corners('susp_rate'))
+        actuator_force=corners('actuator_force'), susp_rate=corners('susp_rate'),
+        yaw_rate=column('yaw_rate'), lateral_accel=column('ay'), steer=column('steer_angle'))
 
 
 def samples_from_record(record: Record, params: Mapping[str, object]) -> Samples:

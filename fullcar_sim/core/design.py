@@ -20,6 +20,7 @@ import numpy as np
 from .batch import SHARED, sweep_metrics
 from .contract import samples_from_record
 from .integrator import check_stability, simulate
+from .handling import handling_info
 from .metrics import METRIC_UNITS, compute_metrics, step_info
 from .schema import (SPECS, ParameterError, Value, distance_covered, irrelevant, unknown_name,
                      validate)
@@ -193,7 +194,7 @@ def single_metrics(params: Mapping[str, Value]) -> dict[str, float]:
     params = validate(params)
     samples = samples_from_record(simulate(params), params)
     return {name: float(value) for name, value in
-            compute_metrics(samples, step_info(params)).items()}
+            compute_metrics(samples, step_info(params), handling_info(params)).items()}
 
 
 def same_road(base: Mapping[str, Value], grid: Grid) -> dict[str, Value]:

@@ -19,6 +19,8 @@ from typing import Any, Mapping, NamedTuple, Optional, Sequence, Union
 import numpy as np
 from scipy import signal
 
+from .handling import HANDLING_UNITS, handling_metrics
+
 #: Metric names, in report order, with units.
 METRIC_UNITS: dict[str, str] = {
     'rms_body_accel': 'm/s^2',
@@ -52,6 +54,7 @@ METRIC_UNITS: dict[str, str] = {
     'actuator_power_mean': 'W',
     'settling_time': 's',
     'overshoot': '%',
+    **HANDLING_UNITS,
 }
 #: Metrics only defined for a step road.
 STEP_METRICS = ('settling_time', 'overshoot')
@@ -78,8 +81,11 @@ class Samples:
     ``motor_travel`` is each motor mount's compression (m), meaningful only
     where ``motor_mounted`` (4 booleans, shared by all runs) is true.
     ``actuator_force`` is each corner's controlled force u (N, 0 when passive)
-    and ``susp_rate`` its suspension's compression rate (m/s).  Every array
-    but ``time`` and ``motor_mounted`` may carry a leading axis of runs.
+    and ``susp_rate`` its suspension's compression rate (m/s).  ``yaw_rate``
+    (rad/s), ``lateral_accel`` (m/s^2, in the yaw-aligned frame) and ``steer``
+    (the road-wheel angle, rad) feed the handling metrics; None where they are
+    not known.  Every array but ``time`` and ``motor_mounted`` may carry a
+    leading axis of runs.
     """
 
     time: np.ndarray
@@ -96,6 +102,9 @@ class Samples:
     motor_mounted: np.ndarray
     actuator_force: np.ndarray
     susp_rate: np.ndarray
+    yaw_rate: Optional[np.ndarray] = None
+    lateral_accel: Optional[np.ndarray] = None
+    steer: Optional[np.ndarray] = None
 
 
 def _wk_sections() -> dict[str, tuple[list[float], list[float]]]:
@@ -254,12 +263,14 @@ def step_response(time: np.ndarray, heave: np.ndarray, step_height: float,
 
 
 def compute_metrics(samples: Samples,
-                    step: Union[None, Mapping[str, float], Sequence[Mapping[str, float]]] = None
-                    ) -> dict[str, Any]:
+                    step: Union[None, Mapping[str, float], Sequence[Mapping[str, float]]] = None,
+                    handling: Optional[Mapping[str, object]] = None) -> dict[str, Any]:
     """Every metric of :data:`METRIC_UNITS` for ``samples``.
 
     ``step`` gives ``height`` (m) and ``time`` (s, when the front wheels reach
-    it) for a step road; without it the step metrics are omitted.  Samples of
+    it) for a step road; without it the step metrics are omitted.  ``handling``
+    is :func:`~fullcar_sim.core.handling.handling_info` of the run (shared by
+    all runs of a batch); without it every handling metric is NaN.  Samples of
     many runs at once (a leading axis on every array but ``time``) give an
     array per metric, one value per run, and ``step`` may then be one per run;
     a single run gives floats.
@@ -320,6 +331,13 @@ def compute_metrics(samples: Samples,
         responses = np.array([step_response(time, h, float(s['height']), float(s['time']))
                               for h, s in zip(heave, steps)])
         values['settling_time'], values['overshoot'] = responses[:, 0], responses[:, 1]
+    runs = [(samples.steer, samples.yaw_rate, samples.lateral_accel)]
+    if batched:
+        runs = [tuple(None if a is None else a[k] for a in runs[0])
+                for k in range(samples.heave.shape[0])]
+    found = [handling_metrics(time, *run, handling) for run in runs]
+    for name in HANDLING_UNITS:
+        values[name] = np.array([f[name] for f in found])
     if batched:
         return {name: np.asarray(value, dtype=float) for name, value in values.items()}
     return {name: float(np.ravel(value)[0]) for name, value in values.items()}

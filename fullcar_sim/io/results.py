@@ -15,7 +15,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from ..core.contract import vertical_accel
+from ..core.contract import lateral_accel, vertical_accel
 from ..core.metrics import METRIC_UNITS, Samples
 from ..core.model import CORNERS, vehicle_from_params
 from ..core.schema import Value
@@ -37,7 +37,7 @@ HANDLING_TOPICS = ('wheel/state', 'tire/force', 'tire/slip')
 SAMPLE_FIELDS = ('heave', 'heave_rate', 'body_accel', 'roll', 'pitch', 'pitch_rate') + tuple(
     f'{kind}_{corner}' for kind in ('susp_travel', 'tire_defl', 'tire_load', 'motor_travel',
                                     'actuator_force', 'susp_rate')
-    for corner in CORNERS)
+    for corner in CORNERS) + ('yaw_rate', 'lateral_accel', 'steer_angle')
 
 
 def output_topic_names(params: Mapping[str, Value]) -> tuple[str, ...]:
@@ -67,7 +67,9 @@ def sample_values(messages: Mapping[str, Any]) -> list[float]:
     odom, imu = messages['body/odom'], messages['body/imu']
     attitude = messages['body/attitude'].vector
     force = imu.linear_acceleration
-    accel = vertical_accel(attitude.x, attitude.y, np.array([force.x, force.y, force.z]))
+    reading = np.array([force.x, force.y, force.z])
+    accel = vertical_accel(attitude.x, attitude.y, reading)
+    wheel = messages.get(HANDLING_TOPICS[0])
     deflection = messages['tire/deflection']
     motor = messages.get(MOTOR_TOPIC)
     mounts = dict(zip(motor.name, motor.position)) if motor is not None else {}
@@ -78,7 +80,9 @@ def sample_values(messages: Mapping[str, Any]) -> list[float]:
             + list(travel.position) + list(deflection.position)
             + list(deflection.effort) + [float(mounts.get(c, 0.0)) for c in CORNERS]
             + (list(actuator.effort) if actuator is not None else [0.0] * 4)
-            + list(travel.velocity))
+            + list(travel.velocity)
+            + [odom.twist.twist.angular.z, float(lateral_accel(attitude.x, attitude.y, reading)),
+               float(wheel.position[0]) if wheel is not None else 0.0])
 
 
 def samples_from_table(stamps_ns: np.ndarray, values: np.ndarray,
@@ -98,7 +102,9 @@ def samples_from_table(stamps_ns: np.ndarray, values: np.ndarray,
                    susp_travel=corners('susp_travel'), tire_defl=corners('tire_defl'),
                    tire_load=corners('tire_load'), static_tire_load=vehicle.static_tire_load,
                    motor_travel=corners('motor_travel'), motor_mounted=vehicle.layout.mounted,
-                   actuator_force=corners('actuator_force'), susp_rate=corners('susp_rate'))
+                   actuator_force=corners('actuator_force'), susp_rate=corners('susp_rate'),
+                   yaw_rate=column('yaw_rate'), lateral_accel=column('lateral_accel'),
+                   steer=column('steer_angle'))
 
 
 def write_results(directory: Path, metrics: Mapping[str, float], stamps_ns: np.ndarray,

@@ -18,6 +18,7 @@ from typing import Any, Optional
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
 
+from ..core.handling import handling_info
 from ..core.metrics import compute_metrics, step_info
 from ..io.results import samples_from_table, write_results
 from .consumer import ConsumerNode
@@ -71,7 +72,7 @@ class AnalysisNode(ConsumerNode):
         if self.count < 2:
             return {}
         samples = samples_from_table(self.stamps, self.values, self.params)
-        return compute_metrics(samples, step_info(self.params))
+        return compute_metrics(samples, step_info(self.params), handling_info(self.params))
 
     def _publish(self, metrics: dict[str, float], final: bool) -> None:
         status = DiagnosticStatus(

@@ -1,0 +1,107 @@
+"""Handling metrics of the ISO test procedures, from a run's yaw rate, lateral
+acceleration and road-wheel steering angle.
+
+Each metric is defined here once, with the standard it follows.  A metric of a
+manoeuvre the run did not drive is NaN (null in JSON): it does not apply.
+
+Step steer, ISO 7401:2011 (lateral transient response, step input): the
+reference instant ``t_50`` is where the steering angle has reached 50 % of its
+final value; the steady state is the mean over the last quarter of the run
+after the steering has settled (at least 0.5 s of samples; the run must be
+long enough for the response to settle, which the caller chooses).
+
+* ``yaw_rate_gain``: steady yaw rate over the steady road-wheel angle (1/s).
+* ``yaw_rate_response_time``: ``t_50`` to the first instant the yaw rate
+  reaches 90 % of its steady value (s).
+* ``yaw_rate_peak_time``: ``t_50`` to the yaw rate's largest value (s).
+* ``yaw_rate_overshoot``: the peak over the steady value, less 1 (%).
+* ``lateral_accel_response_time``: ``t_50`` to the first instant the lateral
+  acceleration reaches 90 % of its steady value (s).
+
+ISO 7401 states the gain per steering-wheel angle; this model has no steering
+ratio yet, so it is per road-wheel angle.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Mapping, Optional
+
+import numpy as np
+
+#: Handling metric names, in report order, with units.
+HANDLING_UNITS: dict[str, str] = {
+    'yaw_rate_gain': '1/s',
+    'yaw_rate_response_time': 's',
+    'yaw_rate_peak_time': 's',
+    'yaw_rate_overshoot': '%',
+    'lateral_accel_response_time': 's',
+}
+#: The share of the run after the steering settled that is its steady state.
+STEADY_SHARE = 0.25
+#: Fewest seconds of steady state a metric is computed from.
+STEADY_SECONDS = 0.5
+
+
+def handling_info(params: Mapping[str, object]) -> Optional[dict[str, object]]:
+    """What the handling metrics need to know of a run: its manoeuvre, or None
+    where the speed is imposed (``straight``: no handling metric applies)."""
+    if params['manoeuvre'] == 'straight':
+        return None
+    return {'manoeuvre': str(params['manoeuvre'])}
+
+
+def _crossing(time: np.ndarray, values: np.ndarray, start: int, level: float) -> float:
+    """First instant at or after ``time[start]`` where ``values`` reaches ``level``
+    (linearly interpolated between samples), or NaN."""
+    ahead = values[start:] / level
+    above = np.nonzero(ahead >= 1.0)[0]
+    if not above.size:
+        return math.nan
+    k = start + int(above[0])
+    if k == start:
+        return float(time[k])
+    fraction = (level - values[k - 1]) / (values[k] - values[k - 1])
+    return float(time[k - 1] + fraction * (time[k] - time[k - 1]))
+
+
+def step_steer_metrics(time: np.ndarray, steer: np.ndarray, yaw_rate: np.ndarray,
+                       lateral_accel: np.ndarray) -> dict[str, float]:
+    """The ISO 7401 step-steer metrics (see the module) of one run."""
+    undefined = {name: math.nan for name in HANDLING_UNITS}
+    final = float(steer[-1])
+    if final == 0.0 or time.size < 3:
+        return undefined
+    moving = np.nonzero(np.abs(steer - final) > 1e-9 * abs(final))[0]
+    settled_at = int(moving[-1]) + 1 if moving.size else 0
+    steady_from = max(settled_at, time.size - int(STEADY_SHARE * (time.size - settled_at)))
+    if time[-1] - time[steady_from] < STEADY_SECONDS - 1e-9:
+        return undefined
+    steady = slice(steady_from, None)
+    sign = math.copysign(1.0, final)
+    yaw, lateral = sign * yaw_rate, sign * lateral_accel
+    yaw_steady, lateral_steady = float(np.mean(yaw[steady])), float(np.mean(lateral[steady]))
+    half = _crossing(time, sign * steer, 0, 0.5 * abs(final))
+    start = int(np.searchsorted(time, half))
+    peak = start + int(np.argmax(yaw[start:]))
+    return {
+        'yaw_rate_gain': yaw_steady / abs(final),
+        'yaw_rate_response_time': _crossing(time, yaw, start, 0.9 * yaw_steady) - half,
+        'yaw_rate_peak_time': float(time[peak]) - half,
+        'yaw_rate_overshoot': 100.0 * (float(yaw[peak]) / yaw_steady - 1.0),
+        'lateral_accel_response_time': _crossing(time, lateral, start, 0.9 * lateral_steady)
+        - half,
+    }
+
+
+def handling_metrics(time: np.ndarray, steer: Optional[np.ndarray],
+                     yaw_rate: Optional[np.ndarray], lateral_accel: Optional[np.ndarray],
+                     info: Optional[Mapping[str, object]]) -> dict[str, float]:
+    """Every metric of :data:`HANDLING_UNITS` of one run; NaN where it does not apply
+    (another manoeuvre, or no steering, yaw rate and lateral acceleration)."""
+    values = {name: math.nan for name in HANDLING_UNITS}
+    if info is None or steer is None or yaw_rate is None or lateral_accel is None:
+        return values
+    if info['manoeuvre'] == 'step_steer':
+        values.update(step_steer_metrics(time, steer, yaw_rate, lateral_accel))
+    return values

@@ -1,0 +1,114 @@
+"""Handling metrics (core/handling.py) and the model's lateral dynamics, each held
+against a calculation of its own: synthetic responses whose metrics are known in
+closed form, and a linear single-track (bicycle) model written here."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy import signal
+
+from fullcar_sim.core.contract import samples_from_record
+from fullcar_sim.core.handling import HANDLING_UNITS, handling_info, step_steer_metrics
+from fullcar_sim.core.integrator import simulate
+from fullcar_sim.core.manoeuvre import steering_angle
+from fullcar_sim.core.metrics import compute_metrics
+from fullcar_sim.core.model import vehicle_from_params
+from fullcar_sim.core.schema import defaults
+
+#: A flat road, no drag, no rolling resistance and a low CG: the conditions in
+#: which the bicycle model is the full model's small-signal limit.
+LINEAR = {'profile': 'step', 'step_height': 0.0, 'manoeuvre': 'step_steer',
+          'steer_amplitude': 0.005, 'steer_start': 0.5, 'drag_area': 0.0,
+          'rolling_resistance_coefficient': 0.0, 'cg_height': 0.05, 'speed': 20.0,
+          'duration': 6.0, 'publish_rate': 500}
+
+
+def test_the_step_metrics_of_a_first_order_response_are_its_closed_form():
+    # A yaw rate that follows the steer's 50 % instant with a first-order lag:
+    # 90 % after tau ln 10, its peak the steady value, no overshoot.
+    time = np.linspace(0.0, 5.0, 5001)
+    tau, gain = 0.15, 3.0
+    steer = np.where(time >= 1.0, 0.01, 0.0)
+    yaw = gain * 0.01 * np.where(time >= 1.0, 1.0 - np.exp(-(time - 1.0) / tau), 0.0)
+    values = step_steer_metrics(time, steer, yaw, 0.5 * yaw)
+    assert values['yaw_rate_gain'] == pytest.approx(gain, rel=1e-6)
+    assert values['yaw_rate_response_time'] == pytest.approx(tau * math.log(10.0), abs=2e-3)
+    assert values['lateral_accel_response_time'] == pytest.approx(tau * math.log(10.0),
+                                                                  abs=2e-3)
+    assert values['yaw_rate_overshoot'] == pytest.approx(0.0, abs=1e-3)
+
+
+def test_the_step_metrics_of_a_second_order_response_are_its_closed_form():
+    zeta, omega = 0.4, 6.0
+    time = np.linspace(0.0, 6.0, 60001)
+    steer = np.where(time >= 1.0, -0.02, 0.0)     # a step to the right: signs drop out
+    after = np.clip(time - 1.0, 0.0, None)
+    damped = omega * math.sqrt(1.0 - zeta ** 2)
+    unit = 1.0 - np.exp(-zeta * omega * after) * (np.cos(damped * after) + zeta * omega
+                                                   / damped * np.sin(damped * after))
+    yaw = -0.02 * 2.0 * np.where(time >= 1.0, unit, 0.0)
+    values = step_steer_metrics(time, steer, yaw, yaw)
+    assert values['yaw_rate_peak_time'] == pytest.approx(math.pi / damped, abs=1e-3)
+    assert values['yaw_rate_overshoot'] == pytest.approx(
+        100.0 * math.exp(-zeta * math.pi / math.sqrt(1.0 - zeta ** 2)), rel=1e-3)
+
+
+def bicycle(case):
+    """The linear single-track model of the case's car: its state space in
+    [v_y, r] with the road-wheel angle as input, and its steady yaw-rate gain."""
+    vehicle = vehicle_from_params(case)
+    a, b = vehicle.corner_x[0], -vehicle.corner_x[2]
+    loads = vehicle.static_tire_load
+    stiffness = case['cornering_stiffness_max'] * np.sin(
+        2.0 * np.arctan(loads / case['cornering_stiffness_peak_load']))
+    front, rear = stiffness[:2].sum(), stiffness[2:].sum()
+    m, inertia, speed = vehicle.total_mass, vehicle.inertia_yaw, case['speed']
+    system = np.array([[-(front + rear) / (m * speed), (b * rear - a * front) / (m * speed)
+                        - speed],
+                       [(b * rear - a * front) / (inertia * speed),
+                        -(a * a * front + b * b * rear) / (inertia * speed)]])
+    drive = np.array([[front / m], [a * front / inertia]])
+    length = a + b
+    understeer = m / length * (b / front - a / rear)
+    return system, drive, speed / (length + understeer * speed ** 2)
+
+
+def test_the_steady_yaw_rate_gain_is_the_bicycle_models():
+    case = {**defaults(), **LINEAR}
+    record = simulate(case)
+    metrics = compute_metrics(samples_from_record(record, case), None, handling_info(case))
+    _, _, gain = bicycle(case)
+    assert metrics['yaw_rate_gain'] == pytest.approx(gain, rel=0.02)
+
+
+def test_the_step_steer_response_is_the_bicycle_models():
+    """The whole yaw-rate response, and so its natural frequency and damping."""
+    case = {**defaults(), **LINEAR}
+    record = simulate(case)
+    system, drive, gain = bicycle(case)
+    vehicle = vehicle_from_params(case)
+    time = record.time
+    steer = steering_angle(case, time, vehicle.wheelbase)
+    model = signal.StateSpace(system, drive, np.array([[0.0, 1.0]]), np.zeros((1, 1)))
+    _, theirs, _ = signal.lsim(model, steer, time)
+    ours = record['yaw_rate']
+    steady = gain * case['steer_amplitude']
+    assert np.max(np.abs(ours - theirs)) < 0.03 * steady
+    values = [step_steer_metrics(time, steer, yaw, yaw) for yaw in (ours, theirs)]
+    for name in ('yaw_rate_response_time', 'yaw_rate_peak_time'):
+        assert values[0][name] == pytest.approx(values[1][name], rel=0.05), name
+    # The bicycle's own modes, to say what was compared: an underdamped pair.
+    poles = np.linalg.eigvals(system)
+    assert np.all(poles.real < 0.0)
+
+
+def test_handling_metrics_do_not_apply_to_a_ride_run_and_reach_the_metrics():
+    ride = {**defaults(), 'duration': 1.0}
+    metrics = compute_metrics(samples_from_record(simulate(ride), ride), None,
+                              handling_info(ride))
+    assert all(math.isnan(metrics[name]) for name in HANDLING_UNITS)
+    case = {**defaults(), **LINEAR}
+    metrics = compute_metrics(samples_from_record(simulate(case), case), None,
+                              handling_info(case))
+    assert all(math.isfinite(metrics[name]) for name in HANDLING_UNITS)
