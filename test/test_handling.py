@@ -9,7 +9,8 @@ import pytest
 from scipy import signal
 
 from fullcar_sim.core.contract import samples_from_record
-from fullcar_sim.core.handling import HANDLING_UNITS, handling_info, step_steer_metrics
+from fullcar_sim.core.handling import (HANDLING_UNITS, SINE_WITH_DWELL_METRICS,
+                                       STEP_STEER_METRICS, handling_info, step_steer_metrics)
 from fullcar_sim.core.integrator import simulate
 from fullcar_sim.core.manoeuvre import steering_angle
 from fullcar_sim.core.metrics import compute_metrics
@@ -111,4 +112,69 @@ def test_handling_metrics_do_not_apply_to_a_ride_run_and_reach_the_metrics():
     case = {**defaults(), **LINEAR}
     metrics = compute_metrics(samples_from_record(simulate(case), case), None,
                               handling_info(case))
-    assert all(math.isfinite(metrics[name]) for name in HANDLING_UNITS)
+    assert all(math.isfinite(metrics[name]) for name in STEP_STEER_METRICS)
+    assert all(math.isnan(metrics[name]) for name in SINE_WITH_DWELL_METRICS)
+
+
+def test_the_sine_with_dwell_is_fmvss_126s_shape():
+    from fullcar_sim.core.manoeuvre import SWD_DURATION, sine_with_dwell
+    period = 1.0 / 0.7
+    at = np.array([-0.1, 0.25 * period, 0.5 * period, 0.75 * period, 0.75 * period + 0.25,
+                   0.75 * period + 0.5, SWD_DURATION, SWD_DURATION + 1.0])
+    np.testing.assert_allclose(sine_with_dwell(at), [0, 1, 0, -1, -1, -1, 0, 0], atol=1e-12)
+    assert SWD_DURATION == pytest.approx(period + 0.5)
+
+
+def test_the_sine_with_dwell_metrics_of_a_known_response_are_its_closed_form():
+    from fullcar_sim.core.handling import sine_with_dwell_metrics
+    from fullcar_sim.core.manoeuvre import SWD_DURATION, sine_with_dwell
+    start, peak, decay = 1.0, 0.4, 0.6
+    time = np.linspace(0.0, 6.0, 60001)
+    steer = 0.02 * sine_with_dwell(time - start)
+    completion = start + SWD_DURATION
+    # Left first, then right: the yaw rate's right-hand peak, held to completion,
+    # then dying away with time constant ``decay``.
+    yaw = np.where(time < start + 0.9, 0.0, -peak)
+    yaw = np.where(time > completion, -peak * np.exp(-(time - completion) / decay), yaw)
+    lateral = 0.5 * np.clip(time - start, 0.0, None) ** 2
+    values = sine_with_dwell_metrics(time, steer, yaw, lateral, start)
+    assert values['yaw_rate_ratio_1s'] == pytest.approx(100.0 * math.exp(-1.0 / decay),
+                                                        rel=1e-4)
+    assert values['yaw_rate_ratio_1_75s'] == pytest.approx(100.0 * math.exp(-1.75 / decay),
+                                                           rel=1e-4)
+    assert values['lateral_displacement_1_07s'] == pytest.approx(0.5 * 1.07 ** 2, rel=1e-6)
+
+
+def test_the_reference_angle_a_is_the_bicycle_models_in_the_same_slowly_increasing_steer():
+    """FMVSS 126's A: the steering-wheel angle at 0.3 g.  The bicycle model, driven by
+    the same ramp, lags it the same way; only the tires' Magic Formula is not linear."""
+    from fullcar_sim.core.handling import reference_angle
+    from fullcar_sim.core.integrator import with_reference_angle
+    case = {**defaults(), **LINEAR, 'manoeuvre': 'sine_with_dwell', 'speed': 80.0 / 3.6}
+    ours = with_reference_angle(case)['swd_reference_angle']
+    ramp = {**case, 'manoeuvre': 'slowly_increasing_steer'}
+    system, drive, _ = bicycle(ramp)
+    time = np.linspace(0.0, 8.0, 8001)
+    steer = steering_angle(ramp, time, vehicle_from_params(ramp).wheelbase)
+    outputs = signal.StateSpace(system, drive, np.vstack([system[0], [0.0, 1.0]]),
+                                np.vstack([drive[0], [0.0]]))
+    _, states, _ = signal.lsim(outputs, steer, time)
+    lateral = states[:, 0] + case['speed'] * states[:, 1]   # dv_y/dt + V r
+    theirs = reference_angle(np.degrees(steer) * case['steering_ratio'], lateral)
+    assert 5.0 < ours < 90.0
+    assert ours == pytest.approx(theirs, rel=0.03)
+
+
+def test_a_sine_with_dwell_run_finds_its_a_and_gives_every_metric():
+    case = {**defaults(), **LINEAR, 'manoeuvre': 'sine_with_dwell', 'speed': 80.0 / 3.6,
+            'duration': 5.0}
+    record = simulate(case)
+    metrics = compute_metrics(samples_from_record(record, case), None, handling_info(case))
+    for name in SINE_WITH_DWELL_METRICS:
+        assert math.isfinite(metrics[name]), name
+    assert math.isnan(metrics['yaw_rate_gain'])
+    # The steering wheel reached 5 A: the run's own steer, against the A it found.
+    from fullcar_sim.core.integrator import with_reference_angle
+    reference = with_reference_angle(case)['swd_reference_angle']
+    wheel = np.degrees(np.max(np.abs(record['steer_angle']))) * case['steering_ratio']
+    assert wheel == pytest.approx(5.0 * reference, rel=1e-6)

@@ -64,7 +64,7 @@ def quaternion(roll: float, pitch: float, yaw: float) -> tuple[float, float, flo
 #: The output columns (:data:`fullcar_sim.core.model.OUTPUT_FIELDS`) the metrics read.
 METRIC_COLUMNS: tuple[str, ...] = (
     ('heave', 'heave_rate', 'heave_acc', 'pitch', 'pitch_rate', 'yaw_rate', 'ay',
-     'steer_angle')
+     'steer_angle', 'y')
     + tuple(f'{kind}_{corner}' for kind in ('susp_travel', 'tire_defl', 'tire_load',
                                             'motor_travel', 'actuator_force', 'susp_rate')
             for corner in CORNERS))
@@ -92,7 +92,8 @@ def samples_from_rows(time: np.ndarray, rows: np.ndarray, columns: Sequence[str]
         tire_load=corners('tire_load'), static_tire_load=static_tire_load,
         motor_travel=corners('motor_travel'), motor_mounted=motor_mounted,
         actuator_force=corners('actuator_force'), susp_rate=corners('susp_rate'),
-        yaw_rate=column('yaw_rate'), lateral_accel=column('ay'), steer=column('steer_angle'))
+        yaw_rate=column('yaw_rate'), lateral_accel=column('ay'), steer=column('steer_angle'),
+        lateral_position=column('y'))
 
 
 def samples_from_record(record: Record, params: Mapping[str, object]) -> Samples:

@@ -18,8 +18,20 @@ long enough for the response to settle, which the caller chooses).
 * ``lateral_accel_response_time``: ``t_50`` to the first instant the lateral
   acceleration reaches 90 % of its steady value (s).
 
-ISO 7401 states the gain per steering-wheel angle; this model has no steering
-ratio yet, so it is per road-wheel angle.
+ISO 7401 states the gain per steering-wheel angle; it is per road-wheel angle
+here, the model's input (``steering_ratio`` converts).
+
+Sine with dwell, FMVSS 126 (49 CFR 571.126) S5.2 and S7.9, coasting from 80 km/h
+(``speed`` 22.2 m/s): the beginning of steer (BOS) is ``steer_start``, the
+completion of steer (COS) :data:`~fullcar_sim.core.manoeuvre.SWD_DURATION` later.
+
+* ``yaw_rate_ratio_1s``, ``yaw_rate_ratio_1_75s``: the yaw rate 1.00 s and
+  1.75 s after COS over the first peak of the yaw rate after the steer changes
+  sign (between its first and second peaks) (%; the criteria: at most 35 and
+  20).
+* ``lateral_displacement_1_07s``: the CG's displacement from its initial
+  straight path, toward the first steer, 1.07 s after BOS (m; the criterion,
+  for cars up to 3,500 kg and amplitudes of 5 A and more: at least 1.83).
 """
 
 from __future__ import annotations
@@ -29,6 +41,9 @@ from typing import Mapping, Optional
 
 import numpy as np
 
+from .manoeuvre import SWD_DURATION, SWD_FREQUENCY
+from .model import GRAVITY
+
 #: Handling metric names, in report order, with units.
 HANDLING_UNITS: dict[str, str] = {
     'yaw_rate_gain': '1/s',
@@ -36,11 +51,36 @@ HANDLING_UNITS: dict[str, str] = {
     'yaw_rate_peak_time': 's',
     'yaw_rate_overshoot': '%',
     'lateral_accel_response_time': 's',
+    'yaw_rate_ratio_1s': '%',
+    'yaw_rate_ratio_1_75s': '%',
+    'lateral_displacement_1_07s': 'm',
 }
+#: The metrics of each manoeuvre that has any.
+STEP_STEER_METRICS = tuple(HANDLING_UNITS)[:5]
+SINE_WITH_DWELL_METRICS = tuple(HANDLING_UNITS)[5:]
 #: The share of the run after the steering settled that is its steady state.
 STEADY_SHARE = 0.25
 #: Fewest seconds of steady state a metric is computed from.
 STEADY_SECONDS = 0.5
+
+
+#: FMVSS 126's reference lateral acceleration for A (m/s^2): 0.3 g.
+REFERENCE_ACCEL = 0.3 * GRAVITY
+
+
+def reference_angle(steering_wheel: np.ndarray, lateral_accel: np.ndarray) -> float:
+    """FMVSS 126's A (deg): the steering-wheel angle at which a slowly increasing
+    steer first reaches 0.3 g, interpolated between the samples; NaN if it never
+    does.  The standard fits a regression through repeated tests' noisy data;
+    one noise-free simulated run needs none."""
+    above = np.nonzero(np.abs(lateral_accel) >= REFERENCE_ACCEL)[0]
+    if not above.size or above[0] == 0:
+        return math.nan
+    k = int(above[0])
+    a0, a1 = abs(lateral_accel[k - 1]), abs(lateral_accel[k])
+    fraction = (REFERENCE_ACCEL - a0) / (a1 - a0)
+    return float(abs(steering_wheel[k - 1]) + fraction * (abs(steering_wheel[k])
+                                                          - abs(steering_wheel[k - 1])))
 
 
 def handling_info(params: Mapping[str, object]) -> Optional[dict[str, object]]:
@@ -48,7 +88,7 @@ def handling_info(params: Mapping[str, object]) -> Optional[dict[str, object]]:
     where the speed is imposed (``straight``: no handling metric applies)."""
     if params['manoeuvre'] == 'straight':
         return None
-    return {'manoeuvre': str(params['manoeuvre'])}
+    return {'manoeuvre': str(params['manoeuvre']), 'start': float(params['steer_start'])}
 
 
 def _crossing(time: np.ndarray, values: np.ndarray, start: int, level: float) -> float:
@@ -68,7 +108,7 @@ def _crossing(time: np.ndarray, values: np.ndarray, start: int, level: float) ->
 def step_steer_metrics(time: np.ndarray, steer: np.ndarray, yaw_rate: np.ndarray,
                        lateral_accel: np.ndarray) -> dict[str, float]:
     """The ISO 7401 step-steer metrics (see the module) of one run."""
-    undefined = {name: math.nan for name in HANDLING_UNITS}
+    undefined = {name: math.nan for name in STEP_STEER_METRICS}
     final = float(steer[-1])
     if final == 0.0 or time.size < 3:
         return undefined
@@ -94,14 +134,45 @@ def step_steer_metrics(time: np.ndarray, steer: np.ndarray, yaw_rate: np.ndarray
     }
 
 
+def sine_with_dwell_metrics(time: np.ndarray, steer: np.ndarray, yaw_rate: np.ndarray,
+                            lateral_position: np.ndarray, start: float) -> dict[str, float]:
+    """The FMVSS 126 sine-with-dwell metrics (see the module) of one run that
+    began to steer at ``start`` (s); NaN for a metric the run is too short for."""
+    values = {name: math.nan for name in SINE_WITH_DWELL_METRICS}
+    first = float(np.interp(start + 0.25 / SWD_FREQUENCY, time, steer))
+    if first == 0.0:
+        return values
+    sign = math.copysign(1.0, first)
+    if time[-1] >= start + 1.07:
+        values['lateral_displacement_1_07s'] = sign * float(
+            np.interp(start + 1.07, time, lateral_position)
+            - np.interp(start, time, lateral_position))
+    completion = start + SWD_DURATION
+    # After the sign change the yaw rate turns the other way: its first peak there.
+    after = (time >= start + 0.5 / SWD_FREQUENCY) & (time <= completion + 1.0)
+    turned = -sign * yaw_rate
+    peak = float(np.max(turned[after])) if np.any(after) else math.nan
+    if not peak > 0.0:
+        return values
+    for name, delay in (('yaw_rate_ratio_1s', 1.0), ('yaw_rate_ratio_1_75s', 1.75)):
+        if time[-1] >= completion + delay:
+            values[name] = 100.0 * float(np.interp(completion + delay, time, turned)) / peak
+    return values
+
+
 def handling_metrics(time: np.ndarray, steer: Optional[np.ndarray],
                      yaw_rate: Optional[np.ndarray], lateral_accel: Optional[np.ndarray],
+                     lateral_position: Optional[np.ndarray],
                      info: Optional[Mapping[str, object]]) -> dict[str, float]:
     """Every metric of :data:`HANDLING_UNITS` of one run; NaN where it does not apply
     (another manoeuvre, or no steering, yaw rate and lateral acceleration)."""
     values = {name: math.nan for name in HANDLING_UNITS}
-    if info is None or steer is None or yaw_rate is None or lateral_accel is None:
+    if info is None or any(a is None for a in (steer, yaw_rate, lateral_accel,
+                                                lateral_position)):
         return values
     if info['manoeuvre'] == 'step_steer':
         values.update(step_steer_metrics(time, steer, yaw_rate, lateral_accel))
+    elif info['manoeuvre'] == 'sine_with_dwell':
+        values.update(sine_with_dwell_metrics(time, steer, yaw_rate, lateral_position,
+                                              float(info['start'])))
     return values

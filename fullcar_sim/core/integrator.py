@@ -19,6 +19,7 @@ from scipy.linalg import expm
 from . import kernel
 from .commands import CommandInput
 from .controllers import Controller, observation_from_row
+from .handling import reference_angle
 from .manoeuvre import steering_angle, wheel_torques
 from .model import COL, CORNERS, LAW_LQR, LAW_PASSIVE, N_OUT, Vehicle, vehicle_from_params
 from .road import RoadProfile, build_profile, corner_heights
@@ -137,7 +138,7 @@ class Simulation:
     """
 
     def __init__(self, params: Mapping[str, Value]) -> None:
-        self.params = validate(params)
+        self.params = with_reference_angle(validate(params))
         self.physics_rate = int(self.params['physics_rate'])
         self.road_ratio = self.physics_rate // int(self.params['road_rate'])
         self.out_every = self.physics_rate // int(self.params['publish_rate'])
@@ -163,7 +164,7 @@ class Simulation:
         refusal changes nothing.
         """
         check_run_time_change(changes)
-        params = validate({**self.params, **changes})
+        params = with_reference_angle(validate({**self.params, **changes}))
         vehicle = vehicle_from_params(params)
         discretization = discretize(vehicle, self.physics_rate)
         check_stability(params)
@@ -297,6 +298,34 @@ def check_stability(params: Mapping[str, Value]) -> None:
         raise ParameterError([f'physics_rate={int(rate)} is too low for this vehicle: its '
                               f'fastest mode needs at least {needed:.0f} Hz '
                               f'(allowed: [{needed:.0f}, 100000] Hz)'])
+
+
+#: The slowly increasing steer that finds FMVSS 126's A: seconds of steering
+#: (81 deg of steering wheel at 13.5 deg/s, past 0.3 g for any car that can
+#: reach it at all).
+REFERENCE_STEER_SECONDS = 6.0
+
+
+def with_reference_angle(params: Mapping[str, Value]) -> dict[str, Value]:
+    """``params``, with a sine with dwell's ``swd_reference_angle`` found where it is
+    0: FMVSS 126's A, the steering-wheel angle (deg) at which this car, held at
+    its ``speed`` on a flat road, reaches 0.3 g in a slowly increasing steer
+    (:func:`fullcar_sim.core.handling.reference_angle`)."""
+    params = dict(params)
+    if params['manoeuvre'] != 'sine_with_dwell' or float(params['swd_reference_angle']) > 0.0:
+        return params
+    test = validate({**params, 'manoeuvre': 'slowly_increasing_steer', 'speed_control': 'hold',
+                     'profile': 'step', 'step_height': 0.0, 'steer_start': 0.5,
+                     'duration': 0.5 + REFERENCE_STEER_SECONDS})
+    record = simulate(test)
+    wheel = np.degrees(record['steer_angle']) * float(params['steering_ratio'])
+    angle = reference_angle(wheel, record['ay'])
+    if not np.isfinite(angle):
+        raise ParameterError([f'sine_with_dwell: this car does not reach 0.3 g in a slowly '
+                              f'increasing steer at speed={params["speed"]} m/s, so it has '
+                              'no reference angle A; give swd_reference_angle (deg)'])
+    params['swd_reference_angle'] = angle
+    return params
 
 
 def road_length(params: Mapping[str, Value]) -> float:

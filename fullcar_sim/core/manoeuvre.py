@@ -14,6 +14,14 @@ from .model import axle_mask
 
 #: Rise time (s) of the step steer, a fast ramp as in ISO 7401.
 STEP_STEER_RISE = 0.2
+#: FMVSS 126 (49 CFR 571.126) S7.6: the slowly increasing steer's steering-wheel
+#: rate (deg/s), and the sine with dwell's frequency (Hz) and dwell (s).
+SIS_RATE = 13.5
+SWD_FREQUENCY = 0.7
+SWD_DWELL = 0.5
+#: The sine with dwell's length, from the beginning of steer to its completion (s):
+#: three quarters of a period, the dwell, and the last quarter.
+SWD_DURATION = 0.75 / SWD_FREQUENCY + SWD_DWELL + 0.25 / SWD_FREQUENCY
 #: ISO 3888-1 double lane change, approximated by its centre line (m): run-in,
 #: lane change, offset lane, return.  The lateral offset of the offset lane.
 LANE_CHANGE_SECTIONS = (15.0, 30.0, 25.0, 25.0)
@@ -24,7 +32,9 @@ def steering_angle(params: Mapping[str, object], time: np.ndarray,
                    wheelbase: float) -> np.ndarray:
     """Road-wheel steering angle (rad) at ``time`` (s) for the chosen manoeuvre.
 
-    The double lane change is an open-loop feedforward: the kinematic angle
+    The FMVSS 126 manoeuvres (``slowly_increasing_steer``, ``sine_with_dwell``)
+    are stated in steering-wheel angle, divided here by ``steering_ratio``.  The
+    double lane change is an open-loop feedforward: the kinematic angle
     ``wheelbase * curvature`` of a raised-cosine path through the ISO 3888-1
     sections, driven at ``speed``; it is not a closed-loop driver.
     """
@@ -38,6 +48,16 @@ def steering_angle(params: Mapping[str, object], time: np.ndarray,
     if kind == 'sine_steer':
         wave = np.sin(2.0 * np.pi * float(params['steer_frequency']) * since)
         return np.where(since >= 0.0, amplitude * wave, 0.0)
+    ratio = float(params['steering_ratio'])
+    if kind == 'slowly_increasing_steer':
+        return np.radians(SIS_RATE * np.clip(since, 0.0, None)) / ratio
+    if kind == 'sine_with_dwell':
+        reference = float(params['swd_reference_angle'])
+        if reference <= 0.0:
+            raise ValueError('sine_with_dwell needs its swd_reference_angle: '
+                             'fullcar_sim.core.integrator.with_reference_angle finds it')
+        return np.radians(float(params['swd_amplitude']) * reference) / ratio * sine_with_dwell(
+            since)
     run_in, change, hold, back = LANE_CHANGE_SECTIONS
     distance = float(params['speed']) * since
     curvature = np.zeros_like(distance)
@@ -48,6 +68,18 @@ def steering_angle(params: Mapping[str, object], time: np.ndarray,
         shape = 0.5 * LANE_CHANGE_OFFSET * (np.pi / length) ** 2 * np.cos(np.pi * phase)
         curvature += np.where(inside, sign * shape, 0.0)
     return wheelbase * curvature
+
+
+def sine_with_dwell(since: np.ndarray) -> np.ndarray:
+    """FMVSS 126's sine with dwell of unit amplitude, ``since`` (s) the time from the
+    beginning of steer: 0.7 Hz, three quarters of a period to the second peak,
+    0.5 s held there, then back to zero over the last quarter."""
+    since = np.asarray(since, dtype=float)
+    omega = 2.0 * np.pi * SWD_FREQUENCY
+    peak = 0.75 / SWD_FREQUENCY
+    back = peak + SWD_DWELL
+    return np.select([since < 0.0, since < peak, since < back, since < SWD_DURATION],
+                     [0.0, np.sin(omega * since), -1.0, -np.cos(omega * (since - back))], 0.0)
 
 
 def wheel_torques(params: Mapping[str, object]) -> np.ndarray:

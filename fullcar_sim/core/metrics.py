@@ -82,10 +82,10 @@ class Samples:
     where ``motor_mounted`` (4 booleans, shared by all runs) is true.
     ``actuator_force`` is each corner's controlled force u (N, 0 when passive)
     and ``susp_rate`` its suspension's compression rate (m/s).  ``yaw_rate``
-    (rad/s), ``lateral_accel`` (m/s^2, in the yaw-aligned frame) and ``steer``
-    (the road-wheel angle, rad) feed the handling metrics; None where they are
-    not known.  Every array but ``time`` and ``motor_mounted`` may carry a
-    leading axis of runs.
+    (rad/s), ``lateral_accel`` (m/s^2, in the yaw-aligned frame), ``steer``
+    (the road-wheel angle, rad) and ``lateral_position`` (y in ``odom``, m) feed
+    the handling metrics; None where they are not known.  Every array but
+    ``time`` and ``motor_mounted`` may carry a leading axis of runs.
     """
 
     time: np.ndarray
@@ -105,6 +105,7 @@ class Samples:
     yaw_rate: Optional[np.ndarray] = None
     lateral_accel: Optional[np.ndarray] = None
     steer: Optional[np.ndarray] = None
+    lateral_position: Optional[np.ndarray] = None
 
 
 def _wk_sections() -> dict[str, tuple[list[float], list[float]]]:
@@ -331,7 +332,8 @@ def compute_metrics(samples: Samples,
         responses = np.array([step_response(time, h, float(s['height']), float(s['time']))
                               for h, s in zip(heave, steps)])
         values['settling_time'], values['overshoot'] = responses[:, 0], responses[:, 1]
-    runs = [(samples.steer, samples.yaw_rate, samples.lateral_accel)]
+    runs = [(samples.steer, samples.yaw_rate, samples.lateral_accel,
+             samples.lateral_position)]
     if batched:
         runs = [tuple(None if a is None else a[k] for a in runs[0])
                 for k in range(samples.heave.shape[0])]

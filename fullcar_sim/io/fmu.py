@@ -18,6 +18,7 @@ takes ``LD_PRELOAD`` of libpython, as pythonfmu's README says.
 from __future__ import annotations
 
 import json
+import math
 import shutil
 import sys
 import tempfile
@@ -30,14 +31,16 @@ from ..core.cosim import COSIM_PARAMETERS, INPUT_PORTS, OUTPUT_PORTS, check_cosi
 from ..core.schema import ParameterError, Value, validate
 from .files import atomic_write_bytes
 
-#: FMI unit name (the schema's unit) -> its SI base-unit exponents.
-UNITS: dict[str, dict[str, int]] = {
+#: FMI unit name (the schema's unit) -> its SI base-unit exponents (and factor).
+UNITS: dict[str, dict[str, float]] = {
     'kg': {'kg': 1}, 'kg m^2': {'kg': 1, 'm': 2}, 'm': {'m': 1}, 'm/s': {'m': 1, 's': -1},
     'm/s^2': {'m': 1, 's': -2}, 'rad': {'rad': 1}, 'rad/s': {'rad': 1, 's': -1},
     's': {'s': 1}, 'Hz': {'s': -1}, 'N': {'kg': 1, 'm': 1, 's': -2},
     'N m': {'kg': 1, 'm': 2, 's': -2}, 'N/m': {'kg': 1, 's': -2}, 'N s/m': {'kg': 1, 's': -1},
     'N/rad': {'kg': 1, 'm': 1, 's': -2, 'rad': -1}, '1/N^2': {'kg': -2, 'm': -2, 's': 4},
     '1/m^2': {'m': -2}, 's^4/m^2': {'s': 4, 'm': -2}, 'm^2': {'m': 2},
+    # FMI 2.0 BaseUnit: the value in SI is factor x the value in this unit.
+    'deg': {'rad': 1, 'factor': math.pi / 180.0},
 }
 _CORE = Path(__file__).resolve().parent.parent / 'core'
 _SLAVE = Path(__file__).resolve().parent / 'fullcar_fmu.py'

@@ -37,7 +37,7 @@ HANDLING_TOPICS = ('wheel/state', 'tire/force', 'tire/slip')
 SAMPLE_FIELDS = ('heave', 'heave_rate', 'body_accel', 'roll', 'pitch', 'pitch_rate') + tuple(
     f'{kind}_{corner}' for kind in ('susp_travel', 'tire_defl', 'tire_load', 'motor_travel',
                                     'actuator_force', 'susp_rate')
-    for corner in CORNERS) + ('yaw_rate', 'lateral_accel', 'steer_angle')
+    for corner in CORNERS) + ('yaw_rate', 'lateral_accel', 'steer_angle', 'lateral_position')
 
 
 def output_topic_names(params: Mapping[str, Value]) -> tuple[str, ...]:
@@ -82,7 +82,8 @@ def sample_values(messages: Mapping[str, Any]) -> list[float]:
             + (list(actuator.effort) if actuator is not None else [0.0] * 4)
             + list(travel.velocity)
             + [odom.twist.twist.angular.z, float(lateral_accel(attitude.x, attitude.y, reading)),
-               float(wheel.position[0]) if wheel is not None else 0.0])
+               float(wheel.position[0]) if wheel is not None else 0.0,
+               odom.pose.pose.position.y])
 
 
 def samples_from_table(stamps_ns: np.ndarray, values: np.ndarray,
@@ -104,7 +105,7 @@ def samples_from_table(stamps_ns: np.ndarray, values: np.ndarray,
                    motor_travel=corners('motor_travel'), motor_mounted=vehicle.layout.mounted,
                    actuator_force=corners('actuator_force'), susp_rate=corners('susp_rate'),
                    yaw_rate=column('yaw_rate'), lateral_accel=column('lateral_accel'),
-                   steer=column('steer_angle'))
+                   steer=column('steer_angle'), lateral_position=column('lateral_position'))
 
 
 def write_results(directory: Path, metrics: Mapping[str, float], stamps_ns: np.ndarray,
