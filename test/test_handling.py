@@ -178,3 +178,18 @@ def test_a_sine_with_dwell_run_finds_its_a_and_gives_every_metric():
     reference = with_reference_angle(case)['swd_reference_angle']
     wheel = np.degrees(np.max(np.abs(record['steer_angle']))) * case['steering_ratio']
     assert wheel == pytest.approx(5.0 * reference, rel=1e-6)
+
+
+def test_a_batch_of_sine_with_dwell_cars_gives_each_its_own_a():
+    from fullcar_sim.core.batch import sweep_metrics
+    base = {**defaults(), **LINEAR, 'manoeuvre': 'sine_with_dwell', 'speed': 80.0 / 3.6,
+            'duration': 5.0}
+    variants = [base, {**base, 'motor_mass': 40.0, 'cornering_stiffness_max': 50000.0}]
+    batch = sweep_metrics(variants)
+    for k, case in enumerate(variants):
+        alone = compute_metrics(samples_from_record(simulate(case), case), None,
+                                handling_info(case))
+        for name in SINE_WITH_DWELL_METRICS:
+            assert batch[k][name] == pytest.approx(alone[name], rel=1e-9, abs=1e-12), name
+    assert batch[0]['lateral_displacement_1_07s'] != pytest.approx(
+        batch[1]['lateral_displacement_1_07s'], rel=1e-3)

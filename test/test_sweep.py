@@ -182,6 +182,11 @@ SHARED_VALUES = {
     'steer_start': ((0.2, 0.5), {'manoeuvre': 'step_steer'}),
     'steer_frequency': ((0.5, 1.5), {'manoeuvre': 'sine_steer', 'steer_start': 0.0}),
     'speed': ((10.0, 20.0), {}), 'suspension_control': (('passive', 'skyhook'), {}),
+    'speed_control': (('off', 'hold'), {'manoeuvre': 'step_steer', 'steer_start': 0.2}),
+    'steering_ratio': ((16.0, 12.0), {'manoeuvre': 'slowly_increasing_steer',
+                                      'steer_start': 0.2}),
+    'swd_amplitude': ((3.0, 5.0), {'manoeuvre': 'sine_with_dwell', 'steer_start': 0.2,
+                                   'speed': 22.0}),
 }
 
 

@@ -18,9 +18,10 @@ import numpy as np
 
 from . import kernel, linear
 from .contract import METRIC_COLUMNS, samples_from_rows
-from .integrator import (Discretization, Progress, Record, Simulation, check_stability,
-                         discretize, interpolate_road, road_length, road_samples, stamp_ns)
 from .handling import handling_info
+from .integrator import (Discretization, Progress, Record, Simulation, check_stability,
+                         discretize, interpolate_road, road_length, road_samples, stamp_ns,
+                         with_reference_angle)
 from .metrics import compute_metrics, step_info
 from .model import COL, N_OUT, XH_ACT, Vehicle, vehicle_from_params
 from .road import RoadProfile, build_profile
@@ -29,7 +30,8 @@ from .schema import SCHEMA, ParameterError, Value, validate
 #: Parameters every variant of a batch must share.
 SHARED = ('physics_rate', 'road_rate', 'publish_rate', 'duration', 'manoeuvre',
           'road_speed_source', 'drive_torque', 'driven_axles', 'steer_amplitude',
-          'steer_start', 'steer_frequency', 'speed', 'suspension_control')
+          'steer_start', 'steer_frequency', 'speed', 'suspension_control', 'speed_control',
+          'steering_ratio', 'swd_amplitude')
 #: What a vehicle's discretisation depends on: variants equal in these share it.
 _VEHICLE_KEY = tuple(s.name for s in SCHEMA if s.group in ('vehicle', 'control', 'tire')) + (
     'physics_rate', 'road_rate', 'speed')
@@ -85,10 +87,12 @@ class Batch:
 
     def groups(self) -> list[np.ndarray]:
         """The variants by state layout (a sweep of the motor mass from 0 has
-        two): the kernels advance one layout at a time."""
-        layouts = [self.vehicles[v].layout for v in self.vehicle_of]
-        return [np.array([i for i, other in enumerate(layouts) if other == layout])
-                for layout in dict.fromkeys(layouts)]
+        two) and by steering input (a sine with dwell's amplitude is its own
+        car's A): the kernels advance one layout and one input at a time."""
+        keys = [(self.vehicles[v].layout, p['swd_reference_angle'])
+                for v, p in zip(self.vehicle_of, self.params)]
+        return [np.array([i for i, other in enumerate(keys) if other == key])
+                for key in dict.fromkeys(keys)]
 
 
 def prepare(variants: Sequence[Mapping[str, Value]],
@@ -99,7 +103,8 @@ def prepare(variants: Sequence[Mapping[str, Value]],
     """
     if not variants:
         raise ParameterError(['a batch needs at least one variant'])
-    params = [validate(v) for v in variants]
+    # Each car's own A for a sine with dwell (FMVSS 126 defines it per vehicle).
+    params = [with_reference_angle(validate(v)) for v in variants]
     first = params[0]
     for other in params[1:]:
         differing = [n for n in SHARED if other[n] != first[n]]
