@@ -193,3 +193,45 @@ def test_a_batch_of_sine_with_dwell_cars_gives_each_its_own_a():
             assert batch[k][name] == pytest.approx(alone[name], rel=1e-9, abs=1e-12), name
     assert batch[0]['lateral_displacement_1_07s'] != pytest.approx(
         batch[1]['lateral_displacement_1_07s'], rel=1e-3)
+
+
+def magic_formula_lateral(load, slip, mu, c1, c2, shape):
+    """Pacejka's pure lateral force, written here from doc/model.md."""
+    stiffness = c1 * np.sin(2.0 * np.arctan(load / c2))
+    peak = mu * load
+    return peak * np.sin(shape * np.arctan(stiffness / (shape * peak) * slip))
+
+
+def test_the_lateral_force_loss_is_the_tire_laws_concavity_in_load():
+    from fullcar_sim.core.handling import lateral_force_loss
+    tire = (1.0, 70000.0, 7000.0, 1.3)
+    slip = np.full((1000, 4), 0.03)
+    steady = np.full((1000, 4), 3500.0)
+    assert lateral_force_loss(steady, slip, tire) == pytest.approx(0.0, abs=1e-12)
+    # Half the samples at 2000 N, half at 5000 N: the mean is 3500 N.
+    varying = steady.copy()
+    varying[::2], varying[1::2] = 2000.0, 5000.0
+    expected = 1.0 - (magic_formula_lateral(2000.0, 0.03, *tire)
+                      + magic_formula_lateral(5000.0, 0.03, *tire)) / (
+        2.0 * magic_formula_lateral(3500.0, 0.03, *tire))
+    assert lateral_force_loss(varying, slip, tire) == pytest.approx(expected, rel=1e-9)
+    assert expected > 0.0
+    assert math.isnan(lateral_force_loss(varying, np.zeros((1000, 4)), tire))
+
+
+def test_on_a_rough_road_the_motors_mass_costs_side_force():
+    case = {**defaults(), 'profile': 'iso8608', 'road_class': 'C', 'manoeuvre': 'sine_steer',
+            'steer_amplitude': 0.03, 'steer_start': 0.0, 'speed_control': 'hold',
+            'road_speed_source': 'vehicle', 'duration': 60.0}
+    losses = {}
+    for motor in (0.0, 30.0):
+        run = {**case, 'motor_mass': motor}
+        metrics = compute_metrics(samples_from_record(simulate(run), run), None,
+                                  handling_info(run))
+        losses[motor] = metrics['lateral_force_loss']
+    # On a smooth road the loss is the turn's own load transfer, left to right;
+    # the road's load variation adds to it, and more with the motors' mass.
+    smooth = {**case, 'profile': 'step', 'step_height': 0.0}
+    flat = compute_metrics(samples_from_record(simulate(smooth), smooth), None,
+                           handling_info(smooth))['lateral_force_loss']
+    assert 0.0 < flat < losses[0.0] < losses[30.0] < 0.2

@@ -66,7 +66,8 @@ METRIC_COLUMNS: tuple[str, ...] = (
     ('heave', 'heave_rate', 'heave_acc', 'pitch', 'pitch_rate', 'yaw_rate', 'ay',
      'steer_angle', 'y')
     + tuple(f'{kind}_{corner}' for kind in ('susp_travel', 'tire_defl', 'tire_load',
-                                            'motor_travel', 'actuator_force', 'susp_rate')
+                                            'motor_travel', 'actuator_force', 'susp_rate',
+                                            'slip_angle')
             for corner in CORNERS))
 
 
@@ -93,7 +94,7 @@ def samples_from_rows(time: np.ndarray, rows: np.ndarray, columns: Sequence[str]
         motor_travel=corners('motor_travel'), motor_mounted=motor_mounted,
         actuator_force=corners('actuator_force'), susp_rate=corners('susp_rate'),
         yaw_rate=column('yaw_rate'), lateral_accel=column('ay'), steer=column('steer_angle'),
-        lateral_position=column('y'))
+        lateral_position=column('y'), slip_angle=corners('slip_angle'))
 
 
 def samples_from_record(record: Record, params: Mapping[str, object]) -> Samples:

@@ -32,6 +32,18 @@ completion of steer (COS) :data:`~fullcar_sim.core.manoeuvre.SWD_DURATION` later
 * ``lateral_displacement_1_07s``: the CG's displacement from its initial
   straight path, toward the first steer, 1.07 s after BOS (m; the criterion,
   for cars up to 3,500 kg and amplitudes of 5 A and more: at least 1.83).
+
+Any manoeuvre with a free speed:
+
+* ``lateral_force_loss``: what the tires' load variation costs in side force,
+  through the tire model at the slip angles the run had:
+  ``1 - sum |F_y(F_z(t), alpha(t))| / sum |F_y(mean F_z, alpha(t))|`` over every
+  tire and sample, with each tire's mean load and pure lateral slip (peak
+  ``mu F_z``).  The Magic Formula's force grows less than in proportion to the
+  load, so a varying load gives less force on average than its mean would.  A
+  path follower holds its path anyway, so the side force it ends up with barely
+  changes; the loss shows in the slip angles it needs.  Magnitudes are summed,
+  not signed forces, so that a sine steer's left and right do not cancel.
 """
 
 from __future__ import annotations
@@ -41,6 +53,7 @@ from typing import Mapping, Optional
 
 import numpy as np
 
+from .kernel import lateral_force
 from .manoeuvre import SWD_DURATION, SWD_FREQUENCY
 from .model import GRAVITY
 
@@ -54,10 +67,11 @@ HANDLING_UNITS: dict[str, str] = {
     'yaw_rate_ratio_1s': '%',
     'yaw_rate_ratio_1_75s': '%',
     'lateral_displacement_1_07s': 'm',
+    'lateral_force_loss': '',
 }
 #: The metrics of each manoeuvre that has any.
 STEP_STEER_METRICS = tuple(HANDLING_UNITS)[:5]
-SINE_WITH_DWELL_METRICS = tuple(HANDLING_UNITS)[5:]
+SINE_WITH_DWELL_METRICS = tuple(HANDLING_UNITS)[5:8]
 #: The share of the run after the steering settled that is its steady state.
 STEADY_SHARE = 0.25
 #: Fewest seconds of steady state a metric is computed from.
@@ -88,7 +102,32 @@ def handling_info(params: Mapping[str, object]) -> Optional[dict[str, object]]:
     where the speed is imposed (``straight``: no handling metric applies)."""
     if params['manoeuvre'] == 'straight':
         return None
-    return {'manoeuvre': str(params['manoeuvre']), 'start': float(params['steer_start'])}
+    return {'manoeuvre': str(params['manoeuvre']), 'start': float(params['steer_start']),
+            'tire': tuple(float(params[name]) for name in (
+                'friction_coefficient', 'cornering_stiffness_max',
+                'cornering_stiffness_peak_load', 'tire_shape_factor'))}
+
+
+#: The kernel's tire law as plain numpy, so that it takes whole runs at once.
+_LATERAL_FORCE = getattr(lateral_force, 'py_func', lateral_force)
+
+
+def lateral_force_loss(tire_load: np.ndarray, slip_angle: np.ndarray,
+                       tire: tuple[float, float, float, float]) -> float:
+    """``lateral_force_loss`` (see the module) of one run's loads and slip angles
+    (n, 4), with the tire's ``(mu, c1, c2, C)``; NaN without any slip."""
+    mu, c1, c2, shape = tire
+    mean = np.broadcast_to(np.mean(tire_load, axis=0), tire_load.shape)
+
+    def force(load: np.ndarray) -> np.ndarray:
+        loaded = load > 0.0
+        safe = np.where(loaded, load, 1.0)
+        return np.where(loaded, np.abs(_LATERAL_FORCE(safe, mu * safe, slip_angle, c1, c2,
+                                                      shape)), 0.0)
+    available = float(np.sum(force(mean)))
+    if available == 0.0:
+        return math.nan
+    return 1.0 - float(np.sum(force(tire_load))) / available
 
 
 def _crossing(time: np.ndarray, values: np.ndarray, start: int, level: float) -> float:
@@ -162,14 +201,17 @@ def sine_with_dwell_metrics(time: np.ndarray, steer: np.ndarray, yaw_rate: np.nd
 
 def handling_metrics(time: np.ndarray, steer: Optional[np.ndarray],
                      yaw_rate: Optional[np.ndarray], lateral_accel: Optional[np.ndarray],
-                     lateral_position: Optional[np.ndarray],
+                     lateral_position: Optional[np.ndarray], tire_load: np.ndarray,
+                     slip_angle: Optional[np.ndarray],
                      info: Optional[Mapping[str, object]]) -> dict[str, float]:
     """Every metric of :data:`HANDLING_UNITS` of one run; NaN where it does not apply
-    (another manoeuvre, or no steering, yaw rate and lateral acceleration)."""
+    (another manoeuvre, or no steering, yaw rate, lateral acceleration, lateral
+    position and slip angles)."""
     values = {name: math.nan for name in HANDLING_UNITS}
     if info is None or any(a is None for a in (steer, yaw_rate, lateral_accel,
-                                                lateral_position)):
+                                                lateral_position, slip_angle)):
         return values
+    values['lateral_force_loss'] = lateral_force_loss(tire_load, slip_angle, info['tire'])
     if info['manoeuvre'] == 'step_steer':
         values.update(step_steer_metrics(time, steer, yaw_rate, lateral_accel))
     elif info['manoeuvre'] == 'sine_with_dwell':

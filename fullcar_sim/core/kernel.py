@@ -43,6 +43,19 @@ SPEED_GAIN_I = 1.0
 SLOW_SPEED = 1.0
 
 
+@inline_njit
+def lateral_force(load, peak, slip, c1, c2, shape):
+    """The Magic Formula's lateral force (N) of a tire at ``load`` (N) and slip
+    angle ``slip`` (rad), with the force's ``peak`` (N; mu load less the friction
+    ellipse's share of the longitudinal force), Pacejka's c1 (N/rad) and c2 (N)
+    and shape factor C (doc/model.md).  Its numpy calls take arrays too, in its
+    ``py_func``."""
+    # c1 sin(2 atan(load / c2)), written without the two calls.
+    ratio = load / c2
+    stiffness = c1 * 2.0 * ratio / (1.0 + ratio * ratio)
+    return -peak * np.sin(shape * np.arctan(stiffness / (shape * peak) * slip))
+
+
 @njit
 def free_rolling(xh, speed):
     """Set ``xh`` to straight motion at ``speed`` (m/s) on free-rolling wheels:
@@ -216,11 +229,7 @@ def nonlinear_forces(xv, xh, road, road_rate, steer, torque, command, p, forces,
         if v_lat != 0.0:
             slip = math.atan2(v_lat, max(abs(v_long), SLOW_SPEED))
             if peak_lat > 0.0:
-                # c1 sin(2 atan(load / c2)), written without the two calls.
-                ratio = load / p[P_C2]
-                stiffness = p[P_C1] * 2.0 * ratio / (1.0 + ratio * ratio)
-                b = stiffness / (shape * peak_lat)
-                f_lat = -peak_lat * math.sin(shape * math.atan(b * slip))
+                f_lat = lateral_force(load, peak_lat, slip, p[P_C1], p[P_C2], shape)
         tires[T_FX + i] = f_long
         tires[T_FY + i] = f_lat
         tires[T_ALPHA + i] = slip

@@ -83,9 +83,10 @@ class Samples:
     ``actuator_force`` is each corner's controlled force u (N, 0 when passive)
     and ``susp_rate`` its suspension's compression rate (m/s).  ``yaw_rate``
     (rad/s), ``lateral_accel`` (m/s^2, in the yaw-aligned frame), ``steer``
-    (the road-wheel angle, rad) and ``lateral_position`` (y in ``odom``, m) feed
-    the handling metrics; None where they are not known.  Every array but
-    ``time`` and ``motor_mounted`` may carry a leading axis of runs.
+    (the road-wheel angle, rad), ``lateral_position`` (y in ``odom``, m) and
+    each tire's ``slip_angle`` (rad, (n, 4)) feed the handling metrics; None
+    where they are not known.  Every array but ``time`` and ``motor_mounted``
+    may carry a leading axis of runs.
     """
 
     time: np.ndarray
@@ -106,6 +107,7 @@ class Samples:
     lateral_accel: Optional[np.ndarray] = None
     steer: Optional[np.ndarray] = None
     lateral_position: Optional[np.ndarray] = None
+    slip_angle: Optional[np.ndarray] = None
 
 
 def _wk_sections() -> dict[str, tuple[list[float], list[float]]]:
@@ -333,7 +335,7 @@ def compute_metrics(samples: Samples,
                               for h, s in zip(heave, steps)])
         values['settling_time'], values['overshoot'] = responses[:, 0], responses[:, 1]
     runs = [(samples.steer, samples.yaw_rate, samples.lateral_accel,
-             samples.lateral_position)]
+             samples.lateral_position, samples.tire_load, samples.slip_angle)]
     if batched:
         runs = [tuple(None if a is None else a[k] for a in runs[0])
                 for k in range(samples.heave.shape[0])]

@@ -37,7 +37,8 @@ HANDLING_TOPICS = ('wheel/state', 'tire/force', 'tire/slip')
 SAMPLE_FIELDS = ('heave', 'heave_rate', 'body_accel', 'roll', 'pitch', 'pitch_rate') + tuple(
     f'{kind}_{corner}' for kind in ('susp_travel', 'tire_defl', 'tire_load', 'motor_travel',
                                     'actuator_force', 'susp_rate')
-    for corner in CORNERS) + ('yaw_rate', 'lateral_accel', 'steer_angle', 'lateral_position')
+    for corner in CORNERS) + ('yaw_rate', 'lateral_accel', 'steer_angle', 'lateral_position') + \
+    tuple(f'slip_angle_{corner}' for corner in CORNERS)
 
 
 def output_topic_names(params: Mapping[str, Value]) -> tuple[str, ...]:
@@ -69,7 +70,7 @@ def sample_values(messages: Mapping[str, Any]) -> list[float]:
     force = imu.linear_acceleration
     reading = np.array([force.x, force.y, force.z])
     accel = vertical_accel(attitude.x, attitude.y, reading)
-    wheel = messages.get(HANDLING_TOPICS[0])
+    wheel, slip = messages.get(HANDLING_TOPICS[0]), messages.get(HANDLING_TOPICS[2])
     deflection = messages['tire/deflection']
     motor = messages.get(MOTOR_TOPIC)
     mounts = dict(zip(motor.name, motor.position)) if motor is not None else {}
@@ -83,7 +84,8 @@ def sample_values(messages: Mapping[str, Any]) -> list[float]:
             + list(travel.velocity)
             + [odom.twist.twist.angular.z, float(lateral_accel(attitude.x, attitude.y, reading)),
                float(wheel.position[0]) if wheel is not None else 0.0,
-               odom.pose.pose.position.y])
+               odom.pose.pose.position.y]
+            + (list(slip.velocity) if slip is not None else [0.0] * 4))
 
 
 def samples_from_table(stamps_ns: np.ndarray, values: np.ndarray,
@@ -105,7 +107,8 @@ def samples_from_table(stamps_ns: np.ndarray, values: np.ndarray,
                    motor_travel=corners('motor_travel'), motor_mounted=vehicle.layout.mounted,
                    actuator_force=corners('actuator_force'), susp_rate=corners('susp_rate'),
                    yaw_rate=column('yaw_rate'), lateral_accel=column('lateral_accel'),
-                   steer=column('steer_angle'), lateral_position=column('lateral_position'))
+                   steer=column('steer_angle'), lateral_position=column('lateral_position'),
+                   slip_angle=corners('slip_angle'))
 
 
 def write_results(directory: Path, metrics: Mapping[str, float], stamps_ns: np.ndarray,
