@@ -235,3 +235,41 @@ def test_on_a_rough_road_the_motors_mass_costs_side_force():
     flat = compute_metrics(samples_from_record(simulate(smooth), smooth), None,
                            handling_info(smooth))['lateral_force_loss']
     assert 0.0 < flat < losses[0.0] < losses[30.0] < 0.2
+
+
+@pytest.mark.parametrize('speed', [20.0, 35.0])
+def test_the_steer_sweep_response_is_the_bicycle_models(speed):
+    from fullcar_sim.core.handling import STEER_SWEEP_METRICS, yaw_rate_response
+    case = {**defaults(), **LINEAR, 'manoeuvre': 'steer_sweep', 'steer_amplitude': 0.003,
+            'steer_start': 0.5, 'speed': speed, 'duration': 60.5, 'publish_rate': 100}
+    record = simulate(case)
+    metrics = compute_metrics(samples_from_record(record, case), None, handling_info(case))
+    system, drive, _ = bicycle(case)
+    frequency, ours = yaw_rate_response(record.time, record['steer_angle'], record['yaw_rate'],
+                                        case['steer_start'])
+    omega = 2.0 * np.pi * frequency
+    theirs = np.array([(np.linalg.solve(1j * w * np.eye(2) - system, drive))[1, 0]
+                       for w in omega])
+    # The ratio of a chirp's transforms ripples by 2-3 % (the response's transient
+    # at the sweep's ends): the bound that follows from the estimate, not the model.
+    np.testing.assert_allclose(np.abs(ours), np.abs(theirs), rtol=0.03)
+    assert metrics['yaw_rate_gain_static'] == pytest.approx(abs(theirs[0]), rel=0.03)
+    assert metrics['yaw_rate_phase_1hz'] == pytest.approx(
+        np.degrees(np.interp(1.0, frequency, np.unwrap(np.angle(theirs)))), abs=2.0)
+    peak = int(np.argmax(np.abs(theirs)))
+    if peak:
+        assert metrics['yaw_rate_resonance_frequency'] == pytest.approx(frequency[peak],
+                                                                        abs=0.1)
+    else:
+        assert math.isnan(metrics['yaw_rate_resonance_frequency'])
+    assert all(math.isfinite(metrics[n]) or n == 'yaw_rate_resonance_frequency'
+               for n in STEER_SWEEP_METRICS)
+
+
+def test_a_sweep_the_outputs_cannot_resolve_is_refused_with_the_allowed_range():
+    from fullcar_sim.core.schema import ParameterError, validate
+    with pytest.raises(ParameterError, match=r'Nyquist .*publish_rate=5 .*allowed: '
+                                             r'publish_rate > 8 Hz'):
+        validate({'manoeuvre': 'steer_sweep', 'publish_rate': 5, 'duration': 60.0})
+    with pytest.raises(ParameterError, match=r'sweeps for 19 s .*at least 50 s'):
+        validate({'manoeuvre': 'steer_sweep', 'duration': 20.0})

@@ -33,6 +33,15 @@ completion of steer (COS) :data:`~fullcar_sim.core.manoeuvre.SWD_DURATION` later
   straight path, toward the first steer, 1.07 s after BOS (m; the criterion,
   for cars up to 3,500 kg and amplitudes of 5 A and more: at least 1.83).
 
+Steer sweep (ISO 7401:2011's continuous sinusoidal input, swept through
+:data:`~fullcar_sim.core.schema.SWEEP_BAND`): the yaw rate's frequency response
+to the road-wheel angle, the ratio of their Fourier transforms over the sweep.
+
+* ``yaw_rate_gain_static``: its gain at the band's lowest frequency (1/s).
+* ``yaw_rate_resonance_frequency``: the frequency of its largest gain (Hz), NaN
+  where the gain only falls (no resonance in the band).
+* ``yaw_rate_phase_1hz``: its phase at 1 Hz (deg; negative: the yaw rate lags).
+
 Any manoeuvre with a free speed:
 
 * ``lateral_force_loss``: what the tires' load variation costs in side force,
@@ -56,6 +65,7 @@ import numpy as np
 from .kernel import lateral_force
 from .manoeuvre import SWD_DURATION, SWD_FREQUENCY
 from .model import GRAVITY
+from .schema import SWEEP_BAND
 
 #: Handling metric names, in report order, with units.
 HANDLING_UNITS: dict[str, str] = {
@@ -67,11 +77,15 @@ HANDLING_UNITS: dict[str, str] = {
     'yaw_rate_ratio_1s': '%',
     'yaw_rate_ratio_1_75s': '%',
     'lateral_displacement_1_07s': 'm',
+    'yaw_rate_gain_static': '1/s',
+    'yaw_rate_resonance_frequency': 'Hz',
+    'yaw_rate_phase_1hz': 'deg',
     'lateral_force_loss': '',
 }
 #: The metrics of each manoeuvre that has any.
 STEP_STEER_METRICS = tuple(HANDLING_UNITS)[:5]
 SINE_WITH_DWELL_METRICS = tuple(HANDLING_UNITS)[5:8]
+STEER_SWEEP_METRICS = tuple(HANDLING_UNITS)[8:11]
 #: The share of the run after the steering settled that is its steady state.
 STEADY_SHARE = 0.25
 #: Fewest seconds of steady state a metric is computed from.
@@ -199,6 +213,33 @@ def sine_with_dwell_metrics(time: np.ndarray, steer: np.ndarray, yaw_rate: np.nd
     return values
 
 
+def yaw_rate_response(time: np.ndarray, steer: np.ndarray, yaw_rate: np.ndarray,
+                      start: float) -> tuple[np.ndarray, np.ndarray]:
+    """The yaw rate's frequency response to the steer over a sweep from ``start``
+    (s) to the end of the run: frequencies (Hz) inside the sweep band and the
+    complex gain (1/s) at each."""
+    inside = time >= start
+    rate = 1.0 / float(np.median(np.diff(time)))
+    steer_f, yaw_f = np.fft.rfft(steer[inside]), np.fft.rfft(yaw_rate[inside])
+    frequency = np.fft.rfftfreq(int(inside.sum()), 1.0 / rate)
+    band = (frequency >= SWEEP_BAND[0]) & (frequency <= SWEEP_BAND[1])
+    return frequency[band], yaw_f[band] / steer_f[band]
+
+
+def steer_sweep_metrics(time: np.ndarray, steer: np.ndarray, yaw_rate: np.ndarray,
+                        start: float) -> dict[str, float]:
+    """The steer-sweep metrics (see the module) of one run."""
+    frequency, gain = yaw_rate_response(time, steer, yaw_rate, start)
+    if frequency.size < 3:
+        return {name: math.nan for name in STEER_SWEEP_METRICS}
+    magnitude = np.abs(gain)
+    peak = int(np.argmax(magnitude))
+    return {'yaw_rate_gain_static': float(magnitude[0]),
+            'yaw_rate_resonance_frequency': float(frequency[peak]) if peak > 0 else math.nan,
+            'yaw_rate_phase_1hz': float(np.degrees(np.interp(
+                1.0, frequency, np.unwrap(np.angle(gain)))))}
+
+
 def handling_metrics(time: np.ndarray, steer: Optional[np.ndarray],
                      yaw_rate: Optional[np.ndarray], lateral_accel: Optional[np.ndarray],
                      lateral_position: Optional[np.ndarray], tire_load: np.ndarray,
@@ -214,6 +255,8 @@ def handling_metrics(time: np.ndarray, steer: Optional[np.ndarray],
     values['lateral_force_loss'] = lateral_force_loss(tire_load, slip_angle, info['tire'])
     if info['manoeuvre'] == 'step_steer':
         values.update(step_steer_metrics(time, steer, yaw_rate, lateral_accel))
+    elif info['manoeuvre'] == 'steer_sweep':
+        values.update(steer_sweep_metrics(time, steer, yaw_rate, float(info['start'])))
     elif info['manoeuvre'] == 'sine_with_dwell':
         values.update(sine_with_dwell_metrics(time, steer, yaw_rate, lateral_position,
                                               float(info['start'])))

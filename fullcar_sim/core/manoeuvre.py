@@ -11,6 +11,7 @@ from typing import Mapping
 import numpy as np
 
 from .model import axle_mask
+from .schema import SWEEP_BAND
 
 #: Rise time (s) of the step steer, a fast ramp as in ISO 7401.
 STEP_STEER_RISE = 0.2
@@ -48,6 +49,9 @@ def steering_angle(params: Mapping[str, object], time: np.ndarray,
     if kind == 'sine_steer':
         wave = np.sin(2.0 * np.pi * float(params['steer_frequency']) * since)
         return np.where(since >= 0.0, amplitude * wave, 0.0)
+    if kind == 'steer_sweep':
+        return amplitude * steer_sweep(since, float(params['duration'])
+                                       - float(params['steer_start']))
     ratio = float(params['steering_ratio'])
     if kind == 'slowly_increasing_steer':
         return np.radians(SIS_RATE * np.clip(since, 0.0, None)) / ratio
@@ -68,6 +72,16 @@ def steering_angle(params: Mapping[str, object], time: np.ndarray,
         shape = 0.5 * LANE_CHANGE_OFFSET * (np.pi / length) ** 2 * np.cos(np.pi * phase)
         curvature += np.where(inside, sign * shape, 0.0)
     return wheelbase * curvature
+
+
+def steer_sweep(since: np.ndarray, length: float) -> np.ndarray:
+    """A sine of unit amplitude whose frequency rises linearly over ``length`` (s)
+    through :data:`~fullcar_sim.core.schema.SWEEP_BAND`, ``since`` (s) from its
+    start; zero before."""
+    since = np.asarray(since, dtype=float)
+    low, high = SWEEP_BAND
+    phase = 2.0 * np.pi * (low * since + 0.5 * (high - low) / length * since ** 2)
+    return np.where((since >= 0.0) & (since <= length), np.sin(phase), 0.0)
 
 
 def sine_with_dwell(since: np.ndarray) -> np.ndarray:

@@ -334,7 +334,7 @@ SCHEMA: tuple[ParamSpec, ...] = (
     # Manoeuvre (open-loop driver inputs).
     _p('manoeuvre', 'straight', '', 'manoeuvre', 'Built-in driver input',
        choices=('straight', 'step_steer', 'sine_steer', 'double_lane_change',
-                'slowly_increasing_steer', 'sine_with_dwell')),
+                'slowly_increasing_steer', 'sine_with_dwell', 'steer_sweep')),
     _p('steer_amplitude', 0.02, 'rad', 'manoeuvre',
        'Road-wheel steering angle of the step and sine steer', minimum=-0.6, maximum=0.6),
     _p('steer_start', 1.0, 's', 'manoeuvre', 'Time at which the manoeuvre starts',
@@ -475,7 +475,8 @@ _RELEVANCE: tuple[tuple[tuple[str, ...], Any, str], ...] = (
     (('profile_file',), lambda v: v['profile'] in ('file', 'crg'), "profile='file' or 'crg'"),
     (('crg_lateral_offset',), lambda v: v['profile'] == 'crg', "profile='crg'"),
     (('steer_amplitude',),
-     lambda v: v['manoeuvre'] in ('step_steer', 'sine_steer'), 'a step or sine steer'),
+     lambda v: v['manoeuvre'] in ('step_steer', 'sine_steer', 'steer_sweep'),
+     'a step steer, sine steer or steer sweep'),
     (('steer_start',), lambda v: v['manoeuvre'] not in ('straight', 'double_lane_change'),
      'a steer manoeuvre'),
     (('swd_amplitude', 'swd_reference_angle'), lambda v: v['manoeuvre'] == 'sine_with_dwell',
@@ -568,10 +569,33 @@ def cross_check(values: Mapping[str, Value]) -> list[str]:
         problems.append(f'road_length={length!r} is shorter than the {needed:g} m the run '
                         f"covers at speed={values['speed']!r} for duration="
                         f"{values['duration']!r} (allowed: 0, or [{needed:g}, 1e+07] m)")
+    if values['manoeuvre'] == 'steer_sweep':
+        problems.extend(_sweep_problems(values))
     if values['profile'] == 'file' and not values['profile_file']:
         problems.append("profile='file' needs profile_file, the path of a CSV file")
     if values['profile'] == 'crg' and not values['profile_file']:
         problems.append("profile='crg' needs profile_file, the path of an OpenCRG file")
+    return problems
+
+
+#: The steer sweep's band (Hz), ISO 7401's continuous sinusoidal input swept.
+SWEEP_BAND = (0.2, 4.0)
+#: Fewest seconds the sweep must last: ten periods of its lowest frequency.
+SWEEP_SECONDS = 10.0 / SWEEP_BAND[0]
+
+
+def _sweep_problems(values: Mapping[str, Value]) -> list[str]:
+    problems = []
+    nyquist = 0.5 * int(values['publish_rate'])
+    if SWEEP_BAND[1] >= nyquist:
+        problems.append(f"manoeuvre='steer_sweep' sweeps up to {SWEEP_BAND[1]:g} Hz, above the "
+                        f"Nyquist frequency of publish_rate={values['publish_rate']} "
+                        f'(allowed: publish_rate > {2 * SWEEP_BAND[1]:g} Hz)')
+    sweep = float(values['duration']) - float(values['steer_start'])
+    if sweep < SWEEP_SECONDS:
+        problems.append(f"manoeuvre='steer_sweep' sweeps for {sweep:g} s (duration - steer_start), "
+                        f'too short to resolve {SWEEP_BAND[0]:g} Hz (allowed: at least '
+                        f'{SWEEP_SECONDS:g} s)')
     return problems
 
 
