@@ -84,6 +84,7 @@
     manoeuvre: 'straight'
     steer_amplitude: 0.02  # [rad]
     steer_start: 1.0  # [s]
+    driver_preview_time: 0.4  # [s] the lane change's path follower (pure pursuit)
     steering_ratio: 16.0  # ASSUMPTION, see doc/parameters.md
     swd_amplitude: 5.0  # sine with dwell: steering-wheel amplitude in multiples of A
     swd_reference_angle: 0.0  # [deg] A; 0 finds it by a slowly increasing steer of this car

@@ -273,3 +273,37 @@ def test_a_sweep_the_outputs_cannot_resolve_is_refused_with_the_allowed_range():
         validate({'manoeuvre': 'steer_sweep', 'publish_rate': 5, 'duration': 60.0})
     with pytest.raises(ParameterError, match=r'sweeps for 19 s .*at least 50 s'):
         validate({'manoeuvre': 'steer_sweep', 'duration': 20.0})
+
+
+def lane_centre(x):
+    """ISO 3888-1's centre line as doc/model.md states it: 15 m run-in, 30 m to a
+    3.5 m offset by a raised cosine, 25 m there, 25 m back."""
+    change = 0.5 * 3.5 * (1.0 - np.cos(np.pi * (x - 15.0) / 30.0))
+    back = 0.5 * 3.5 * (1.0 + np.cos(np.pi * (x - 70.0) / 25.0))
+    return np.select([x < 15.0, x < 45.0, x < 70.0, x < 95.0], [0.0, change, 3.5, back], 0.0)
+
+
+@pytest.mark.parametrize('speed', [10.0, 15.0])
+def test_the_path_follower_drives_the_lane_change_and_back(speed):
+    case = {**defaults(), 'profile': 'step', 'step_height': 0.0,
+            'manoeuvre': 'double_lane_change', 'speed_control': 'hold', 'speed': speed,
+            'duration': 140.0 / speed}
+    record = simulate(case)
+    deviation = record['y'] - lane_centre(record['x'])
+    assert np.max(np.abs(deviation)) < 0.3
+    assert np.max(record['y']) > 3.3               # it reached the offset lane
+    assert abs(record['y'][-1]) < 0.05 and abs(record['yaw'][-1]) < math.radians(0.5)
+    assert np.all(np.isfinite(record['steer_angle']))
+
+
+def test_a_steering_input_replaces_the_path_follower():
+    from fullcar_sim.core.integrator import Simulation, road_length, road_samples
+    from fullcar_sim.core.road import build_profile
+    case = {**defaults(), 'profile': 'step', 'step_height': 0.0,
+            'manoeuvre': 'double_lane_change', 'duration': 4.0}
+    sim = Simulation(case)
+    profile = build_profile(sim.params, road_length(sim.params))
+    road = road_samples(profile, sim.params, 0, 801, sim.vehicle.wheelbase)
+    steps = 800 * sim.road_ratio
+    record = sim.advance(road, steer=np.zeros(steps), torque=np.zeros((steps, 4)))
+    assert np.all(record['steer_angle'] == 0.0) and np.max(np.abs(record['y'])) < 1e-9

@@ -147,6 +147,19 @@ def test_a_free_speed_run_publishes_its_wheels_and_tires_and_a_ride_run_does_not
     assert not set(HANDLING_TOPICS) & set(output_messages(0, row))
 
 
+def test_a_driver_command_replaces_the_built_in_driver_speed_hold_included(make):
+    from sensor_msgs.msg import JointState
+    from fullcar_sim.core.model import CORNERS
+    node = make('simulator', manoeuvre='double_lane_change', speed_control='hold')
+    assert node.sim.params['speed_control'] == 'hold'
+    command = JointState(name=list(CORNERS), position=[0.01, 0.01, 0.0, 0.0],
+                         effort=[50.0] * 4)
+    node._on_command(command)
+    assert node.sim.params['speed_control'] == 'off'
+    steer, torque = node.command
+    assert steer == pytest.approx(0.01) and list(torque) == [50.0] * 4
+
+
 def test_a_divergence_inside_a_long_call_still_publishes_what_came_before(make):
     from fullcar_sim.core.integrator import DivergenceError
     from fullcar_sim.core.model import CORNERS

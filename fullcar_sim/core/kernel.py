@@ -27,10 +27,10 @@ from .model import (GRAVITY, LAW_ACTIVE_SKYHOOK, LAW_EXTERNAL, LAW_GROUNDHOOK, L
                     O_RATES, O_ROAD, O_ROAD_RATE, O_SFORCE, O_SPIN, O_STEER, O_TDEFL, O_TIRE,
                     O_TRAVEL, O_TRAVEL_RATE, P_C, P_C1, P_C2, P_CM, P_CMAX, P_CMIN, P_CT, P_DRAG,
                     P_DRAG_H, P_DX, P_FM0, P_FMAX, P_FS0, P_FT0, P_GAIN, P_GND, P_HCG, P_IZ, P_J,
-                    P_K, P_KM, P_KT, P_KX, P_LAW, P_MASS, P_MOTOR, P_MROLL, P_MU, P_ROLL, P_RW,
-                    P_SHAPE, P_SHAPE_X, P_SHARE, P_SIGMA, P_SKY, P_TAU, P_VHOLD, P_X, P_Y,
-                    T_ALPHA, T_FX, T_FY, T_KAPPA, T_LOAD, T_TORQUE, WHEEL_Q, XH_ACT, XH_DRIVE,
-                    XH_SLIP, XH_SPIN)
+                    P_K, P_KM, P_KT, P_KX, P_LANE, P_LAW, P_MASS, P_MOTOR, P_MROLL, P_MU,
+                    P_PREVIEW, P_ROLL, P_RW, P_SHAPE, P_SHAPE_X, P_SHARE, P_SIGMA, P_SKY, P_TAU,
+                    P_VHOLD, P_X, P_Y, T_ALPHA, T_FX, T_FY, T_KAPPA, T_LOAD, T_TORQUE, WHEEL_Q,
+                    XH_ACT, XH_DRIVE, XH_SLIP, XH_SPIN)
 
 #: Gains of the driver's speed hold, 1/s and 1/s^2: a critically damped loop
 #: of 1 rad/s on the speed error (doc/model.md, "The driver's speed hold").
@@ -54,6 +54,36 @@ def lateral_force(load, peak, slip, c1, c2, shape):
     ratio = load / c2
     stiffness = c1 * 2.0 * ratio / (1.0 + ratio * ratio)
     return -peak * np.sin(shape * np.arctan(stiffness / (shape * peak) * slip))
+
+
+@inline_njit
+def _lane_centre(x, p):
+    """The lane change's centre line: its lateral offset (m) at ``x`` (m, odom),
+    raised cosines through the sections of ``p[P_LANE:]``."""
+    run_in, change, hold, back, offset = (p[P_LANE], p[P_LANE + 1], p[P_LANE + 2],
+                                          p[P_LANE + 3], p[P_LANE + 4])
+    if x < run_in:
+        return 0.0
+    if x < run_in + change:
+        return 0.5 * offset * (1.0 - math.cos(math.pi * (x - run_in) / change))
+    if x < run_in + change + hold:
+        return offset
+    if x < run_in + change + hold + back:
+        return 0.5 * offset * (1.0 + math.cos(math.pi * (x - run_in - change - hold) / back))
+    return 0.0
+
+
+@inline_njit
+def _path_steer(xh, p):
+    """Pure pursuit (Coulter, CMU-RI-TR-92-01, 1992) from the CG: the road-wheel
+    angle of the arc through the path's point one preview ahead, ``atan(2 L sin(a)
+    / d)`` with a the angle from the heading to that point and d its distance."""
+    wheelbase = p[P_X] - p[P_X + 2]
+    ahead = max(p[P_PREVIEW] * abs(xh[3]), 2.0)
+    dx = ahead
+    dy = _lane_centre(xh[0] + ahead, p) - xh[1]
+    angle = math.atan2(dy, dx) - xh[2]
+    return math.atan(2.0 * wheelbase * math.sin(angle) / math.sqrt(dx * dx + dy * dy))
 
 
 @njit
@@ -159,13 +189,18 @@ def nonlinear_forces(xv, xh, road, road_rate, steer, torque, command, p, forces,
     Writes the generalised forces ``forces`` (heave, roll, pitch, four tire
     corrections), the explicit states' derivative ``rates``, each tire's
     quantities ``tires`` (:data:`fullcar_sim.core.model.TIRE_QUANTITIES`: the
-    absolute load first), the horizontal accelerations ``accel`` (ax, ay), and
+    absolute load first), ``accel``: the horizontal accelerations ax, ay and the
+    steering angle (``steer``, or where it is NaN the path follower's), and
     each corner's controlled force ``act`` and damper coefficient ``coef``
     (zeros when passive).  ``torque`` is the torque (N m) on each wheel, and
     ``command`` an external controller's force per corner (N), used with the
     external law.  The tire and wheel equations are doc/model.md's "Wheel spin
     and combined slip".
     """
+    if steer != steer:
+        # No steering input (NaN): the driver's path follower steers.
+        steer = _path_steer(xh, p)
+    accel[2] = steer
     n_q = xv.shape[0] // 2
     sum_fx = 0.0
     sum_fy = 0.0
@@ -297,7 +332,7 @@ def write_output(row, xv, xh, road, road_rate, steer, torque, command, a_body, b
     forces = work[_W_OUT_FORCES, :N_NL]
     rates = work[_W_OUT_RATES, :N_XH]
     tires = work[_W_OUT_TIRES, :N_TIRE]
-    accel = work[_W_OUT_ACCEL, :2]
+    accel = work[_W_OUT_ACCEL, :3]
     act = work[_W_OUT_ACT, :4]
     coef = work[_W_OUT_COEF, :4]
     nonlinear_forces(xv, xh, road, road_rate, steer, torque, command, p, forces, rates, tires,
@@ -306,7 +341,7 @@ def write_output(row, xv, xh, road, road_rate, steer, torque, command, a_body, b
         row[k] = xv[k]
         row[O_RATES + k] = xv[n_q + k]
     row[O_RATES + N_BASE_Q:O_RATES + N_BASE_Q + N_HORIZONTAL] = xh[:N_HORIZONTAL]
-    row[O_STEER] = steer
+    row[O_STEER] = accel[2]
     semi_active = int(p[P_LAW]) == LAW_SKYHOOK or int(p[P_LAW]) == LAW_GROUNDHOOK
     for j in range(3):
         total = 0.0
@@ -384,7 +419,7 @@ def integrate(xv, xh, off_time, first_step, road, steer, torque, command, phi, g
     rates0 = work[_W_RATES0, :N_XH]
     rates1 = work[_W_RATES1, :N_XH]
     tires = work[_W_TIRES, :N_TIRE]
-    accel = work[_W_ACCEL, :2]
+    accel = work[_W_ACCEL, :3]
     road_rate = work[_W_ROAD_RATE, :4]
     road_change = work[_W_ROAD_CHANGE, :4]
     predicted = work[_W_PREDICTED, :n_xv]

@@ -23,10 +23,6 @@ SWD_DWELL = 0.5
 #: The sine with dwell's length, from the beginning of steer to its completion (s):
 #: three quarters of a period, the dwell, and the last quarter.
 SWD_DURATION = 0.75 / SWD_FREQUENCY + SWD_DWELL + 0.25 / SWD_FREQUENCY
-#: ISO 3888-1 double lane change, approximated by its centre line (m): run-in,
-#: lane change, offset lane, return.  The lateral offset of the offset lane.
-LANE_CHANGE_SECTIONS = (15.0, 30.0, 25.0, 25.0)
-LANE_CHANGE_OFFSET = 3.5
 
 
 def steering_angle(params: Mapping[str, object], time: np.ndarray,
@@ -35,9 +31,9 @@ def steering_angle(params: Mapping[str, object], time: np.ndarray,
 
     The FMVSS 126 manoeuvres (``slowly_increasing_steer``, ``sine_with_dwell``)
     are stated in steering-wheel angle, divided here by ``steering_ratio``.  The
-    double lane change is an open-loop feedforward: the kinematic angle
-    ``wheelbase * curvature`` of a raised-cosine path through the ISO 3888-1
-    sections, driven at ``speed``; it is not a closed-loop driver.
+    double lane change is closed loop: its angle is NaN here, which tells the
+    kernel that its path follower steers (doc/model.md, "The driver's path
+    follower"); an angle given instead (``control/command``) replaces it.
     """
     kind = params['manoeuvre']
     since = np.asarray(time, dtype=float) - float(params['steer_start'])
@@ -62,16 +58,8 @@ def steering_angle(params: Mapping[str, object], time: np.ndarray,
                              'fullcar_sim.core.integrator.with_reference_angle finds it')
         return np.radians(float(params['swd_amplitude']) * reference) / ratio * sine_with_dwell(
             since)
-    run_in, change, hold, back = LANE_CHANGE_SECTIONS
-    distance = float(params['speed']) * since
-    curvature = np.zeros_like(distance)
-    for start, length, sign in ((run_in, change, 1.0),
-                                (run_in + change + hold, back, -1.0)):
-        phase = (distance - start) / length
-        inside = (phase >= 0.0) & (phase <= 1.0)
-        shape = 0.5 * LANE_CHANGE_OFFSET * (np.pi / length) ** 2 * np.cos(np.pi * phase)
-        curvature += np.where(inside, sign * shape, 0.0)
-    return wheelbase * curvature
+    # double_lane_change: the kernel's path follower steers (NaN: no input).
+    return np.full_like(since, np.nan)
 
 
 def steer_sweep(since: np.ndarray, length: float) -> np.ndarray:

@@ -39,6 +39,9 @@ from .road import ISO8608_BAND
 GRAVITY = 9.81
 #: Air density (kg/m^3) of the ISO 2533 standard atmosphere at sea level, 15 °C.
 AIR_DENSITY = 1.225
+#: The double lane change's centre line (m), after ISO 3888-1's course: run-in,
+#: lane change, offset lane and return lengths, then the offset.
+LANE_CHANGE_PATH = (15.0, 30.0, 25.0, 25.0, 3.5)
 #: Damping ratio of each wheel's spin mode at rest and static load, which the
 #: tire's carcass damping is set to (an ASSUMPTION, doc/parameters.md).
 SPIN_DAMPING_RATIO = 0.5
@@ -93,7 +96,11 @@ P_SIGMA, P_KX, P_SHAPE_X, P_ROLL, P_DRAG, P_DRAG_H = range(77, 83)
 #: (m/s; 0 is off), the rolling mass m + sum J / r^2 it accelerates, and each
 #: wheel's share of the drive torque.
 P_VHOLD, P_MROLL, P_SHARE = 83, 84, 85
-N_P = 89
+#: The driver's path (doc/model.md, "The driver's path follower"): its preview
+#: time (s), and the lane change's centre line: run-in, change, offset-lane and
+#: return lengths (m) and the lateral offset (m).
+P_PREVIEW, P_LANE = 89, 90
+N_P = 95
 #: Then, for the LQR, its feedback gains column by column (the design state of
 #: :func:`fullcar_sim.core.lqr.lqr_gain`, 2 n_q + 8, x 4 corners): the four corners'
 #: sums then run side by side on one vector of the core; none for the other laws.
@@ -231,6 +238,7 @@ class Vehicle:
     wheel_inertia: np.ndarray
     speed_hold: float
     drive_share: np.ndarray
+    preview_time: float
     relaxation_length: float
     slip_stiffness: float
     shape_factor_long: float
@@ -419,6 +427,8 @@ class Vehicle:
         packed[P_VHOLD] = self.speed_hold
         packed[P_MROLL] = self.rolling_mass
         packed[P_SHARE:P_SHARE + 4] = self.drive_share
+        packed[P_PREVIEW] = self.preview_time
+        packed[P_LANE:P_LANE + 5] = LANE_CHANGE_PATH
         packed[P_GAIN:] = self.feedback_gain.T.ravel()
         return packed
 
@@ -502,6 +512,7 @@ def vehicle_from_params(params: Mapping[str, object]) -> Vehicle:
         + float(p['motor_rotor_inertia']) * (motors > 0.0),
         speed_hold=float(p['speed']) if p['speed_control'] == 'hold' and free else 0.0,
         drive_share=driven / driven.sum(),
+        preview_time=float(p['driver_preview_time']),
         relaxation_length=float(p['tire_relaxation_length']),
         slip_stiffness=float(p['longitudinal_slip_stiffness']),
         shape_factor_long=float(p['tire_shape_factor_longitudinal']),

@@ -41,7 +41,7 @@ class ContinuousModel:
         self._forces = np.empty(N_NL)
         self._horizontal = np.empty(N_XH)
         self._tires = np.empty(N_TIRE)
-        self._accel = np.empty(2)
+        self._accel = np.empty(3)
         self._act = np.empty(4)
         self._coef = np.empty(4)
 

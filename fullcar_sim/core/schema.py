@@ -339,6 +339,9 @@ SCHEMA: tuple[ParamSpec, ...] = (
        'Road-wheel steering angle of the step and sine steer', minimum=-0.6, maximum=0.6),
     _p('steer_start', 1.0, 's', 'manoeuvre', 'Time at which the manoeuvre starts',
        minimum=0.0, maximum=1e6),
+    _p('driver_preview_time', 0.4, 's', 'manoeuvre',
+       "The path follower's preview: it steers toward the point of the path this many "
+       'seconds ahead at the current speed (at least 2 m ahead)', minimum=0.05, maximum=5.0),
     _p('steering_ratio', 16.0, '', 'vehicle',
        'Steering-wheel angle over road-wheel angle (the FMVSS 126 manoeuvres are stated in '
        'steering-wheel angle)', minimum=1.0, maximum=50.0),
@@ -479,6 +482,8 @@ _RELEVANCE: tuple[tuple[tuple[str, ...], Any, str], ...] = (
      'a step steer, sine steer or steer sweep'),
     (('steer_start',), lambda v: v['manoeuvre'] not in ('straight', 'double_lane_change'),
      'a steer manoeuvre'),
+    (('driver_preview_time',), lambda v: v['manoeuvre'] == 'double_lane_change',
+     "manoeuvre='double_lane_change'"),
     (('swd_amplitude', 'swd_reference_angle'), lambda v: v['manoeuvre'] == 'sine_with_dwell',
      "manoeuvre='sine_with_dwell'"),
     (('steering_ratio',),

@@ -137,6 +137,10 @@ class SimulatorNode(Node):
             self.get_logger().warning(f'rejected command with a non-finite value: {values}',
                                       throttle_duration_sec=1.0)
             return
+        if self.command is None and self.sim.params['speed_control'] == 'hold':
+            # The command is the driver now: its torques replace the speed hold's too.
+            self.sim.update({'speed_control': 'off'})
+            self.get_logger().info('control/command drives the car: the speed hold is off')
         self.command = (0.5 * (values[0] + values[1]), np.array(values[2:]))
 
     def _on_suspension(self, message: JointState) -> None:
