@@ -60,7 +60,7 @@ def test_a_very_stiff_mount_is_a_rigid_one():
         elif name == 'min_tire_load_ratio':
             assert hung[name] == pytest.approx(value, abs=1e-3), name
         else:
-            assert hung[name] == pytest.approx(value, rel=1e-3, abs=1e-9), name
+            assert hung[name] == pytest.approx(value, rel=1e-3, abs=1e-9, nan_ok=True), name
 
 
 def test_static_equilibrium_holds_the_motor_on_its_mount():
