@@ -52,13 +52,7 @@ def case(**changes):
 
 def best_time(function: Callable[[], object], repeats: int = 3) -> float:
     """Shortest wall time (s) of ``repeats`` calls, after one warm-up call."""
-    function()
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        function()
-        times.append(time.perf_counter() - start)
-    return min(times)
+    return best_times({'only': function}, repeats)['only']
 
 
 def best_times(functions: dict[str, Callable[[], object]], repeats: int) -> dict[str, float]:

@@ -65,7 +65,7 @@ import numpy as np
 from .kernel import lateral_force
 from .manoeuvre import SWD_DURATION, SWD_FREQUENCY
 from .model import GRAVITY
-from .schema import SWEEP_BAND
+from .schema import SWEEP_BAND, speed_is_free
 
 #: Handling metric names, in report order, with units.
 HANDLING_UNITS: dict[str, str] = {
@@ -114,7 +114,7 @@ def reference_angle(steering_wheel: np.ndarray, lateral_accel: np.ndarray) -> fl
 def handling_info(params: Mapping[str, object]) -> Optional[dict[str, object]]:
     """What the handling metrics need to know of a run: its manoeuvre, or None
     where the speed is imposed (``straight``: no handling metric applies)."""
-    if params['manoeuvre'] == 'straight':
+    if not speed_is_free(params):
         return None
     return {'manoeuvre': str(params['manoeuvre']), 'start': float(params['steer_start']),
             'tire': tuple(float(params[name]) for name in (

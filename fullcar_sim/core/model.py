@@ -34,6 +34,7 @@ import numpy as np
 
 from .lqr import lqr_gain
 from .road import ISO8608_BAND
+from .schema import speed_is_free
 
 #: Gravitational acceleration of Table 1 (m/s^2).
 GRAVITY = 9.81
@@ -401,7 +402,9 @@ class Vehicle:
                               (P_K, self.spring_rate), (P_C, self.damping),
                               (P_KM, self.mount_stiffness), (P_CM, self.mount_damping),
                               (P_FM0, self.motor_body_mass * GRAVITY), (P_MOTOR, motor),
-                              (P_CMIN, self.damping_min), (P_CMAX, self.damping_max)):
+                              (P_CMIN, self.damping_min), (P_CMAX, self.damping_max),
+                              (P_J, self.wheel_inertia), (P_DX, self.carcass_damping),
+                              (P_SHARE, self.drive_share)):
             packed[start:start + 4] = values
         packed[P_MU] = self.friction
         packed[P_C1] = self.cornering_c1
@@ -416,8 +419,6 @@ class Vehicle:
         packed[P_GND] = self.groundhook_gain
         packed[P_FMAX] = self.force_limit
         packed[P_TAU] = self.time_constant
-        packed[P_J:P_J + 4] = self.wheel_inertia
-        packed[P_DX:P_DX + 4] = self.carcass_damping
         packed[P_SIGMA] = self.relaxation_length
         packed[P_KX] = self.slip_stiffness
         packed[P_SHAPE_X] = self.shape_factor_long
@@ -426,7 +427,6 @@ class Vehicle:
         packed[P_DRAG_H] = self.drag_height
         packed[P_VHOLD] = self.speed_hold
         packed[P_MROLL] = self.rolling_mass
-        packed[P_SHARE:P_SHARE + 4] = self.drive_share
         packed[P_PREVIEW] = self.preview_time
         packed[P_LANE:P_LANE + 5] = LANE_CHANGE_PATH
         packed[P_GAIN:] = self.feedback_gain.T.ravel()
@@ -470,7 +470,7 @@ def vehicle_from_params(params: Mapping[str, object]) -> Vehicle:
 
     motors = float(p['motor_mass']) * axle_mask(str(p['motor_axles']))
     # The ride literature's constant speed: where it is imposed, nothing slows the car.
-    free = p['manoeuvre'] != 'straight'
+    free = speed_is_free(p)
     driven = axle_mask(str(p['driven_axles'])).astype(float)
     hung = p['motor_mount'] == 'dynamic_damper'
     unsprung = per_axle(p['unsprung_mass_front'], p['unsprung_mass_rear'])

@@ -15,7 +15,7 @@ from typing import Mapping
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .integrator import road_length, road_samples
+from .integrator import road_length, road_samples, with_reference_angle
 from .kernel import initial_horizontal, nonlinear_forces
 from .manoeuvre import steering_angle, wheel_torques
 from .model import N_NL, N_TIRE, N_XH, vehicle_from_params
@@ -27,7 +27,7 @@ class ContinuousModel:
     """``dstate/dt`` of the full model; state = ``[xv (the layout's), xh]``."""
 
     def __init__(self, params: Mapping[str, Value]) -> None:
-        self.params = validate(params)
+        self.params = with_reference_angle(validate(params))
         self.vehicle = vehicle_from_params(self.params)
         self.a, self.b_height, self.b_rate, self.b_force = self.vehicle.state_space()
         self.packed = self.vehicle.packed()

@@ -466,6 +466,13 @@ def unknown_name(name: str) -> str:
     return f'unknown parameter {name!r}{hint}'
 
 
+def speed_is_free(values: Mapping[str, Value]) -> bool:
+    """Whether the run's speed is free (drag, rolling resistance and the driver act)
+    rather than imposed: every manoeuvre but ``straight``, the ride literature's
+    constant speed."""
+    return values['manoeuvre'] != 'straight'
+
+
 #: Parameters that act only under a condition of the others: (names, condition, why).
 _RELEVANCE: tuple[tuple[tuple[str, ...], Any, str], ...] = (
     (('step_height', 'step_distance'), lambda v: v['profile'] == 'step', "profile='step'"),
@@ -513,10 +520,9 @@ _RELEVANCE: tuple[tuple[tuple[str, ...], Any, str], ...] = (
     (('actuator_time_constant',), lambda v: v['suspension_control'] != 'passive',
      'a control law'),
     (('drag_area', 'drag_height_above_cg', 'rolling_resistance_coefficient'),
-     lambda v: v['manoeuvre'] != 'straight',
-     "a manoeuvre other than 'straight' (which imposes the speed)"),
+     speed_is_free, "a manoeuvre other than 'straight' (which imposes the speed)"),
     (('motor_rotor_inertia',), lambda v: float(v['motor_mass']) > 0.0, 'motor_mass > 0'),
-    (('speed_control',), lambda v: v['manoeuvre'] != 'straight',
+    (('speed_control',), speed_is_free,
      "a manoeuvre other than 'straight' (which imposes the speed)"),
 )
 

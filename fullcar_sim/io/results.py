@@ -18,7 +18,7 @@ import numpy as np
 from ..core.contract import lateral_accel, vertical_accel
 from ..core.metrics import METRIC_UNITS, Samples
 from ..core.model import CORNERS, vehicle_from_params
-from ..core.schema import Value
+from ..core.schema import Value, speed_is_free
 from .files import PathLike, atomic_write_bytes, atomic_write_csv, atomic_write_json
 
 #: The simulator's output topics (relative names), in the order of their types in
@@ -45,7 +45,7 @@ def output_topic_names(params: Mapping[str, Value]) -> tuple[str, ...]:
     """The output topics a car of ``params`` publishes, each one per sample."""
     mounted = vehicle_from_params(params).layout.motors
     controlled = params['suspension_control'] != 'passive'
-    free = params['manoeuvre'] != 'straight'
+    free = speed_is_free(params)
     return tuple(t for t in OUTPUT_TOPIC_NAMES
                  if (t != MOTOR_TOPIC or mounted) and (t != ACTUATOR_TOPIC or controlled)
                  and (t not in HANDLING_TOPICS or free))
