@@ -29,6 +29,10 @@
     cg_to_front_axle: 1.15  # [m] Table 1, L_f
     cg_to_rear_axle: 1.65  # [m] Table 1, L_r
     track_width: 1.082  # [m] Table 1, L_w
+    # ASSUMPTIONS (doc/parameters.md): the body's outline, for the ISO 3888 lanes and cones
+    vehicle_width: 1.7  # [m]
+    front_overhang: 0.85  # [m]
+    rear_overhang: 0.8  # [m]
     cg_height: 0.59  # [m] Table 1, h_f = h_r
     wheel_radius: 0.365  # [m] Table 1, r_eff
     wheel_inertia: 2.765  # [kg m^2] Table 1, I_0 = I_p (read as a wheel's spin inertia)
@@ -84,7 +88,10 @@
     manoeuvre: 'straight'
     steer_amplitude: 0.02  # [rad]
     steer_start: 1.0  # [s]
-    driver_preview_time: 0.4  # [s] the lane change's path follower (pure pursuit)
+    lane_change_course: 'iso3888_1'  # or 'iso3888_2' (obstacle avoidance)
+    circle_radius: 40.0  # [m] steady_state_circle (ISO 4138, constant radius)
+    speed_end: 0.0  # [m/s] the speed hold ramps from speed to this; 0 holds speed
+    driver_preview_time: 0.4  # [s] the path follower (pure pursuit)
     steering_ratio: 16.0  # ASSUMPTION, see doc/parameters.md
     swd_amplitude: 5.0  # sine with dwell: steering-wheel amplitude in multiples of A
     swd_reference_angle: 0.0  # [deg] A; 0 finds it by a slowly increasing steer of this car

@@ -68,7 +68,7 @@ def test_the_tunable_parameters_are_those_a_running_car_takes(fmu):
 
 
 RUNNER = textwrap.dedent('''
-    import contextlib, io, json, sys
+    import contextlib, io, json, os, sys
     import numpy as np
     from fmpy import read_model_description, simulate_fmu
     from fmpy.fmi2 import FMU2Slave
@@ -137,7 +137,12 @@ RUNNER = textwrap.dedent('''
                                       car.doStep(step, step)))
     call('fixed_change', car, lambda: (car.setReal([refs['motor_mass']], [40.0]),
                                        car.doStep(2 * step, step)))
-    print(json.dumps(calls))
+    print(json.dumps(calls), flush=True)
+    # Past this point only the interpreter's exit is left, where pythonfmu's
+    # instances and fmpy's loaded library are torn down in no set order (it
+    # corrupted the heap once in many runs; freeing the instances first crashes
+    # every time): the answers are out, so leave without that teardown.
+    os._exit(0)
 ''')
 
 

@@ -9,8 +9,9 @@ import pytest
 from scipy import signal
 
 from fullcar_sim.core.contract import samples_from_record
-from fullcar_sim.core.handling import (HANDLING_UNITS, SINE_WITH_DWELL_METRICS,
-                                       STEP_STEER_METRICS, handling_info, step_steer_metrics)
+from fullcar_sim.core.handling import (CIRCLE_METRICS, HANDLING_UNITS, LANE_CHANGE_METRICS,
+                                       SINE_WITH_DWELL_METRICS, STEP_STEER_METRICS,
+                                       handling_info, step_steer_metrics)
 from fullcar_sim.core.integrator import simulate
 from fullcar_sim.core.manoeuvre import steering_angle
 from fullcar_sim.core.metrics import compute_metrics
@@ -266,6 +267,35 @@ def test_the_steer_sweep_response_is_the_bicycle_models(speed):
                for n in STEER_SWEEP_METRICS)
 
 
+def test_a_sweeps_results_carry_its_gain_and_phase_curves(tmp_path):
+    import csv
+    from fullcar_sim.core.handling import yaw_rate_response
+    from fullcar_sim.io.results import write_results
+    case = {**defaults(), **LINEAR, 'manoeuvre': 'steer_sweep', 'duration': 55.0,
+            'steer_start': 1.0, 'publish_rate': 50}
+    record = simulate(case)
+    samples = samples_from_record(record, case)
+    frequency, gain = yaw_rate_response(samples.time, samples.steer, samples.yaw_rate, 1.0)
+    write_results(tmp_path, {}, record.stamps_ns, table_of(record), record.time.size, case)
+    with open(tmp_path / 'yaw_rate_response.csv') as handle:
+        rows = list(csv.DictReader(handle))
+    assert [float(r['frequency_hz']) for r in rows] == pytest.approx(frequency)
+    assert [float(r['yaw_rate_gain_per_s']) for r in rows] == pytest.approx(np.abs(gain))
+    # The phase as one continuous curve, lagging more as the frequency rises.
+    phase = np.array([float(r['yaw_rate_phase_deg']) for r in rows])
+    assert phase == pytest.approx(np.degrees(np.unwrap(np.angle(gain))))
+    assert phase[-1] < phase[0] - 10.0
+
+
+def table_of(record):
+    """The record's samples as the analysis node keeps them (SAMPLE_FIELDS)."""
+    from fullcar_sim.io.results import SAMPLE_FIELDS
+    columns = {'heave_rate': 'heave_rate', 'body_accel': 'heave_acc', 'lateral_accel': 'ay',
+               'steer_angle': 'steer_angle', 'lateral_position': 'y', 'position_x': 'x',
+               'heading': 'yaw', 'forward_speed': 'vx', 'lateral_speed': 'vy'}
+    return np.column_stack([record[columns.get(name, name)] for name in SAMPLE_FIELDS])
+
+
 def test_a_sweep_the_outputs_cannot_resolve_is_refused_with_the_allowed_range():
     from fullcar_sim.core.schema import ParameterError, validate
     with pytest.raises(ParameterError, match=r'Nyquist .*publish_rate=5 .*allowed: '
@@ -275,12 +305,25 @@ def test_a_sweep_the_outputs_cannot_resolve_is_refused_with_the_allowed_range():
         validate({'manoeuvre': 'steer_sweep', 'duration': 20.0})
 
 
+#: ISO 3888-1's lanes for the default 1.7 m wide car, from the standard's text:
+#: (start, end) along x after the 10 m run-in, and the two edges' y.
+WIDTH = 1.7
+ISO_3888_1 = [((10.0, 25.0), (-(1.1 * WIDTH + 0.25) / 2, (1.1 * WIDTH + 0.25) / 2)),
+              ((55.0, 80.0), (3.5, 3.5 + 1.2 * WIDTH + 0.25)),
+              ((105.0, 120.0), (-(1.1 * WIDTH + 0.25) / 2,
+                                -(1.1 * WIDTH + 0.25) / 2 + 1.3 * WIDTH + 0.25))]
+
+
 def lane_centre(x):
-    """ISO 3888-1's centre line as doc/model.md states it: 15 m run-in, 30 m to a
-    3.5 m offset by a raised cosine, 25 m there, 25 m back."""
-    change = 0.5 * 3.5 * (1.0 - np.cos(np.pi * (x - 15.0) / 30.0))
-    back = 0.5 * 3.5 * (1.0 + np.cos(np.pi * (x - 70.0) / 25.0))
-    return np.select([x < 15.0, x < 45.0, x < 70.0, x < 95.0], [0.0, change, 3.5, back], 0.0)
+    """The driver's line through ISO 3888-1's lane centres, joined across the gaps
+    by raised cosines."""
+    (_, (a_right, a_left)), ((b0, b1), (b_right, b_left)), ((c0, _), (c_right, c_left)) = \
+        ISO_3888_1
+    b, c = 0.5 * (b_right + b_left), 0.5 * (c_right + c_left)
+    into_b = np.clip((x - 25.0) / (b0 - 25.0), 0.0, 1.0)
+    into_c = np.clip((x - b1) / (c0 - b1), 0.0, 1.0)
+    return b * 0.5 * (1.0 - np.cos(np.pi * into_b)) + (c - b) * 0.5 * (1.0 - np.cos(
+        np.pi * into_c))
 
 
 @pytest.mark.parametrize('speed', [10.0, 15.0])
@@ -290,10 +333,130 @@ def test_the_path_follower_drives_the_lane_change_and_back(speed):
             'duration': 140.0 / speed}
     record = simulate(case)
     deviation = record['y'] - lane_centre(record['x'])
-    assert np.max(np.abs(deviation)) < 0.3
-    assert np.max(record['y']) > 3.3               # it reached the offset lane
-    assert abs(record['y'][-1]) < 0.05 and abs(record['yaw'][-1]) < math.radians(0.5)
+    assert np.max(np.abs(deviation)) < 0.4
+    centre_b = 3.5 + 0.5 * (1.2 * WIDTH + 0.25)
+    assert np.max(record['y']) > centre_b - 0.2            # it reached the offset lane
+    assert abs(record['y'][-1] - lane_centre(140.0)) < 0.05
+    assert abs(record['yaw'][-1]) < math.radians(0.5)
     assert np.all(np.isfinite(record['steer_angle']))
+    metrics = compute_metrics(samples_from_record(record, case), None, handling_info(case))
+    on = (record['x'] >= 10.0) & (record['x'] <= 120.0)
+    assert metrics['max_path_deviation'] == pytest.approx(np.max(np.abs(deviation[on])),
+                                                          rel=1e-6)
+    sideslip = np.degrees(np.arctan2(record['vy'], record['vx']))[on]
+    assert metrics['peak_sideslip'] == pytest.approx(np.max(np.abs(sideslip)), rel=1e-9)
+    assert metrics['peak_yaw_rate'] == pytest.approx(
+        np.degrees(np.max(np.abs(record['yaw_rate'][on]))), rel=1e-9)
+
+
+@pytest.mark.parametrize('offset, hit', [(0.0, 0), (1.0, 6), (-1.0, 6)])
+def test_a_car_driven_straight_through_the_course_hits_the_cones_its_outline_covers(offset,
+                                                                                    hit):
+    # Straight along y = offset, the 1.7 m body spans offset +- 0.85 m: at 1 m it
+    # covers lane A's and lane C's left edges (1.06 m, 1.40 m), three cones
+    # each; at -1 m both lanes' right edges (-1.06 m).
+    from fullcar_sim.core.course import body_outline, cones_hit, course_of
+    params = defaults()
+    x = np.linspace(0.0, 140.0, 2801)
+    count = cones_hit(course_of(params), body_outline(params), x, np.full_like(x, offset),
+                      np.zeros_like(x))
+    assert count == hit
+    expected = sum(3 for (_, edges) in (ISO_3888_1[0], ISO_3888_1[2]) for edge in edges
+                   if abs(edge - offset) <= 0.5 * WIDTH)
+    assert count == expected
+
+
+def test_the_obstacle_avoidance_course_is_iso_3888_2s():
+    from fullcar_sim.core.course import lane_change_course
+    lanes = lane_change_course('iso3888_2', WIDTH).lanes
+    a_width = 1.1 * WIDTH + 0.25
+    assert [x for lane in lanes for x in (lane.start, lane.end)] == pytest.approx(
+        [10.0, 22.0, 35.5, 46.5, 59.0, 71.0])
+    assert lanes[1].centre - 0.5 * lanes[1].width == pytest.approx(0.5 * a_width + 1.0)
+    assert lanes[1].width == pytest.approx(WIDTH + 1.0)
+    assert lanes[2].width == pytest.approx(3.0)           # 1.3 W + 0.25 = 2.46 is below 3 m
+    assert lanes[2].centre - 0.5 * lanes[2].width == pytest.approx(-0.5 * a_width)
+
+
+def beyond_the_limit(case, names):
+    """Run ``case``, which loses its path; check that it says so and that every
+    metric of ``names`` still has a value.  Returns the record and the metrics."""
+    from fullcar_sim.core.metrics import handling_limit
+    record = simulate(case)
+    samples = samples_from_record(record, case)
+    limit = handling_limit(samples, handling_info(case))
+    assert limit is not None and limit.startswith('path lost at ay = ')
+    metrics = compute_metrics(samples, None, handling_info(case))
+    for name in names:
+        assert np.isfinite(metrics[name]), name
+    return record, metrics
+
+
+def test_a_lane_change_beyond_the_limit_reports_where_the_path_was_lost():
+    beyond_the_limit({**defaults(), 'manoeuvre': 'double_lane_change',
+                      'lane_change_course': 'iso3888_2', 'speed_control': 'hold',
+                      'speed': 25.0, 'duration': 4.0}, LANE_CHANGE_METRICS)
+
+
+def circle_case(**changes):
+    """A circle of 100 m on a smooth road, with the bicycle model's conditions."""
+    return {**defaults(), **LINEAR, 'manoeuvre': 'steady_state_circle', 'circle_radius': 100.0,
+            'speed': 6.0, 'speed_end': 10.0, 'duration': 30.0, 'publish_rate': 100, **changes}
+
+
+def test_the_circles_understeer_and_sideslip_gradients_are_the_bicycle_models():
+    # Steady state on a constant radius R: delta = L / R + K a_y and
+    # beta = b / R - m a a_y / (L C_r), with K = m / L (b / C_f - a / C_r).
+    case = circle_case()
+    record = simulate(case)
+    metrics = compute_metrics(samples_from_record(record, case), None, handling_info(case))
+    vehicle = vehicle_from_params(case)
+    a, b = vehicle.corner_x[0], -vehicle.corner_x[2]
+    stiffness = case['cornering_stiffness_max'] * np.sin(
+        2.0 * np.arctan(vehicle.static_tire_load / case['cornering_stiffness_peak_load']))
+    front, rear = stiffness[:2].sum(), stiffness[2:].sum()
+    m, length, g = vehicle.total_mass, a + b, 9.81
+    understeer = math.degrees(m / length * (b / front - a / rear) * g)
+    assert metrics['understeer_gradient'] == pytest.approx(understeer, abs=0.02)
+    assert metrics['sideslip_gradient'] == pytest.approx(
+        math.degrees(-m * a / (length * rear) * g), rel=0.02)
+    assert np.isnan(metrics['yaw_rate_gain']) and np.isnan(metrics['cones_hit'])
+
+
+def test_the_circles_roll_gradient_is_the_springs_and_tires_in_series():
+    # The roll moment h sum(F_y) = m a_y h, taken by each corner's spring and
+    # tire in series at its half track.
+    case = circle_case()
+    record = simulate(case)
+    metrics = compute_metrics(samples_from_record(record, case), None, handling_info(case))
+    vehicle = vehicle_from_params(case)
+    series = 1.0 / (1.0 / vehicle.spring_rate + 1.0 / vehicle.tire_stiffness)
+    stiffness = float(np.sum(series * vehicle.corner_y ** 2))
+    expected = math.degrees(vehicle.total_mass * 9.81 * case['cg_height'] / stiffness)
+    assert metrics['roll_gradient'] == pytest.approx(expected, rel=0.02)
+
+
+def test_a_circle_beyond_the_limit_ends_with_the_limit_and_every_metric():
+    case = {**defaults(), 'manoeuvre': 'steady_state_circle', 'speed': 8.0,
+            'speed_end': 25.0, 'duration': 40.0}
+    record, metrics = beyond_the_limit(case, CIRCLE_METRICS)
+    assert 0.5 * 9.81 < metrics['max_lateral_accel'] < case['friction_coefficient'] * 9.81
+    # The speed ramp: the target rises at a constant rate, which the hold follows.
+    inside = (record.time > 5.0) & (record.time < 15.0)
+    rate = np.polyfit(record.time[inside], record['vx'][inside], 1)[0]
+    assert rate == pytest.approx((25.0 - 8.0) / 40.0, rel=0.02)
+
+
+@pytest.mark.parametrize('changes, message', [
+    ({'speed_end': 10.0}, r'speed_end=10.0 is below speed=20.0: .*allowed: 0, or \[20, 100\]'),
+    ({'manoeuvre': 'steady_state_circle', 'speed': 25.0},
+     r'cannot hold circle_radius=40.0 at speed=25.0: .*15.62 m/s\^2.*allowed: speed < 19.81'),
+    ({'vehicle_width': 1.0}, r'vehicle_width=1.0 is not wider than track_width=1.082'),
+])
+def test_a_manoeuvre_the_driver_cannot_drive_is_refused_before_the_run(changes, message):
+    from fullcar_sim.core.schema import ParameterError, validate
+    with pytest.raises(ParameterError, match=message):
+        validate(changes)
 
 
 def test_a_steering_input_replaces_the_path_follower():

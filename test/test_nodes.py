@@ -119,6 +119,25 @@ def test_in_process_pipeline_equals_the_core():
     np.testing.assert_allclose(result.samples.body_accel, core.body_accel, atol=1e-9)
 
 
+def test_a_circle_through_the_pipeline_gives_the_cores_metrics_and_its_limit():
+    # The handling metrics read the car's pose and velocity back from body/odom.
+    from fullcar_sim.app.testing import run
+    from fullcar_sim.core.handling import CIRCLE_METRICS, handling_info
+    from fullcar_sim.core.metrics import compute_metrics, handling_limit
+    overrides = {'duration': 10.0, 'real_time_factor': 0.0, 'manoeuvre': 'steady_state_circle',
+                 'circle_radius': 12.0, 'speed': 3.0, 'speed_end': 14.0}
+    result = run(overrides, processes=False)
+    params = result.params
+    core = samples_from_record(simulate(params), params)
+    expected = compute_metrics(core, None, handling_info(params))
+    for name in CIRCLE_METRICS + ('lateral_force_loss',):
+        assert math.isfinite(expected[name]), name
+        assert result.metrics['metrics'][name] == pytest.approx(expected[name], rel=1e-9,
+                                                                abs=1e-12), name
+    assert result.metrics['limit'] == handling_limit(core, handling_info(params))
+    assert result.metrics['limit'].startswith('path lost at ay = ')
+
+
 def test_a_free_speed_run_publishes_its_wheels_and_tires_and_a_ride_run_does_not():
     from fullcar_sim.core.model import CORNERS
     from fullcar_sim.io.results import HANDLING_TOPICS, output_topic_names

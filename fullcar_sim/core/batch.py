@@ -32,9 +32,11 @@ SHARED = ('physics_rate', 'road_rate', 'publish_rate', 'duration', 'manoeuvre',
           'road_speed_source', 'drive_torque', 'driven_axles', 'steer_amplitude',
           'steer_start', 'steer_frequency', 'speed', 'suspension_control', 'speed_control',
           'steering_ratio', 'swd_amplitude')
-#: What a vehicle's discretisation depends on: variants equal in these share it.
-_VEHICLE_KEY = tuple(s.name for s in SCHEMA if s.group in ('vehicle', 'control', 'tire')) + (
-    'physics_rate', 'road_rate', 'speed')
+#: What a vehicle's discretisation and packed parameters (the driver's among
+#: them) depend on: variants equal in these share them.
+_VEHICLE_KEY = tuple(s.name for s in SCHEMA
+                     if s.group in ('vehicle', 'control', 'tire', 'manoeuvre')) + (
+    'physics_rate', 'road_rate', 'speed', 'duration')
 #: What a road depends on, and the wheelbase that places the rear wheels on it.
 _ROAD_KEY = tuple(s.name for s in SCHEMA if s.group == 'road') + (
     'duration', 'cg_to_front_axle', 'cg_to_rear_axle')
@@ -233,7 +235,7 @@ def sweep_metrics(variants: Sequence[Mapping[str, Value]],
                 samples_from_rows(batch.time, rows, METRIC_COLUMNS,
                                   static[batch.vehicle_of[which]], mounted),
                 None if steps[0] is None else [steps[i] for i in which],
-                handling_info(batch.params[which[0]]))
+                [handling_info(batch.params[i]) for i in which])
             for k, i in enumerate(which):
                 results[i] = {name: float(value[k]) for name, value in metrics.items()}
             done += which.size

@@ -61,10 +61,15 @@ def quaternion(roll: float, pitch: float, yaw: float) -> tuple[float, float, flo
             float(cr * cp * sy - sr * sp * cy), float(cr * cp * cy + sr * sp * sy))
 
 
+def yaw_of(x: float, y: float, z: float, w: float) -> float:
+    """The yaw (rad, ZYX) of the quaternion (x, y, z, w): :func:`quaternion`'s inverse."""
+    return float(np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)))
+
+
 #: The output columns (:data:`fullcar_sim.core.model.OUTPUT_FIELDS`) the metrics read.
 METRIC_COLUMNS: tuple[str, ...] = (
     ('heave', 'heave_rate', 'heave_acc', 'pitch', 'pitch_rate', 'yaw_rate', 'ay',
-     'steer_angle', 'y')
+     'steer_angle', 'y', 'x', 'yaw', 'roll', 'vx', 'vy')
     + tuple(f'{kind}_{corner}' for kind in ('susp_travel', 'tire_defl', 'tire_load',
                                             'motor_travel', 'actuator_force', 'susp_rate',
                                             'slip_angle')
@@ -94,7 +99,9 @@ def samples_from_rows(time: np.ndarray, rows: np.ndarray, columns: Sequence[str]
         motor_travel=corners('motor_travel'), motor_mounted=motor_mounted,
         actuator_force=corners('actuator_force'), susp_rate=corners('susp_rate'),
         yaw_rate=column('yaw_rate'), lateral_accel=column('ay'), steer=column('steer_angle'),
-        lateral_position=column('y'), slip_angle=corners('slip_angle'))
+        lateral_position=column('y'), slip_angle=corners('slip_angle'),
+        position_x=column('x'), heading=column('yaw'), roll=column('roll'),
+        forward_speed=column('vx'), lateral_speed=column('vy'))
 
 
 def samples_from_record(record: Record, params: Mapping[str, object]) -> Samples:

@@ -42,6 +42,38 @@ to the road-wheel angle, the ratio of their Fourier transforms over the sweep.
   where the gain only falls (no resonance in the band).
 * ``yaw_rate_phase_1hz``: its phase at 1 Hz (deg; negative: the yaw rate lags).
 
+Steady-state circle, ISO 4138:2021 (constant radius, the speed raised slowly):
+each gradient is the slope of a straight line fitted, over the linear range
+(:data:`LINEAR_RANGE`, ``|a_y|`` at most 4 m/s^2) after the run has settled
+(:data:`SETTLE_TIME`), to the lateral acceleration in g.
+
+* ``understeer_gradient``: of the road-wheel angle less the kinematic angle
+  ``L r / V`` (the angle a car without slip would need on the path it drives,
+  from its yaw rate r and speed V), deg/g.  On a constant radius the kinematic
+  angle is constant, and this is ISO 4138's gradient; the kinematic term keeps
+  it right where the follower's path drifts a little with speed.
+* ``roll_gradient``: of the body's roll angle (deg/g; positive: the body rolls
+  out of the turn, REP-103's positive roll in a left turn).
+* ``sideslip_gradient``: of the sideslip angle ``atan(v_y / v_x)`` at the CG
+  (deg/g).
+* ``max_lateral_accel``: the largest lateral acceleration, averaged over
+  :data:`STEADY_WINDOW`, while the path is held (m/s^2).
+
+Double lane change, ISO 3888-1 or -2 (:mod:`fullcar_sim.core.course`), over the
+course from lane A's entry to lane C's exit:
+
+* ``max_path_deviation``: the CG's largest distance from the driver's centre
+  line (m).
+* ``cones_hit``: how many cones the body's outline passed over
+  (:func:`fullcar_sim.core.course.cones_hit`).
+* ``peak_sideslip``: the largest sideslip angle at the CG (deg).
+* ``peak_yaw_rate``: the largest yaw rate (deg/s).
+
+On both, the path is lost where the CG is farther from it than
+:data:`PATH_LOST` (m, per manoeuvre): the metrics are then those of the run up
+to that instant, and the run's limit, ``"path lost at ay = 7.9 m/s^2"``, is
+reported beside them (:func:`path_limit`, the ``limit`` of ``metrics.json``).
+
 Any manoeuvre with a free speed:
 
 * ``lateral_force_loss``: what the tires' load variation costs in side force,
@@ -62,10 +94,10 @@ from typing import Mapping, Optional
 
 import numpy as np
 
-from .kernel import lateral_force
+from .course import body_outline, course_of, cones_hit
+from .kernel import lane_centre, lateral_force
 from .manoeuvre import SWD_DURATION, SWD_FREQUENCY
-from .model import GRAVITY
-from .schema import SWEEP_BAND, speed_is_free
+from .schema import GRAVITY, SWEEP_BAND, speed_is_free
 
 #: Handling metric names, in report order, with units.
 HANDLING_UNITS: dict[str, str] = {
@@ -80,12 +112,37 @@ HANDLING_UNITS: dict[str, str] = {
     'yaw_rate_gain_static': '1/s',
     'yaw_rate_resonance_frequency': 'Hz',
     'yaw_rate_phase_1hz': 'deg',
+    'understeer_gradient': 'deg/g',
+    'roll_gradient': 'deg/g',
+    'sideslip_gradient': 'deg/g',
+    'max_lateral_accel': 'm/s^2',
+    'max_path_deviation': 'm',
+    'cones_hit': '',
+    'peak_sideslip': 'deg',
+    'peak_yaw_rate': 'deg/s',
     'lateral_force_loss': '',
 }
 #: The metrics of each manoeuvre that has any.
 STEP_STEER_METRICS = tuple(HANDLING_UNITS)[:5]
 SINE_WITH_DWELL_METRICS = tuple(HANDLING_UNITS)[5:8]
 STEER_SWEEP_METRICS = tuple(HANDLING_UNITS)[8:11]
+CIRCLE_METRICS = tuple(HANDLING_UNITS)[11:15]
+LANE_CHANGE_METRICS = tuple(HANDLING_UNITS)[15:19]
+#: The :class:`~fullcar_sim.core.metrics.Samples` fields the handling metrics read.
+HANDLING_INPUTS = ('steer', 'yaw_rate', 'lateral_accel', 'lateral_position', 'position_x',
+                   'heading', 'roll', 'forward_speed', 'lateral_speed', 'tire_load',
+                   'slip_angle')
+#: ISO 4138's linear range: the gradients are fitted up to this |a_y| (m/s^2).
+LINEAR_RANGE = 4.0
+#: Seconds at the start of a circle run left out of its fits: the car turns
+#: into the circle from straight ahead.
+SETTLE_TIME = 3.0
+#: The window (s) a steady lateral acceleration is averaged over.
+STEADY_WINDOW = 1.0
+#: How far (m) the CG may stray from the path before it counts as lost, by
+#: manoeuvre: an ASSUMPTION, 2.5 % of the default 40 m circle's radius, and
+#: on the lane change about a lane width (the cones count smaller errors).
+PATH_LOST = {'steady_state_circle': 1.0, 'double_lane_change': 2.0}
 #: The share of the run after the steering settled that is its steady state.
 STEADY_SHARE = 0.25
 #: Fewest seconds of steady state a metric is computed from.
@@ -119,7 +176,10 @@ def handling_info(params: Mapping[str, object]) -> Optional[dict[str, object]]:
     return {'manoeuvre': str(params['manoeuvre']), 'start': float(params['steer_start']),
             'tire': tuple(float(params[name]) for name in (
                 'friction_coefficient', 'cornering_stiffness_max',
-                'cornering_stiffness_peak_load', 'tire_shape_factor'))}
+                'cornering_stiffness_peak_load', 'tire_shape_factor')),
+            'wheelbase': float(params['cg_to_front_axle']) + float(params['cg_to_rear_axle']),
+            'radius': float(params['circle_radius']), 'course': course_of(params),
+            'outline': body_outline(params)}
 
 
 #: The kernel's tire law as plain numpy, so that it takes whole runs at once.
@@ -240,24 +300,127 @@ def steer_sweep_metrics(time: np.ndarray, steer: np.ndarray, yaw_rate: np.ndarra
                 1.0, frequency, np.unwrap(np.angle(gain)))))}
 
 
-def handling_metrics(time: np.ndarray, steer: Optional[np.ndarray],
-                     yaw_rate: Optional[np.ndarray], lateral_accel: Optional[np.ndarray],
-                     lateral_position: Optional[np.ndarray], tire_load: np.ndarray,
-                     slip_angle: Optional[np.ndarray],
+#: The kernel's lane-change centre line as plain numpy.
+_LANE_CENTRE = getattr(lane_centre, 'py_func', lane_centre)
+
+
+def path_deviation(run: Mapping[str, np.ndarray], info: Mapping[str, object]) -> np.ndarray:
+    """The CG's distance (m) from the driver's path at each sample: outward of
+    the circle, or left of the lane change's centre line."""
+    x, y = run['position_x'], run['lateral_position']
+    if info['manoeuvre'] == 'steady_state_circle':
+        radius = float(info['radius'])
+        return np.hypot(x, y - radius) - radius
+    return y - _LANE_CENTRE(x, *info['course'].packed())
+
+
+def _held(time: np.ndarray, run: Mapping[str, np.ndarray], info: Mapping[str, object]
+          ) -> tuple[int, float]:
+    """How many samples the path was held for, and the lateral acceleration
+    (m/s^2, averaged over :data:`STEADY_WINDOW`) where it was lost (NaN: held)."""
+    lost = np.nonzero(np.abs(path_deviation(run, info)) > PATH_LOST[str(info['manoeuvre'])])[0]
+    if not lost.size:
+        return time.size, math.nan
+    k = int(lost[0])
+    return k, float(np.abs(_steady(time, run['lateral_accel'][:k + 1]))[-1])
+
+
+def _steady(time: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """``values`` averaged over the last :data:`STEADY_WINDOW` (fewer samples at the start)."""
+    width = max(int(round(STEADY_WINDOW * _rate(time))), 1)
+    total = np.cumsum(np.concatenate(([0.0], values)))
+    ends = np.arange(1, values.size + 1)
+    starts = np.maximum(ends - width, 0)
+    return (total[ends] - total[starts]) / (ends - starts)
+
+
+def path_limit(time: np.ndarray, run: Mapping[str, np.ndarray],
+               info: Optional[Mapping[str, object]]) -> Optional[str]:
+    """Where a run on a path reached its limit: ``"path lost at ay = 7.9 m/s^2 (t =
+    41.20 s)"``; None where the path was held or the run follows none."""
+    if info is None or info['manoeuvre'] not in PATH_LOST:
+        return None
+    held, accel = _held(time, run, info)
+    if held == time.size:
+        return None
+    return f'path lost at ay = {accel:.1f} m/s^2 (t = {time[held]:.2f} s)'
+
+
+def _rate(time: np.ndarray) -> float:
+    return 1.0 / float(np.median(np.diff(time))) if time.size > 1 else 1.0
+
+
+def _slope(x: np.ndarray, y: np.ndarray) -> float:
+    """The slope of the least-squares line through (x, y); NaN with too few points."""
+    if x.size < 3 or np.ptp(x) == 0.0:
+        return math.nan
+    return float(np.polyfit(x, y, 1)[0])
+
+
+def steady_state_circle_metrics(time: np.ndarray, run: Mapping[str, np.ndarray],
+                                info: Mapping[str, object]) -> dict[str, float]:
+    """The ISO 4138 constant-radius metrics (see the module) of one run."""
+    held, _ = _held(time, run, info)
+    inside = slice(int(np.searchsorted(time, time[0] + SETTLE_TIME)), held)
+    accel = run['lateral_accel'][inside]
+    linear = np.abs(accel) <= LINEAR_RANGE
+    in_g = accel[linear] / GRAVITY
+    speed = np.hypot(run['forward_speed'], run['lateral_speed'])[inside][linear]
+    kinematic = float(info['wheelbase']) * run['yaw_rate'][inside][linear] / speed
+    sideslip = np.arctan2(run['lateral_speed'], run['forward_speed'])[inside][linear]
+    steady = _steady(time, run['lateral_accel'][:held])[inside]
+    return {
+        'understeer_gradient': _slope(in_g, np.degrees(run['steer'][inside][linear]
+                                                       - kinematic)),
+        'roll_gradient': _slope(in_g, np.degrees(run['roll'][inside][linear])),
+        'sideslip_gradient': _slope(in_g, np.degrees(sideslip)),
+        'max_lateral_accel': float(np.max(np.abs(steady))) if steady.size else math.nan,
+    }
+
+
+def lane_change_metrics(time: np.ndarray, run: Mapping[str, np.ndarray],
+                        info: Mapping[str, object]) -> dict[str, float]:
+    """The ISO 3888 lane-change metrics (see the module) of one run."""
+    held, _ = _held(time, run, info)
+    course = info['course']
+    x = run['position_x'][:held]
+    on = (x >= course.lanes[0].start) & (x <= course.end)
+    if not np.any(on):
+        return {name: math.nan for name in LANE_CHANGE_METRICS}
+    pick = {name: run[name][:held][on] for name in ('position_x', 'lateral_position',
+                                                     'heading', 'yaw_rate', 'forward_speed',
+                                                     'lateral_speed')}
+    sideslip = np.arctan2(pick['lateral_speed'], pick['forward_speed'])
+    return {
+        'max_path_deviation': float(np.max(np.abs(path_deviation(run, info)[:held][on]))),
+        'cones_hit': float(cones_hit(course, info['outline'], pick['position_x'],
+                                     pick['lateral_position'], pick['heading'])),
+        'peak_sideslip': float(np.degrees(np.max(np.abs(sideslip)))),
+        'peak_yaw_rate': float(np.degrees(np.max(np.abs(pick['yaw_rate'])))),
+    }
+
+
+def handling_metrics(time: np.ndarray, run: Mapping[str, Optional[np.ndarray]],
                      info: Optional[Mapping[str, object]]) -> dict[str, float]:
-    """Every metric of :data:`HANDLING_UNITS` of one run; NaN where it does not apply
-    (another manoeuvre, or no steering, yaw rate, lateral acceleration, lateral
-    position and slip angles)."""
+    """Every metric of :data:`HANDLING_UNITS` of one run, whose arrays ``run``
+    holds by their names in :data:`HANDLING_INPUTS`; NaN where a metric does
+    not apply (another manoeuvre, or an input not known)."""
     values = {name: math.nan for name in HANDLING_UNITS}
-    if info is None or any(a is None for a in (steer, yaw_rate, lateral_accel,
-                                                lateral_position, slip_angle)):
+    if info is None or any(run[name] is None for name in HANDLING_INPUTS):
         return values
-    values['lateral_force_loss'] = lateral_force_loss(tire_load, slip_angle, info['tire'])
-    if info['manoeuvre'] == 'step_steer':
-        values.update(step_steer_metrics(time, steer, yaw_rate, lateral_accel))
-    elif info['manoeuvre'] == 'steer_sweep':
-        values.update(steer_sweep_metrics(time, steer, yaw_rate, float(info['start'])))
-    elif info['manoeuvre'] == 'sine_with_dwell':
-        values.update(sine_with_dwell_metrics(time, steer, yaw_rate, lateral_position,
-                                              float(info['start'])))
+    values['lateral_force_loss'] = lateral_force_loss(run['tire_load'], run['slip_angle'],
+                                                      info['tire'])
+    kind, start = info['manoeuvre'], float(info['start'])
+    if kind == 'step_steer':
+        values.update(step_steer_metrics(time, run['steer'], run['yaw_rate'],
+                                         run['lateral_accel']))
+    elif kind == 'steer_sweep':
+        values.update(steer_sweep_metrics(time, run['steer'], run['yaw_rate'], start))
+    elif kind == 'sine_with_dwell':
+        values.update(sine_with_dwell_metrics(time, run['steer'], run['yaw_rate'],
+                                              run['lateral_position'], start))
+    elif kind == 'steady_state_circle':
+        values.update(steady_state_circle_metrics(time, run, info))
+    elif kind == 'double_lane_change':
+        values.update(lane_change_metrics(time, run, info))
     return values

@@ -28,9 +28,9 @@ from .model import (GRAVITY, LAW_ACTIVE_SKYHOOK, LAW_EXTERNAL, LAW_GROUNDHOOK, L
                     O_TRAVEL, O_TRAVEL_RATE, P_C, P_C1, P_C2, P_CM, P_CMAX, P_CMIN, P_CT, P_DRAG,
                     P_DRAG_H, P_DX, P_FM0, P_FMAX, P_FS0, P_FT0, P_GAIN, P_GND, P_HCG, P_IZ, P_J,
                     P_K, P_KM, P_KT, P_KX, P_LANE, P_LAW, P_MASS, P_MOTOR, P_MROLL, P_MU,
-                    P_PREVIEW, P_ROLL, P_RW, P_SHAPE, P_SHAPE_X, P_SHARE, P_SIGMA, P_SKY, P_TAU,
-                    P_VHOLD, P_X, P_Y, T_ALPHA, T_FX, T_FY, T_KAPPA, T_LOAD, T_TORQUE, WHEEL_Q,
-                    XH_ACT, XH_DRIVE, XH_SLIP, XH_SPIN)
+                    P_PREVIEW, P_RADIUS, P_ROLL, P_RW, P_SHAPE, P_SHAPE_X, P_SHARE, P_SIGMA,
+                    P_SKY, P_TAU, P_VHOLD, P_VRAMP, P_X, P_Y, T_ALPHA, T_FX, T_FY, T_KAPPA,
+                    T_LOAD, T_TORQUE, WHEEL_Q, XH_ACT, XH_DRIVE, XH_SLIP, XH_SPIN)
 
 #: Gains of the driver's speed hold, 1/s and 1/s^2: a critically damped loop
 #: of 1 rad/s on the speed error (doc/model.md, "The driver's speed hold").
@@ -57,31 +57,35 @@ def lateral_force(load, peak, slip, c1, c2, shape):
 
 
 @inline_njit
-def _lane_centre(x, p):
+def lane_centre(x, a_end, b_start, b_end, c_start, b_centre, c_centre):
     """The lane change's centre line: its lateral offset (m) at ``x`` (m, odom),
-    raised cosines through the sections of ``p[P_LANE:]``."""
-    run_in, change, hold, back, offset = (p[P_LANE], p[P_LANE + 1], p[P_LANE + 2],
-                                          p[P_LANE + 3], p[P_LANE + 4])
-    if x < run_in:
-        return 0.0
-    if x < run_in + change:
-        return 0.5 * offset * (1.0 - math.cos(math.pi * (x - run_in) / change))
-    if x < run_in + change + hold:
-        return offset
-    if x < run_in + change + hold + back:
-        return 0.5 * offset * (1.0 + math.cos(math.pi * (x - run_in - change - hold) / back))
-    return 0.0
+    from the entry lane's centre (0) to lane B's and on to lane C's by raised
+    cosines across the gaps (:meth:`fullcar_sim.core.course.Course.packed`).
+    Written in numpy's functions, its ``py_func`` takes arrays of ``x`` too."""
+    into_b = np.minimum(np.maximum((x - a_end) / (b_start - a_end), 0.0), 1.0)
+    into_c = np.minimum(np.maximum((x - b_end) / (c_start - b_end), 0.0), 1.0)
+    return (0.5 * b_centre * (1.0 - np.cos(np.pi * into_b))
+            + 0.5 * (c_centre - b_centre) * (1.0 - np.cos(np.pi * into_c)))
 
 
 @inline_njit
 def _path_steer(xh, p):
     """Pure pursuit (Coulter, CMU-RI-TR-92-01, 1992) from the CG: the road-wheel
     angle of the arc through the path's point one preview ahead, ``atan(2 L sin(a)
-    / d)`` with a the angle from the heading to that point and d its distance."""
+    / d)`` with a the angle from the heading to that point and d its distance.
+    The path is the circle of radius ``p[P_RADIUS]`` about (0, radius), on which
+    the car starts, or else the lane change's centre line."""
     wheelbase = p[P_X] - p[P_X + 2]
     ahead = max(p[P_PREVIEW] * abs(xh[3]), 2.0)
-    dx = ahead
-    dy = _lane_centre(xh[0] + ahead, p) - xh[1]
+    radius = p[P_RADIUS]
+    if radius > 0.0:
+        around = math.atan2(xh[1] - radius, xh[0]) + ahead / radius
+        dx = radius * math.cos(around) - xh[0]
+        dy = radius + radius * math.sin(around) - xh[1]
+    else:
+        dx = ahead
+        dy = lane_centre(xh[0] + ahead, p[P_LANE], p[P_LANE + 1], p[P_LANE + 2],
+                         p[P_LANE + 3], p[P_LANE + 4], p[P_LANE + 5]) - xh[1]
     angle = math.atan2(dy, dx) - xh[2]
     return math.atan(2.0 * wheelbase * math.sin(angle) / math.sqrt(dx * dx + dy * dy))
 
@@ -218,11 +222,14 @@ def nonlinear_forces(xv, xh, road, road_rate, steer, torque, command, p, forces,
     drive = 0.0
     rates[XH_DRIVE] = 0.0
     if hold > 0.0:
-        # The driver's speed hold: the resistance it expects, and a PI on the error.
-        error = hold - vx
+        # The driver's speed hold: the resistance it expects, the ramp's
+        # acceleration, and a PI on the error.  The target's square rises with
+        # the distance travelled, which makes a constant acceleration in time.
+        error = math.sqrt(hold * hold + p[P_VRAMP] * xh[6]) - vx
         rates[XH_DRIVE] = error
         drive = radius * (p[P_DRAG] * vx * abs(vx) + p[P_ROLL] * p[P_MASS] * GRAVITY
-                          + p[P_MROLL] * (SPEED_GAIN_P * error + SPEED_GAIN_I * xh[XH_DRIVE]))
+                          + p[P_MROLL] * (0.5 * p[P_VRAMP] + SPEED_GAIN_P * error
+                                          + SPEED_GAIN_I * xh[XH_DRIVE]))
     for i in range(4):
         tire = (p[P_FT0 + i] + p[P_KT + i] * (road[i] - xv[WHEEL_Q + i])
                 + p[P_CT + i] * (road_rate[i] - xv[n_q + WHEEL_Q + i]))

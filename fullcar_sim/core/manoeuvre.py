@@ -31,8 +31,8 @@ def steering_angle(params: Mapping[str, object], time: np.ndarray,
 
     The FMVSS 126 manoeuvres (``slowly_increasing_steer``, ``sine_with_dwell``)
     are stated in steering-wheel angle, divided here by ``steering_ratio``.  The
-    double lane change is closed loop: its angle is NaN here, which tells the
-    kernel that its path follower steers (doc/model.md, "The driver's path
+    double lane change and the steady-state circle are closed loop: their
+    angle is NaN here, which tells the kernel that its path follower steers (doc/model.md, "The driver's path
     follower"); an angle given instead (``control/command``) replaces it.
     """
     kind = params['manoeuvre']
@@ -58,7 +58,7 @@ def steering_angle(params: Mapping[str, object], time: np.ndarray,
                              'fullcar_sim.core.integrator.with_reference_angle finds it')
         return np.radians(float(params['swd_amplitude']) * reference) / ratio * sine_with_dwell(
             since)
-    # double_lane_change: the kernel's path follower steers (NaN: no input).
+    # A path manoeuvre: the kernel's path follower steers (NaN: no input).
     return np.full_like(since, np.nan)
 
 

@@ -19,7 +19,7 @@ from typing import Any, Mapping, NamedTuple, Optional, Sequence, Union
 import numpy as np
 from scipy import signal
 
-from .handling import HANDLING_UNITS, handling_metrics
+from .handling import HANDLING_INPUTS, HANDLING_UNITS, handling_metrics, path_limit
 
 #: Metric names, in report order, with units.
 METRIC_UNITS: dict[str, str] = {
@@ -83,9 +83,11 @@ class Samples:
     ``actuator_force`` is each corner's controlled force u (N, 0 when passive)
     and ``susp_rate`` its suspension's compression rate (m/s).  ``yaw_rate``
     (rad/s), ``lateral_accel`` (m/s^2, in the yaw-aligned frame), ``steer``
-    (the road-wheel angle, rad), ``lateral_position`` (y in ``odom``, m) and
-    each tire's ``slip_angle`` (rad, (n, 4)) feed the handling metrics; None
-    where they are not known.  Every array but ``time`` and ``motor_mounted``
+    (the road-wheel angle, rad), ``position_x`` and ``lateral_position`` (x
+    and y in ``odom``, m), ``heading`` (yaw, rad), ``roll`` (rad),
+    ``forward_speed`` and ``lateral_speed`` (the CG's velocity along the body's
+    x and y, m/s) and each tire's ``slip_angle`` (rad, (n, 4)) feed the
+    handling metrics; None where they are not known.  Every array but ``time`` and ``motor_mounted``
     may carry a leading axis of runs.
     """
 
@@ -108,6 +110,11 @@ class Samples:
     steer: Optional[np.ndarray] = None
     lateral_position: Optional[np.ndarray] = None
     slip_angle: Optional[np.ndarray] = None
+    position_x: Optional[np.ndarray] = None
+    heading: Optional[np.ndarray] = None
+    roll: Optional[np.ndarray] = None
+    forward_speed: Optional[np.ndarray] = None
+    lateral_speed: Optional[np.ndarray] = None
 
 
 def _wk_sections() -> dict[str, tuple[list[float], list[float]]]:
@@ -267,16 +274,18 @@ def step_response(time: np.ndarray, heave: np.ndarray, step_height: float,
 
 def compute_metrics(samples: Samples,
                     step: Union[None, Mapping[str, float], Sequence[Mapping[str, float]]] = None,
-                    handling: Optional[Mapping[str, object]] = None) -> dict[str, Any]:
+                    handling: Union[None, Mapping[str, object],
+                                    Sequence[Optional[Mapping[str, object]]]] = None
+                    ) -> dict[str, Any]:
     """Every metric of :data:`METRIC_UNITS` for ``samples``.
 
     ``step`` gives ``height`` (m) and ``time`` (s, when the front wheels reach
     it) for a step road; without it the step metrics are omitted.  ``handling``
-    is :func:`~fullcar_sim.core.handling.handling_info` of the run (shared by
-    all runs of a batch); without it every handling metric is NaN.  Samples of
-    many runs at once (a leading axis on every array but ``time``) give an
-    array per metric, one value per run, and ``step`` may then be one per run;
-    a single run gives floats.
+    is :func:`~fullcar_sim.core.handling.handling_info` of the run; without it
+    every handling metric is NaN.  Samples of many runs at once (a leading
+    axis on every array but ``time``) give an array per metric, one value per
+    run, and ``step`` and ``handling`` may then be one per run; a single run
+    gives floats.
     """
     time = samples.time
     batched = samples.heave.ndim == 2
@@ -334,17 +343,33 @@ def compute_metrics(samples: Samples,
         responses = np.array([step_response(time, h, float(s['height']), float(s['time']))
                               for h, s in zip(heave, steps)])
         values['settling_time'], values['overshoot'] = responses[:, 0], responses[:, 1]
-    runs = [(samples.steer, samples.yaw_rate, samples.lateral_accel,
-             samples.lateral_position, samples.tire_load, samples.slip_angle)]
-    if batched:
-        runs = [tuple(None if a is None else a[k] for a in runs[0])
-                for k in range(samples.heave.shape[0])]
-    found = [handling_metrics(time, *run, handling) for run in runs]
+    count = samples.heave.shape[0] if batched else 1
+    infos = (list(handling) if isinstance(handling, Sequence) else [handling] * count)
+    found = [handling_metrics(time, _handling_run(samples, k if batched else None), info)
+             for k, info in enumerate(infos)]
     for name in HANDLING_UNITS:
         values[name] = np.array([f[name] for f in found])
     if batched:
         return {name: np.asarray(value, dtype=float) for name, value in values.items()}
     return {name: float(np.ravel(value)[0]) for name, value in values.items()}
+
+
+def _handling_run(samples: Samples, k: Optional[int]) -> dict[str, Optional[np.ndarray]]:
+    """The handling inputs of run ``k`` of a batch (None: a single run)."""
+    arrays = {name: getattr(samples, name) for name in HANDLING_INPUTS}
+    if k is None:
+        return arrays
+    return {name: None if a is None else a[k] for name, a in arrays.items()}
+
+
+def handling_limit(samples: Samples, handling: Optional[Mapping[str, object]]
+                   ) -> Optional[str]:
+    """The limit one run on a path reached (``"path lost at ay = ..."``), or None
+    (:func:`~fullcar_sim.core.handling.path_limit`)."""
+    run = _handling_run(samples, None)
+    if any(a is None for a in run.values()):
+        return None
+    return path_limit(samples.time, run, handling)
 
 
 def period_errors_ms(instants: np.ndarray, nominal: Union[float, np.ndarray]

@@ -34,15 +34,11 @@ import numpy as np
 
 from .lqr import lqr_gain
 from .road import ISO8608_BAND
-from .schema import speed_is_free
+from .course import course_of
+from .schema import GRAVITY, speed_is_free, speed_is_held, target_speeds
 
-#: Gravitational acceleration of Table 1 (m/s^2).
-GRAVITY = 9.81
 #: Air density (kg/m^3) of the ISO 2533 standard atmosphere at sea level, 15 °C.
 AIR_DENSITY = 1.225
-#: The double lane change's centre line (m), after ISO 3888-1's course: run-in,
-#: lane change, offset lane and return lengths, then the offset.
-LANE_CHANGE_PATH = (15.0, 30.0, 25.0, 25.0, 3.5)
 #: Damping ratio of each wheel's spin mode at rest and static load, which the
 #: tire's carcass damping is set to (an ASSUMPTION, doc/parameters.md).
 SPIN_DAMPING_RATIO = 0.5
@@ -94,14 +90,17 @@ P_CMIN, P_CMAX = 61, 65
 P_J, P_DX = 69, 73
 P_SIGMA, P_KX, P_SHAPE_X, P_ROLL, P_DRAG, P_DRAG_H = range(77, 83)
 #: The speed hold (doc/model.md, "The driver's speed hold"): its target speed
-#: (m/s; 0 is off), the rolling mass m + sum J / r^2 it accelerates, and each
-#: wheel's share of the drive torque.
+#: at the start (m/s; 0 is off), the rolling mass m + sum J / r^2 it
+#: accelerates, and each wheel's share of the drive torque.
 P_VHOLD, P_MROLL, P_SHARE = 83, 84, 85
 #: The driver's path (doc/model.md, "The driver's path follower"): its preview
-#: time (s), and the lane change's centre line: run-in, change, offset-lane and
-#: return lengths (m) and the lateral offset (m).
-P_PREVIEW, P_LANE = 89, 90
-N_P = 95
+#: time (s); the lane change's centre line
+#: (:meth:`fullcar_sim.core.course.Course.packed`, six values); the circle's
+#: radius (m; 0: the lane change); and the speed ramp's rate
+#: ``(v_end^2 - v^2) / s_end`` (m/s^2), the target's square rising with the
+#: distance travelled.
+P_PREVIEW, P_LANE, P_RADIUS, P_VRAMP = 89, 90, 96, 97
+N_P = 98
 #: Then, for the LQR, its feedback gains column by column (the design state of
 #: :func:`fullcar_sim.core.lqr.lqr_gain`, 2 n_q + 8, x 4 corners): the four corners'
 #: sums then run side by side on one vector of the core; none for the other laws.
@@ -203,7 +202,10 @@ class Vehicle:
     inertia, its motor's rotor included; ``drag_factor`` is 0.5 rho C_d A
     (N s^2/m^2), zero, like ``rolling_resistance``, where the speed is imposed.
     ``speed_hold`` is the speed (m/s) the driver holds with the drive torque
-    split by ``drive_share`` (0: no speed hold).
+    split by ``drive_share`` (0: no speed hold), from which it ramps at
+    ``speed_ramp`` (:data:`P_VRAMP`).  The path follower steers toward the
+    circle of ``circle_radius`` (m) where it is positive, else along the lane
+    change's ``lane_centre_line``, ``preview_time`` (s) ahead.
     """
 
     sprung_mass: float
@@ -240,6 +242,9 @@ class Vehicle:
     speed_hold: float
     drive_share: np.ndarray
     preview_time: float
+    lane_centre_line: tuple[float, ...]
+    circle_radius: float
+    speed_ramp: float
     relaxation_length: float
     slip_stiffness: float
     shape_factor_long: float
@@ -428,7 +433,9 @@ class Vehicle:
         packed[P_VHOLD] = self.speed_hold
         packed[P_MROLL] = self.rolling_mass
         packed[P_PREVIEW] = self.preview_time
-        packed[P_LANE:P_LANE + 5] = LANE_CHANGE_PATH
+        packed[P_LANE:P_RADIUS] = self.lane_centre_line
+        packed[P_RADIUS] = self.circle_radius
+        packed[P_VRAMP] = self.speed_ramp
         packed[P_GAIN:] = self.feedback_gain.T.ravel()
         return packed
 
@@ -471,6 +478,7 @@ def vehicle_from_params(params: Mapping[str, object]) -> Vehicle:
     motors = float(p['motor_mass']) * axle_mask(str(p['motor_axles']))
     # The ride literature's constant speed: where it is imposed, nothing slows the car.
     free = speed_is_free(p)
+    start, end = target_speeds(p)
     driven = axle_mask(str(p['driven_axles'])).astype(float)
     hung = p['motor_mount'] == 'dynamic_damper'
     unsprung = per_axle(p['unsprung_mass_front'], p['unsprung_mass_rear'])
@@ -510,9 +518,13 @@ def vehicle_from_params(params: Mapping[str, object]) -> Vehicle:
         shape_factor=float(p['tire_shape_factor']),
         wheel_inertia=float(p['wheel_inertia'])
         + float(p['motor_rotor_inertia']) * (motors > 0.0),
-        speed_hold=float(p['speed']) if p['speed_control'] == 'hold' and free else 0.0,
+        speed_hold=start if speed_is_held(p) else 0.0,
+        speed_ramp=(end ** 2 - start ** 2) / (0.5 * (start + end) * float(p['duration'])),
         drive_share=driven / driven.sum(),
         preview_time=float(p['driver_preview_time']),
+        lane_centre_line=course_of(p).packed(),
+        circle_radius=float(p['circle_radius']) if p['manoeuvre'] == 'steady_state_circle'
+        else 0.0,
         relaxation_length=float(p['tire_relaxation_length']),
         slip_stiffness=float(p['longitudinal_slip_stiffness']),
         shape_factor_long=float(p['tire_shape_factor_longitudinal']),

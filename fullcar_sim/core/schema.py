@@ -21,6 +21,9 @@ from typing import Any, Iterable, Mapping, Optional, Union
 
 import yaml
 
+#: Gravitational acceleration of Table 1 (m/s^2).
+GRAVITY = 9.81
+
 Value = Union[float, int, str, bool]
 
 #: Groups a parameter can belong to; the parameter table is ordered by them.
@@ -187,6 +190,15 @@ SCHEMA: tuple[ParamSpec, ...] = (
        maximum=10.0, **_POSITIVE, live=False),
     _p('track_width', 1.082, 'm', 'vehicle', 'Lateral distance between left and right '
        'wheels, L_w', maximum=10.0, **_POSITIVE, live=False),
+    _p('vehicle_width', 1.7, 'm', 'vehicle',
+       "The body's overall width W: the ISO 3888 lane widths and the cones it may hit "
+       '(an ASSUMPTION, doc/parameters.md)', maximum=10.0, **_POSITIVE, live=False),
+    _p('front_overhang', 0.85, 'm', 'vehicle',
+       "The body's length ahead of the front axle (an ASSUMPTION, doc/parameters.md)",
+       minimum=0.0, maximum=5.0, live=False),
+    _p('rear_overhang', 0.8, 'm', 'vehicle',
+       "The body's length behind the rear axle (an ASSUMPTION, doc/parameters.md)",
+       minimum=0.0, maximum=5.0, live=False),
     _p('cg_height', 0.59, 'm', 'vehicle',
        'Height of the CG above the ground, used for load transfer (h_f = h_r)',
        maximum=5.0, **_POSITIVE, live=False),
@@ -334,11 +346,22 @@ SCHEMA: tuple[ParamSpec, ...] = (
     # Manoeuvre (open-loop driver inputs).
     _p('manoeuvre', 'straight', '', 'manoeuvre', 'Built-in driver input',
        choices=('straight', 'step_steer', 'sine_steer', 'double_lane_change',
-                'slowly_increasing_steer', 'sine_with_dwell', 'steer_sweep')),
+                'slowly_increasing_steer', 'sine_with_dwell', 'steer_sweep',
+                'steady_state_circle')),
     _p('steer_amplitude', 0.02, 'rad', 'manoeuvre',
        'Road-wheel steering angle of the step and sine steer', minimum=-0.6, maximum=0.6),
     _p('steer_start', 1.0, 's', 'manoeuvre', 'Time at which the manoeuvre starts',
        minimum=0.0, maximum=1e6),
+    _p('lane_change_course', 'iso3888_1', '', 'manoeuvre',
+       'Double lane change: the course, ISO 3888-1 (double lane change) or ISO 3888-2 '
+       '(obstacle avoidance); its lane widths come from vehicle_width',
+       choices=('iso3888_1', 'iso3888_2')),
+    _p('circle_radius', 40.0, 'm', 'manoeuvre',
+       'Steady-state circle (ISO 4138, constant radius): the radius of the circle the '
+       'driver follows, turning left', minimum=5.0, maximum=10000.0),
+    _p('speed_end', 0.0, 'm/s', 'manoeuvre',
+       "The speed hold's target at the end of the run: it rises steadily from speed "
+       '(constant acceleration); 0 holds speed', minimum=0.0, maximum=100.0),
     _p('driver_preview_time', 0.4, 's', 'manoeuvre',
        "The path follower's preview: it steers toward the point of the path this many "
        'seconds ahead at the current speed (at least 2 m ahead)', minimum=0.05, maximum=5.0),
@@ -363,7 +386,8 @@ SCHEMA: tuple[ParamSpec, ...] = (
     _p('speed_control', 'off', '', 'manoeuvre',
        "The driver's speed: off (only drive_torque acts; drag and rolling resistance slow "
        'the car) or hold (a drive torque on the driven wheels holds speed, added to '
-       "drive_torque). With manoeuvre='straight' the speed is imposed either way",
+       "drive_torque). With manoeuvre='straight' the speed is imposed either way; "
+       "manoeuvre='steady_state_circle' always holds it",
        choices=('off', 'hold')),
     # Simulator.
     _p('physics_rate', 1000, 'Hz', 'simulator', 'Integration rate (fixed step)',
@@ -473,6 +497,23 @@ def speed_is_free(values: Mapping[str, Value]) -> bool:
     return values['manoeuvre'] != 'straight'
 
 
+#: The manoeuvres on which the driver's path follower steers.
+PATH_MANOEUVRES = ('double_lane_change', 'steady_state_circle')
+
+
+def speed_is_held(values: Mapping[str, Value]) -> bool:
+    """Whether the driver's speed hold acts: asked for where the speed is free,
+    and always on the steady-state circle."""
+    return speed_is_free(values) and (values['speed_control'] == 'hold'
+                                      or values['manoeuvre'] == 'steady_state_circle')
+
+
+def target_speeds(values: Mapping[str, Value]) -> tuple[float, float]:
+    """The speed hold's target at the start and at the end of the run (m/s)."""
+    start, end = float(values['speed']), float(values['speed_end'])
+    return start, end if end > 0.0 else start
+
+
 #: Parameters that act only under a condition of the others: (names, condition, why).
 _RELEVANCE: tuple[tuple[tuple[str, ...], Any, str], ...] = (
     (('step_height', 'step_distance'), lambda v: v['profile'] == 'step', "profile='step'"),
@@ -487,10 +528,16 @@ _RELEVANCE: tuple[tuple[tuple[str, ...], Any, str], ...] = (
     (('steer_amplitude',),
      lambda v: v['manoeuvre'] in ('step_steer', 'sine_steer', 'steer_sweep'),
      'a step steer, sine steer or steer sweep'),
-    (('steer_start',), lambda v: v['manoeuvre'] not in ('straight', 'double_lane_change'),
-     'a steer manoeuvre'),
-    (('driver_preview_time',), lambda v: v['manoeuvre'] == 'double_lane_change',
-     "manoeuvre='double_lane_change'"),
+    (('steer_start',), lambda v: v['manoeuvre'] not in PATH_MANOEUVRES + ('straight',),
+     'an open-loop steer manoeuvre'),
+    (('driver_preview_time',), lambda v: v['manoeuvre'] in PATH_MANOEUVRES,
+     'a manoeuvre on which the path follower steers (' + ', '.join(PATH_MANOEUVRES) + ')'),
+    (('lane_change_course', 'vehicle_width', 'front_overhang', 'rear_overhang'),
+     lambda v: v['manoeuvre'] == 'double_lane_change', "manoeuvre='double_lane_change'"),
+    (('circle_radius',), lambda v: v['manoeuvre'] == 'steady_state_circle',
+     "manoeuvre='steady_state_circle'"),
+    (('speed_end',), lambda v: speed_is_held(v), "the driver's speed hold (speed_control="
+     "'hold' with a free speed, or manoeuvre='steady_state_circle')"),
     (('swd_amplitude', 'swd_reference_angle'), lambda v: v['manoeuvre'] == 'sine_with_dwell',
      "manoeuvre='sine_with_dwell'"),
     (('steering_ratio',),
@@ -582,6 +629,7 @@ def cross_check(values: Mapping[str, Value]) -> list[str]:
                         f"{values['duration']!r} (allowed: 0, or [{needed:g}, 1e+07] m)")
     if values['manoeuvre'] == 'steer_sweep':
         problems.extend(_sweep_problems(values))
+    problems.extend(_driver_problems(values))
     if values['profile'] == 'file' and not values['profile_file']:
         problems.append("profile='file' needs profile_file, the path of a CSV file")
     if values['profile'] == 'crg' and not values['profile_file']:
@@ -610,11 +658,36 @@ def _sweep_problems(values: Mapping[str, Value]) -> list[str]:
     return problems
 
 
+def _driver_problems(values: Mapping[str, Value]) -> list[str]:
+    """What the driver cannot do: a speed ramp downward, a circle beyond the
+    tires' friction at the start speed, a body narrower than its track."""
+    problems = []
+    start, end = float(values['speed']), float(values['speed_end'])
+    if 0.0 < end < start:
+        problems.append(f"speed_end={end!r} is below speed={start!r}: the speed hold only "
+                        f'ramps up (allowed: 0, or [{start:g}, 100] m/s)')
+    if values['manoeuvre'] == 'steady_state_circle':
+        radius, mu = float(values['circle_radius']), float(values['friction_coefficient'])
+        highest = math.sqrt(mu * GRAVITY * radius)
+        if start >= highest:
+            problems.append(
+                f'the car cannot hold circle_radius={radius!r} at speed={start!r}: that asks '
+                f'for a lateral acceleration of {start ** 2 / radius:.2f} m/s^2, above the '
+                f'tires\' friction_coefficient x g = {mu * GRAVITY:.2f} m/s^2 (allowed: '
+                f'speed < {highest:.2f} m/s, or circle_radius > '
+                f'{start ** 2 / (mu * GRAVITY):.1f} m)')
+    width, track = float(values['vehicle_width']), float(values['track_width'])
+    if width <= track:
+        problems.append(f'vehicle_width={width!r} is not wider than track_width={track!r} '
+                        f'(allowed: vehicle_width > {track:g} m)')
+    return problems
+
+
 def distance_covered(values: Mapping[str, Value]) -> float:
     """Distance (m) the front axle covers in a run, with a margin for the horizontal
     model and for the road sample after the last: the road a run needs."""
     margin = 1.5 if values['road_speed_source'] == 'vehicle' else 1.0
-    return float(values['speed']) * (float(values['duration']) + 1.0) * margin + 1.0
+    return max(target_speeds(values)) * (float(values['duration']) + 1.0) * margin + 1.0
 
 
 def parse_override(text: str) -> tuple[str, Value]:

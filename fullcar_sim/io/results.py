@@ -15,8 +15,9 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from ..core.contract import lateral_accel, vertical_accel
-from ..core.metrics import METRIC_UNITS, Samples
+from ..core.contract import lateral_accel, vertical_accel, yaw_of
+from ..core.handling import handling_info, yaw_rate_response
+from ..core.metrics import METRIC_UNITS, Samples, handling_limit
 from ..core.model import CORNERS, vehicle_from_params
 from ..core.schema import Value, speed_is_free
 from .files import PathLike, atomic_write_bytes, atomic_write_csv, atomic_write_json
@@ -38,7 +39,8 @@ SAMPLE_FIELDS = ('heave', 'heave_rate', 'body_accel', 'roll', 'pitch', 'pitch_ra
     f'{kind}_{corner}' for kind in ('susp_travel', 'tire_defl', 'tire_load', 'motor_travel',
                                     'actuator_force', 'susp_rate')
     for corner in CORNERS) + ('yaw_rate', 'lateral_accel', 'steer_angle', 'lateral_position') + \
-    tuple(f'slip_angle_{corner}' for corner in CORNERS)
+    tuple(f'slip_angle_{corner}' for corner in CORNERS) + (
+        'position_x', 'heading', 'forward_speed', 'lateral_speed')
 
 
 def output_topic_names(params: Mapping[str, Value]) -> tuple[str, ...]:
@@ -66,6 +68,7 @@ def sample_values(messages: Mapping[str, Any]) -> list[float]:
     ``suspension/actuator`` has no controlled force.
     """
     odom, imu = messages['body/odom'], messages['body/imu']
+    orientation = odom.pose.pose.orientation
     attitude = messages['body/attitude'].vector
     force = imu.linear_acceleration
     reading = np.array([force.x, force.y, force.z])
@@ -85,7 +88,10 @@ def sample_values(messages: Mapping[str, Any]) -> list[float]:
             + [odom.twist.twist.angular.z, float(lateral_accel(attitude.x, attitude.y, reading)),
                float(wheel.position[0]) if wheel is not None else 0.0,
                odom.pose.pose.position.y]
-            + (list(slip.velocity) if slip is not None else [0.0] * 4))
+            + (list(slip.velocity) if slip is not None else [0.0] * 4)
+            + [odom.pose.pose.position.x, yaw_of(orientation.x, orientation.y, orientation.z,
+                                                 orientation.w),
+               odom.twist.twist.linear.x, odom.twist.twist.linear.y])
 
 
 def samples_from_table(stamps_ns: np.ndarray, values: np.ndarray,
@@ -108,22 +114,48 @@ def samples_from_table(stamps_ns: np.ndarray, values: np.ndarray,
                    actuator_force=corners('actuator_force'), susp_rate=corners('susp_rate'),
                    yaw_rate=column('yaw_rate'), lateral_accel=column('lateral_accel'),
                    steer=column('steer_angle'), lateral_position=column('lateral_position'),
-                   slip_angle=corners('slip_angle'))
+                   slip_angle=corners('slip_angle'), position_x=column('position_x'),
+                   heading=column('heading'), roll=column('roll'),
+                   forward_speed=column('forward_speed'),
+                   lateral_speed=column('lateral_speed'))
 
 
 def write_results(directory: Path, metrics: Mapping[str, float], stamps_ns: np.ndarray,
                   values: np.ndarray, expected: int, params: Mapping[str, Value]) -> None:
-    """Write samples.npz, metrics.csv and, last, metrics.json: each atomically."""
+    """Write samples.npz, metrics.csv and, last, metrics.json: each atomically.
+
+    ``metrics.json`` also says where a run on a path reached its limit
+    (``limit``: ``"path lost at ay = ..."``, null where the path was held or the
+    run follows none; :func:`~fullcar_sim.core.handling.path_limit`).  A steer
+    sweep's yaw-rate gain and phase curves go to ``yaw_rate_response.csv``.
+    """
     directory = Path(directory)
     buffer = io.BytesIO()
     np.savez(buffer, stamps_ns=stamps_ns, values=values, fields=np.array(SAMPLE_FIELDS))
     atomic_write_bytes(directory / 'samples.npz', buffer.getvalue())
+    samples = samples_from_table(stamps_ns, values, params) if len(stamps_ns) > 1 else None
+    info = handling_info(params)
+    limit = handling_limit(samples, info) if samples is not None else None
+    if samples is not None and info is not None and info['manoeuvre'] == 'steer_sweep':
+        write_yaw_rate_response(directory / 'yaw_rate_response.csv', samples, info)
     atomic_write_csv(directory / 'metrics.csv', ('metric', 'value', 'unit'),
                      [(k, repr(v), METRIC_UNITS.get(k, '')) for k, v in metrics.items()])
     atomic_write_json(directory / 'metrics.json', {
         'complete': len(stamps_ns) == expected, 'samples': int(len(stamps_ns)),
-        'expected_samples': int(expected), 'metrics': dict(metrics),
+        'expected_samples': int(expected), 'metrics': dict(metrics), 'limit': limit,
         'units': {k: METRIC_UNITS.get(k, '') for k in metrics}, 'params': dict(params)})
+
+
+def write_yaw_rate_response(path: PathLike, samples: Samples,
+                            info: Mapping[str, object]) -> None:
+    """Write a steer sweep's yaw-rate frequency response (its gain, 1/s, and
+    phase, deg, at each frequency, Hz, of the sweep band) as a CSV, atomically."""
+    frequency, gain = yaw_rate_response(samples.time, samples.steer, samples.yaw_rate,
+                                        float(info['start']))
+    phase = np.degrees(np.unwrap(np.angle(gain)))
+    atomic_write_csv(path, ('frequency_hz', 'yaw_rate_gain_per_s', 'yaw_rate_phase_deg'),
+                     [(repr(float(f)), repr(float(abs(g))), repr(float(p)))
+                      for f, g, p in zip(frequency, gain, phase)])
 
 
 def write_timing(path: PathLike, stamps_ns: Sequence[int], publish_start: Sequence[float],
