@@ -100,3 +100,29 @@ def test_the_study_sets_each_linear_cases_frequency_domain_rms_beside_its_run(st
     text = (output / 'summary.md').read_text()
     assert '## iso8608 in the time and the frequency domain' in text
     assert (output / 'plots' / 'transmissibility.png').stat().st_size > 20000
+
+
+def test_the_handling_part_runs_every_car_through_every_test_on_both_roads(study):
+    from fullcar_sim.app.handling_study import (HANDLING_CASES, HANDLING_ROADS,
+                                                HANDLING_TESTS, TABLE_METRICS)
+    from fullcar_sim.core.handling import handling_info
+    output, _ = study
+    handling = json.loads((output / 'handling.json').read_text())
+    assert list(handling) == list(HANDLING_CASES)
+    assert all(list(roads) == list(HANDLING_ROADS) for roads in handling.values())
+    # One entry against its own run: the in-wheel car's circle on the rough road.
+    params = resolve([config_file('fullcar.yaml'), config_file('in_wheel_motor.yaml')], [],
+                     {**HANDLING_TESTS['steady_state_circle'], **HANDLING_ROADS['iso8608_C']})
+    metrics = compute_metrics(samples_from_record(simulate(params), params), None,
+                              handling_info(params))
+    entry = handling['in_wheel']['iso8608_C']['steady_state_circle']
+    for name in TABLE_METRICS['steady_state_circle']:
+        assert entry['metrics'][name] == pytest.approx(metrics[name], rel=1e-9)
+    assert entry['limit'].startswith('path lost at ay = ')
+    text = (output / 'summary.md').read_text()
+    section = text[text.index('## Handling'):]
+    for test, names in TABLE_METRICS.items():
+        for name in names:
+            assert f'| {test} | `{name}` |' in section
+    for figure in ('understeer_curve', 'step_steer_yaw_rate', 'sine_with_dwell', 'lane_change'):
+        assert (output / 'plots' / 'handling' / f'{figure}.png').is_file()

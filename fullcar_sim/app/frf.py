@@ -18,11 +18,11 @@ from typing import Mapping, Optional, Sequence
 
 import numpy as np
 
-from ..core.frequency import INPUTS, frequency_response, iso8608_rms
+from ..core.frequency import frequency_response, iso8608_rms
 from ..core.modes import modes
 from ..core.schema import Value
 from ..core.statespace import check_linear
-from ..io.files import atomic_save_figure, atomic_write_json, atomic_write_text
+from ..io.files import atomic_write_json, atomic_write_text, save_figure
 
 #: The outputs reported, each with its unit per metre of road height; the
 #: corner-wise ones by axle (``_front`` is ``_front_left``).
@@ -119,8 +119,7 @@ def plot_bode(responses: Mapping[str, Mapping[str, np.ndarray]], frequency: np.n
     # Fixed margins: tight_layout takes seconds on this many log axes.
     figure.subplots_adjust(left=0.05, right=0.99, bottom=0.05, top=0.93, wspace=0.25,
                            hspace=0.35)
-    atomic_save_figure(path, lambda stream: figure.savefig(stream, format='png', dpi=100))
-    plt.close(figure)
+    save_figure(figure, path, dpi=100, tight=False)
     return path
 
 

@@ -34,8 +34,8 @@ from ..core.integrator import Progress
 from ..core.metrics import METRIC_UNITS
 from ..core.schema import (ParameterError, Value, defaults, override_text, parse_override,
                            validate)
-from ..io.files import (atomic_save_figure, atomic_write_json, atomic_write_text,
-                        deferred_interrupt)
+from ..io.files import (atomic_write_json, atomic_write_text, deferred_interrupt,
+                        save_figure)
 from .cluster import Executor, InProcess
 from .runner import write_params_file
 from .scenarios import SCENARIOS, road_title
@@ -425,10 +425,7 @@ def plot_front(output: Path, search: Search, entries: Sequence[Mapping[str, Any]
     axis.set_title(f'NSGA-II over {", ".join(search.names)}\n{roads}', fontsize='medium')
     axis.grid(True, alpha=0.3)
     axis.legend(fontsize='small')
-    figure.tight_layout()
-    path = atomic_save_figure(output / 'pareto.png',
-                              lambda stream: figure.savefig(stream, format='png', dpi=110))
-    plt.close(figure)
+    path = save_figure(figure, output / 'pareto.png')
     return path
 
 
@@ -486,10 +483,7 @@ def plot_fronts(output: Path, fronts: Mapping[str, Path]) -> Path:
     axis.set_title('Pareto fronts (squares: each search\'s configured car)', fontsize='medium')
     axis.grid(True, alpha=0.3)
     axis.legend(fontsize='small')
-    figure.tight_layout()
-    path = atomic_save_figure(Path(output),
-                              lambda stream: figure.savefig(stream, format='png', dpi=110))
-    plt.close(figure)
+    path = save_figure(figure, Path(output))
     return path
 
 

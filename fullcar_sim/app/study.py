@@ -4,8 +4,9 @@ Three cases (``standard``: ``config/fullcar.yaml``; ``in_wheel``: plus
 ``config/in_wheel_motor.yaml``; ``in_wheel_damped``: plus
 ``config/in_wheel_motor_damped.yaml``, the motors on dynamic-damper mounts) on
 two scenarios (a step like the paper's and an ISO 8608 class C road at 20
-m/s), then a sweep of ``motor_mass`` from 0 to 60 kg with rigid mounts and
-with mounts retuned at each mass.  Writes ``summary.json``, ``summary.md``,
+m/s), the handling tests (:mod:`fullcar_sim.app.handling_study`), then a sweep
+of ``motor_mass`` from 0 to 60 kg with rigid mounts and with mounts retuned at
+each mass.  Writes ``summary.json``, ``summary.md``,
 the paper-style plots and the sweep plot into the output directory.
 """
 
@@ -13,8 +14,6 @@ from __future__ import annotations
 
 from pathlib import Path
 from typing import Callable, Mapping, Optional, Sequence
-
-import numpy as np
 
 from ..core.batch import sweep_metrics
 from ..core.contract import samples_from_record
@@ -27,32 +26,17 @@ from ..core.model import den_hartog_mount
 from ..core.modes import modes
 from ..core.schema import SPECS, Value, resolve, validate
 from ..core.statespace import LINEAR_LAWS
-from ..io.files import ProgressBar, atomic_save_figure, atomic_write_json, atomic_write_text
-from ..io.resources import config_file
+from ..io.files import ProgressBar, atomic_write_json, atomic_write_text, save_figure
+from .cases import CASE_STYLES, CASES, RETUNED, case_params, format_value, percent_change
 from .frf import by_axle, plot_bode
+from .handling_study import (HANDLING_CASES, HANDLING_ROADS, HANDLING_TESTS, handling_runs,
+                             handling_summary, handling_table, plot_handling)
 from .scenarios import SCENARIOS, road_title
 
-#: Each case's parameter files, on top of ``fullcar.yaml``; the first is the baseline.
-CASE_FILES: dict[str, tuple[str, ...]] = {
-    'standard': (), 'in_wheel': ('in_wheel_motor.yaml',),
-    'in_wheel_retuned': ('in_wheel_motor.yaml',),
-    'in_wheel_damped': ('in_wheel_motor_damped.yaml',),
-    'in_wheel_skyhook': ('in_wheel_skyhook.yaml',),
-    'in_wheel_active': ('in_wheel_active.yaml',),
-    'in_wheel_lqr': ('in_wheel_lqr.yaml',)}
-CASES = tuple(CASE_FILES)
-#: How each case is drawn in the overlaid figures.
-CASE_STYLES = {'standard': '-', 'in_wheel': '--', 'in_wheel_retuned': (0, (5, 1)),
-               'in_wheel_damped': ':',
-               'in_wheel_skyhook': '-.', 'in_wheel_active': (0, (1, 3)),
-               'in_wheel_lqr': (0, (3, 1, 1, 1))}
 #: The remedies table's columns: comfort, road holding, and what it costs.
 REMEDY_METRICS = ('rms_body_accel_wk', 'vdv', 'rms_pitch', 'rms_dyn_tire_load_front',
                   'rms_dyn_tire_load_rear', 'wheel_off_ground_fraction', 'actuator_energy',
                   'rms_motor_travel_front', 'rms_motor_travel_rear')
-#: The case whose springs and dampers the study's search retunes (its file is
-#: written by :func:`retune`, then read as the case's last parameter file).
-RETUNED = 'in_wheel_retuned'
 #: The retuned springs' and dampers' bounds: about 0.4 to 2 times Table 1's
 #: values (an assumption of ours: a range a chassis engineer would try).
 RETUNE_BOUNDS = (('spring_rate_front', 15000.0, 60000.0), ('damping_front', 1000.0, 8000.0),
@@ -90,20 +74,6 @@ def through_pipeline(output: Path) -> Runner:
         run_pipeline(params, directory, progress=ProgressBar(f'{label} (ROS)'))
         return read_samples(directory, params)
     return run
-
-
-def case_params(case: str, base_files: Sequence[Path] = (),
-                overrides: Sequence[str] = (), retuned: Optional[Path] = None
-                ) -> dict[str, Value]:
-    """The parameters of ``case`` before the scenario is applied; ``retuned`` is
-    the parameter file of :data:`RETUNED`'s springs and dampers."""
-    files = [config_file('fullcar.yaml'), *base_files,
-             *(config_file(name) for name in CASE_FILES[case])]
-    if case == RETUNED:
-        if retuned is None:
-            raise ValueError(f'the case {RETUNED} needs the file of its retuned parameters')
-        files.append(retuned)
-    return resolve(files, overrides)
 
 
 def retune(output: Path, base_files: Sequence[Path] = (), overrides: Sequence[str] = (),
@@ -147,19 +117,6 @@ def answer_table(summary: Mapping[str, Mapping[str, Mapping[str, float]]],
     return lines
 
 
-def percent_change(before: Optional[float], after: Optional[float]) -> Optional[float]:
-    """(after - before) / |before| in %, or None where it is undefined."""
-    if before is None or after is None or not np.isfinite(before) or not np.isfinite(after):
-        return None
-    if before == 0.0:
-        return 0.0 if after == 0.0 else None
-    return 100.0 * (after - before) / abs(before)
-
-
-def _value(value: Optional[float]) -> str:
-    return 'n/a' if value is None or not np.isfinite(value) else f'{value:.4g}'
-
-
 def change_table(runs: Mapping[str, Mapping[str, float]]) -> list[str]:
     """Markdown rows: each metric of every run, and the % change of each run after
     the first against the first."""
@@ -171,11 +128,11 @@ def change_table(runs: Mapping[str, Mapping[str, float]]) -> list[str]:
     for name, unit in METRIC_UNITS.items():
         if not all(name in metrics for metrics in runs.values()):
             continue
-        cells = [f'| `{name}` | {unit} | {_value(baseline[name])} |']
+        cells = [f'| `{name}` | {unit} | {format_value(baseline[name])} |']
         for label in labels[1:]:
             change = percent_change(baseline[name], runs[label][name])
             text = 'n/a' if change is None else f'{change:+.1f} %'
-            cells.append(f' {_value(runs[label][name])} | {text} |')
+            cells.append(f' {format_value(runs[label][name])} | {text} |')
         lines.append(''.join(cells))
     return lines
 
@@ -203,7 +160,7 @@ def remedies_table(summary: Mapping[str, Mapping[str, Mapping[str, float]]],
         cells = []
         for metric in REMEDY_METRICS:
             value = runs[scenario][metric]
-            text = _value(value)
+            text = format_value(value)
             if case not in ('standard', 'in_wheel') and text != 'n/a':
                 changes = [percent_change(base[metric], value) for base in (standard, rigid)]
                 text += ' (' + ', '.join('n/a' if c is None else f'{c:+.0f} %'
@@ -231,9 +188,7 @@ def plot_remedies(summary: Mapping[str, Mapping[str, Mapping[str, float]]], path
     axis.set_ylabel('road holding: dynamic tire load RMS, mean of axles (N)')
     axis.set_title(f'The remedies for unsprung mass ({scenario}): lower left is better')
     axis.grid(True, alpha=0.3)
-    figure.tight_layout()
-    atomic_save_figure(path, lambda stream: figure.savefig(stream, format='png', dpi=110))
-    plt.close(figure)
+    save_figure(figure, path)
     return path
 
 
@@ -272,11 +227,7 @@ def plot_cases(samples: Mapping[str, Samples], scenario: str, directory: Path) -
         axes.set_xlabel('time (s)')
         axes.grid(True, alpha=0.3)
         axes.legend(fontsize='small')
-        figure.tight_layout()
-        written.append(atomic_save_figure(directory / f'{name}.png',
-                                          lambda stream: figure.savefig(stream, format='png',
-                                                                        dpi=110)))
-        plt.close(figure)
+        written.append(save_figure(figure, directory / f'{name}.png'))
     return written
 
 
@@ -316,7 +267,7 @@ def spectral_table(summary: Mapping[str, Mapping[str, Mapping[str, float]]],
                                       for m in SPECTRAL_METRICS) + ' |',
              '|---|' + '---|' * len(SPECTRAL_METRICS)]
     for case, metrics in spectral.items():
-        cells = [f'{_value(summary[case]["iso8608"][m])} / {_value(metrics[m])}'
+        cells = [f'{format_value(summary[case]["iso8608"][m])} / {format_value(metrics[m])}'
                  for m in SPECTRAL_METRICS]
         lines.append(f'| {case} | ' + ' | '.join(cells) + ' |')
     return lines
@@ -387,9 +338,7 @@ def plot_sweep(tables: Mapping[str, Mapping[str, Sequence[float]]], path: Path, 
             if row == 1:
                 axis.set_xlabel(x_label)
     figure.suptitle(f'{title}: comfort (top), road holding (bottom)')
-    figure.tight_layout()
-    atomic_save_figure(path, lambda stream: figure.savefig(stream, format='png', dpi=110))
-    plt.close(figure)
+    save_figure(figure, path)
     return path
 
 
@@ -416,6 +365,12 @@ def run_study(output: Path, runner: Runner = in_process, base_files: Sequence[Pa
     atomic_write_json(output / 'summary.json', summary)
     spectral = frequency_domain(output, base_files, overrides, retuned)
     atomic_write_json(output / 'frequency_domain.json', spectral)
+    print(f'handling: {", ".join(HANDLING_CASES)} through {", ".join(HANDLING_TESTS)}, '
+          f'on {" and ".join(HANDLING_ROADS)} roads, in process ...', flush=True)
+    runs = handling_runs(base_files, overrides)
+    handling = handling_summary(runs)
+    atomic_write_json(output / 'handling.json', handling)
+    plot_handling(runs, output / 'plots' / 'handling')
     atomic_write_text(output / 'summary.md', markdown_summary(summary) + '\n'.join(
         ['', '## Remedies on iso8608', '',
          'Each remedy against standard, then against in_wheel (rigid motors).', '']
@@ -430,7 +385,12 @@ def run_study(output: Path, runner: Runner = in_process, base_files: Sequence[Pa
            "Each linear case's metrics from its 20 s run, then the frequency domain's (the "
            'expectation over every realisation of the road: `fullcar-sim frf`). The '
            'semi-active laws are not linear and have none.', '']
-        + spectral_table(summary, spectral)) + '\n')
+        + spectral_table(summary, spectral)
+        + ['', '## Handling', '',
+           'The ISO handling tests on a smooth road and on ISO 8608 class C (the road under '
+           "the wheels at the car's own speed), in process; each change against standard on "
+           'the same road. Figures: plots/handling/.', '']
+        + handling_table(handling)) + '\n')
     plot_remedies(summary, output / 'plots' / 'remedies.png')
     if sweep:
         print('motor-mass sweep: 0 to 60 kg, rigid and retuned damper mounts, one batch '

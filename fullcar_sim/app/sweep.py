@@ -35,7 +35,7 @@ from ..core.design import Grid, check_grid, evaluate, same_road
 from ..core.integrator import Progress
 from ..core.metrics import METRIC_UNITS
 from ..core.schema import SPECS, Value, validate
-from ..io.files import atomic_save_figure, atomic_stream
+from ..io.files import atomic_stream, save_figure
 from .cluster import Executor, InProcess
 
 #: Variants per task: one batch call each.  Fixed, so that the results do not
@@ -116,9 +116,7 @@ def plot_line(grid: Grid, kept: Mapping[str, np.ndarray], path: Path, title: str
     for axis in axes[1]:
         axis.set_xlabel(_label(name))
     figure.suptitle(f'{title}: comfort (top), road holding (bottom)')
-    figure.tight_layout()
-    atomic_save_figure(path, lambda stream: figure.savefig(stream, format='png', dpi=110))
-    plt.close(figure)
+    save_figure(figure, path)
     return path
 
 
@@ -147,9 +145,5 @@ def plot_heat_maps(grid: Grid, kept: Mapping[str, np.ndarray], directory: Path,
         unit = METRIC_UNITS[metric]
         figure.colorbar(image, ax=axis, label=metric + (f' ({unit})' if unit else ''))
         axis.set_title(f'{metric}: {title}', fontsize='medium')
-        figure.tight_layout()
-        written.append(atomic_save_figure(
-            directory / f'heatmap_{metric}.png',
-            lambda stream: figure.savefig(stream, format='png', dpi=110)))
-        plt.close(figure)
+        written.append(save_figure(figure, directory / f'heatmap_{metric}.png'))
     return written

@@ -314,18 +314,19 @@ def path_deviation(run: Mapping[str, np.ndarray], info: Mapping[str, object]) ->
     return y - _LANE_CENTRE(x, *info['course'].packed())
 
 
-def _held(time: np.ndarray, run: Mapping[str, np.ndarray], info: Mapping[str, object]
+def path_held(time: np.ndarray, run: Mapping[str, np.ndarray], info: Mapping[str, object]
           ) -> tuple[int, float]:
-    """How many samples the path was held for, and the lateral acceleration
-    (m/s^2, averaged over :data:`STEADY_WINDOW`) where it was lost (NaN: held)."""
+    """How many samples the path of a run on one (a manoeuvre of
+    :data:`PATH_LOST`) was held for, and the lateral acceleration (m/s^2,
+    averaged over :data:`STEADY_WINDOW`) where it was lost (NaN: held)."""
     lost = np.nonzero(np.abs(path_deviation(run, info)) > PATH_LOST[str(info['manoeuvre'])])[0]
     if not lost.size:
         return time.size, math.nan
     k = int(lost[0])
-    return k, float(np.abs(_steady(time, run['lateral_accel'][:k + 1]))[-1])
+    return k, float(np.abs(steady_mean(time, run['lateral_accel'][:k + 1]))[-1])
 
 
-def _steady(time: np.ndarray, values: np.ndarray) -> np.ndarray:
+def steady_mean(time: np.ndarray, values: np.ndarray) -> np.ndarray:
     """``values`` averaged over the last :data:`STEADY_WINDOW` (fewer samples at the start)."""
     width = max(int(round(STEADY_WINDOW * _rate(time))), 1)
     total = np.cumsum(np.concatenate(([0.0], values)))
@@ -340,7 +341,7 @@ def path_limit(time: np.ndarray, run: Mapping[str, np.ndarray],
     41.20 s)"``; None where the path was held or the run follows none."""
     if info is None or info['manoeuvre'] not in PATH_LOST:
         return None
-    held, accel = _held(time, run, info)
+    held, accel = path_held(time, run, info)
     if held == time.size:
         return None
     return f'path lost at ay = {accel:.1f} m/s^2 (t = {time[held]:.2f} s)'
@@ -360,7 +361,7 @@ def _slope(x: np.ndarray, y: np.ndarray) -> float:
 def steady_state_circle_metrics(time: np.ndarray, run: Mapping[str, np.ndarray],
                                 info: Mapping[str, object]) -> dict[str, float]:
     """The ISO 4138 constant-radius metrics (see the module) of one run."""
-    held, _ = _held(time, run, info)
+    held, _ = path_held(time, run, info)
     inside = slice(int(np.searchsorted(time, time[0] + SETTLE_TIME)), held)
     accel = run['lateral_accel'][inside]
     linear = np.abs(accel) <= LINEAR_RANGE
@@ -368,7 +369,7 @@ def steady_state_circle_metrics(time: np.ndarray, run: Mapping[str, np.ndarray],
     speed = np.hypot(run['forward_speed'], run['lateral_speed'])[inside][linear]
     kinematic = float(info['wheelbase']) * run['yaw_rate'][inside][linear] / speed
     sideslip = np.arctan2(run['lateral_speed'], run['forward_speed'])[inside][linear]
-    steady = _steady(time, run['lateral_accel'][:held])[inside]
+    steady = steady_mean(time, run['lateral_accel'][:held])[inside]
     return {
         'understeer_gradient': _slope(in_g, np.degrees(run['steer'][inside][linear]
                                                        - kinematic)),
@@ -381,7 +382,7 @@ def steady_state_circle_metrics(time: np.ndarray, run: Mapping[str, np.ndarray],
 def lane_change_metrics(time: np.ndarray, run: Mapping[str, np.ndarray],
                         info: Mapping[str, object]) -> dict[str, float]:
     """The ISO 3888 lane-change metrics (see the module) of one run."""
-    held, _ = _held(time, run, info)
+    held, _ = path_held(time, run, info)
     course = info['course']
     x = run['position_x'][:held]
     on = (x >= course.lanes[0].start) & (x <= course.end)

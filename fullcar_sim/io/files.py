@@ -18,7 +18,7 @@ import sys
 import tempfile
 import threading
 from pathlib import Path
-from typing import IO, Any, Callable, Iterable, Iterator, Mapping, Sequence, Union
+from typing import IO, Any, Iterable, Iterator, Mapping, Sequence, Union
 
 PathLike = Union[str, Path]
 
@@ -99,10 +99,15 @@ def atomic_write_csv(path: PathLike, header: Sequence[str],
     return atomic_write_text(path, buffer.getvalue())
 
 
-def atomic_save_figure(path: PathLike, save: Callable[[io.BytesIO], None]) -> Path:
-    """Render a figure through ``save(stream)`` and write it atomically."""
+def save_figure(figure: Any, path: PathLike, dpi: int = 110, tight: bool = True) -> Path:
+    """Lay out (unless ``tight`` is false) and render a matplotlib figure as a PNG,
+    write it atomically, and close the figure."""
+    import matplotlib.pyplot as plt
+    if tight:
+        figure.tight_layout()
     buffer = io.BytesIO()
-    save(buffer)
+    figure.savefig(buffer, format='png', dpi=dpi)
+    plt.close(figure)
     return atomic_write_bytes(path, buffer.getvalue())
 
 
