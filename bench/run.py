@@ -202,6 +202,9 @@ def handling_speed(duration: float) -> dict:
     cases = {'straight': base}
     for manoeuvre in ('step_steer', 'sine_steer', 'double_lane_change'):
         cases[manoeuvre] = {**base, 'manoeuvre': manoeuvre, 'speed_control': 'hold'}
+    # Below the 40 m circle's limit (about 20 m/s), rising through its linear range.
+    cases['steady_state_circle'] = {**base, 'manoeuvre': 'steady_state_circle', 'speed': 8.0,
+                                    'speed_end': 14.0}
     times = best_times({name: (lambda c=c: simulate(c)) for name, c in cases.items()},
                        repeats=7)
     return {name: {'real_time_factor': duration / seconds,

@@ -112,6 +112,25 @@ def test_analyze_gives_the_analysis_nodes_metrics(recorded):
         assert ours[name] == pytest.approx(expected, abs=1e-9, nan_ok=True), name
 
 
+def test_a_handling_run_is_recorded_with_its_wheels_and_tires_and_analysed_alike(tmp_path):
+    from fullcar_sim.app.bag_analysis import analyze_bag
+    from fullcar_sim.io.results import HANDLING_TOPICS
+    params = resolve([], [], {'duration': 10.0, 'real_time_factor': 0.0,
+                              'manoeuvre': 'steady_state_circle', 'circle_radius': 12.0,
+                              'speed': 3.0, 'speed_end': 14.0})
+    metrics = run_pipeline(params, tmp_path / 'run', record=tmp_path / 'bag', timeout=180)
+    with Reader(tmp_path / 'bag') as reader:
+        counts = {c.topic: c.msgcount for c in reader.connections}
+    for topic in HANDLING_TOPICS:
+        assert counts[f'/{topic}'] == metrics['samples'], topic
+    ours = analyze_bag(tmp_path / 'bag', tmp_path / 'analysed')
+    for name in ('understeer_gradient', 'max_lateral_accel', 'roll_gradient',
+                 'lateral_force_loss'):
+        assert ours[name] == pytest.approx(metrics['metrics'][name], rel=1e-9), name
+    written = json.loads((tmp_path / 'analysed' / 'metrics.json').read_text())
+    assert written['limit'] == metrics['limit'] and metrics['limit'].startswith('path lost')
+
+
 def test_analyze_and_compare_commands_write_their_files(recorded, tmp_path):
     _, base, _ = recorded
     completed = subprocess.run([str(BIN / 'fullcar-sim'), 'analyze', str(base / 'bag'),

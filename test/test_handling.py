@@ -470,3 +470,53 @@ def test_a_steering_input_replaces_the_path_follower():
     steps = 800 * sim.road_ratio
     record = sim.advance(road, steer=np.zeros(steps), torque=np.zeros((steps, 4)))
     assert np.all(record['steer_angle'] == 0.0) and np.max(np.abs(record['y'])) < 1e-9
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('course', ['iso3888_1', 'iso3888_2'])
+def test_each_full_course_at_rising_speeds_gives_every_metric_or_its_limit(course):
+    # The faster the car, the farther pure pursuit strays from the line, until
+    # the tires give out and the path is lost: never a NaN, never a hang.
+    from fullcar_sim.core.metrics import handling_limit
+    deviations = []
+    for speed in (10.0, 15.0, 20.0, 25.0, 30.0):
+        case = {**defaults(), 'manoeuvre': 'double_lane_change', 'lane_change_course': course,
+                'speed_control': 'hold', 'speed': speed, 'duration': 150.0 / speed}
+        record = simulate(case)
+        assert np.all(np.isfinite(record.rows))
+        samples = samples_from_record(record, case)
+        metrics = compute_metrics(samples, None, handling_info(case))
+        for name in LANE_CHANGE_METRICS:
+            assert np.isfinite(metrics[name]), (speed, name)
+        deviations.append(metrics['max_path_deviation'])
+        if handling_limit(samples, handling_info(case)) is not None:
+            break
+    assert deviations == sorted(deviations) and len(deviations) >= 2
+
+
+@pytest.mark.slow
+def test_on_a_200_s_rough_road_the_side_force_loss_is_the_load_variations_second_order_term():
+    # On a steady 100 m circle on ISO C, each tire's load varies by delta about
+    # its mean; to second order the side force it loses is -F'(mean) delta -
+    # F''(mean) delta^2 / 2, summed over tires and samples, with the derivatives
+    # of the Magic Formula at each sample's own slip angle.
+    case = {**defaults(), 'manoeuvre': 'steady_state_circle', 'circle_radius': 100.0,
+            'speed': 15.0, 'duration': 200.0, 'profile': 'iso8608', 'road_class': 'C',
+            'road_speed_source': 'vehicle'}
+    record = simulate(case)
+    settled = record.time > 5.0
+    samples = samples_from_record(record, case)
+    metrics = compute_metrics(samples, None, handling_info(case))
+    loads, slips = samples.tire_load[settled], samples.slip_angle[settled]
+    tire = (case['friction_coefficient'], case['cornering_stiffness_max'],
+            case['cornering_stiffness_peak_load'], case['tire_shape_factor'])
+    mean = loads.mean(axis=0)
+    delta, step = loads - mean, 1.0
+    force = [np.abs(magic_formula_lateral(mean + k * step, slips, *tire)) for k in (-1, 0, 1)]
+    first = (force[2] - force[0]) / (2.0 * step)
+    second = (force[2] - 2.0 * force[1] + force[0]) / step ** 2
+    predicted = -np.sum(first * delta + 0.5 * second * delta ** 2) / np.sum(force[1])
+    from fullcar_sim.core.handling import lateral_force_loss
+    measured = lateral_force_loss(loads, slips, tire)
+    assert measured == pytest.approx(predicted, rel=0.1)
+    assert metrics['lateral_force_loss'] > 0.0

@@ -247,3 +247,28 @@ def test_chunks_hold_one_value_of_the_shared_names_so_their_groups_run_side_by_s
     grid = Grid(('duration', 'motor_mass'), ((1.0, 2.0), (0.0, 10.0, 20.0)))
     for begin, end in grid.chunks(chunk_size(grid)):
         assert len({row[0] for row in grid.rows(begin, end)}) == 1
+
+
+@pytest.mark.parametrize('name, values, needs', [
+    ('driver_preview_time', (0.3, 0.6), {'manoeuvre': 'double_lane_change', 'duration': 6.0}),
+    ('lane_change_course', ('iso3888_1', 'iso3888_2'),
+     {'manoeuvre': 'double_lane_change', 'duration': 6.0}),
+    ('circle_radius', (30.0, 60.0), {'manoeuvre': 'steady_state_circle', 'speed': 5.0,
+                                     'speed_end': 12.0, 'duration': 12.0}),
+    ('speed_end', (9.0, 12.0), {'manoeuvre': 'steady_state_circle', 'speed': 5.0,
+                                'duration': 12.0}),
+])
+def test_a_sweep_over_the_drivers_settings_gives_each_variant_its_own_drive(name, values,
+                                                                             needs, tmp_path):
+    from fullcar_sim.core.design import single_metrics
+    base = validate({'speed': 15.0, 'speed_control': 'hold', **needs})
+    grid = Grid((name,), (values,))
+    grid_sweep(base, grid, tmp_path / 'sweep.csv')
+    header, rows = read_csv(tmp_path / 'sweep.csv')
+    metric = ('max_path_deviation' if needs['manoeuvre'] == 'double_lane_change'
+              else 'understeer_gradient')
+    found = [float(r[header.index(metric)]) for r in rows]
+    road = same_road(base, grid)
+    expected = [single_metrics({**road, name: value})[metric] for value in values]
+    assert found == pytest.approx(expected, rel=1e-9)
+    assert found[0] != found[1]

@@ -202,16 +202,17 @@ def same_road(base: Mapping[str, Value], grid: Grid) -> dict[str, Value]:
     random road: the longest distance any of them covers.
 
     An ISO 8608 realisation depends on its length, which a run takes from its
-    speed and duration (``road_length`` 0); a sweep over either would otherwise
+    speed (or its speed ramp's end) and duration (``road_length`` 0); a sweep over either would otherwise
     compare each variant on a road of its own.  ``base`` is returned unchanged
     where no variant drives a random road or its length is already set.
     """
-    if float(base['road_length']) or not {'speed', 'duration'} & set(grid.names):
+    if float(base['road_length']) or not {'speed', 'speed_end', 'duration'} & set(grid.names):
         return dict(base)
     values = dict(zip(grid.names, grid.values))
     if 'iso8608' not in values.get('profile', (base['profile'],)):
         return dict(base)
-    longest = {name: max(values.get(name, (base[name],))) for name in ('speed', 'duration')}
+    longest = {name: max(values.get(name, (base[name],)))
+               for name in ('speed', 'speed_end', 'duration')}
     modes = values.get('road_speed_source', (base['road_speed_source'],))
     needed = max(distance_covered({**base, **longest, 'road_speed_source': mode})
                  for mode in modes)
