@@ -12,6 +12,8 @@
     unsprung_mass_rear: 60.0  # [kg] Table 1, m_u3 = m_u4
     motor_mass: 0.0  # [kg] standard car: no in-wheel motor (see in_wheel_motor.yaml)
     motor_axles: 'all'
+    motor_torque_max: 1000.0  # [N m] ASSUMPTION, see doc/parameters.md; each in-wheel motor
+    motor_power_max: 60000.0  # [W] ASSUMPTION, see doc/parameters.md
     motor_mount: 'rigid'  # bolted to the wheel (see in_wheel_motor_damped.yaml)
     # ASSUMPTION: Den Hartog's tuning for a 30 kg motor on this car (doc/parameters.md "Parameter sources");
     # used only with motor_mount 'dynamic_damper'
@@ -54,6 +56,10 @@
     lqr_weight_force: 1.0e-07  # [1/N^2]
     actuator_force_limit: 3000.0  # [N]
     actuator_time_constant: 0.0  # [s] 0: no lag
+    # --- per-wheel torque (doc/model.md "Per-wheel torque"; not in 'straight')
+    torque_control: 'none'  # torque_vectoring (in-wheel motors), traction_control, or both
+    tv_understeer_ratio: 0.5  # the yaw-rate reference's understeer, x the car's own
+    slip_ratio_max: 0.1  # traction control's slip-ratio limit
     controller_in_loop: true  # external: lockstep with the controller node
     controller_timeout: 0.5  # [s] external without lockstep: fall back to no force
     controller_law: 'skyhook'  # the example suspension_controller's law

@@ -17,3 +17,4 @@
 /wheel/state: {history: keep_last, depth: 1100, reliability: reliable, durability: transient_local}
 /tire/force: {history: keep_last, depth: 1100, reliability: reliable, durability: transient_local}
 /tire/slip: {history: keep_last, depth: 1100, reliability: reliable, durability: transient_local}
+/wheel/torque: {history: keep_last, depth: 1100, reliability: reliable, durability: transient_local}

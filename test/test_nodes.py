@@ -150,7 +150,7 @@ def test_a_free_speed_run_publishes_its_wheels_and_tires_and_a_ride_run_does_not
     record = simulate(params)
     row = record.rows[-1]
     messages = output_messages(int(record.stamps_ns[-1]), row, handling=True)
-    wheel, force, slip = (messages[t] for t in HANDLING_TOPICS)
+    wheel, force, slip, torque = (messages[t] for t in HANDLING_TOPICS)
     assert list(wheel.name) == list(CORNERS)
     assert wheel.position[0] == wheel.position[1] == record['steer_angle'][-1] > 0.0
     assert wheel.position[2] == wheel.position[3] == 0.0
@@ -161,6 +161,11 @@ def test_a_free_speed_run_publishes_its_wheels_and_tires_and_a_ride_run_does_not
     np.testing.assert_array_equal(force.effort, record.corners('tire_load')[-1])
     np.testing.assert_array_equal(slip.position, record.corners('slip_ratio')[-1])
     np.testing.assert_array_equal(slip.velocity, record.corners('slip_angle')[-1])
+    np.testing.assert_array_equal(torque.position, record.corners('torque_request')[-1])
+    np.testing.assert_array_equal(torque.effort, record.corners('motor_torque')[-1])
+    np.testing.assert_array_equal(torque.velocity, record.corners('brake_torque')[-1])
+    # No in-wheel motor: the friction brakes take the whole braking torque.
+    assert list(torque.velocity) == list(wheel.effort) and max(torque.effort) == 0.0
     # Braking: every tire pulls back, and slips.
     assert max(force.position) < 0.0 and max(slip.position) < 0.0
     assert not set(HANDLING_TOPICS) & set(output_messages(0, row))

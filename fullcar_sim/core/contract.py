@@ -72,7 +72,8 @@ METRIC_COLUMNS: tuple[str, ...] = (
      'steer_angle', 'y', 'x', 'yaw', 'roll', 'vx', 'vy')
     + tuple(f'{kind}_{corner}' for kind in ('susp_travel', 'tire_defl', 'tire_load',
                                             'motor_travel', 'actuator_force', 'susp_rate',
-                                            'slip_angle')
+                                            'slip_angle', 'wheel_speed', 'torque_request',
+                                            'motor_torque', 'brake_torque')
             for corner in CORNERS))
 
 
@@ -101,7 +102,9 @@ def samples_from_rows(time: np.ndarray, rows: np.ndarray, columns: Sequence[str]
         yaw_rate=column('yaw_rate'), lateral_accel=column('ay'), steer=column('steer_angle'),
         lateral_position=column('y'), slip_angle=corners('slip_angle'),
         position_x=column('x'), heading=column('yaw'), roll=column('roll'),
-        forward_speed=column('vx'), lateral_speed=column('vy'))
+        forward_speed=column('vx'), lateral_speed=column('vy'),
+        wheel_speed=corners('wheel_speed'), torque_request=corners('torque_request'),
+        motor_torque=corners('motor_torque'), brake_torque=corners('brake_torque'))
 
 
 def samples_from_record(record: Record, params: Mapping[str, object]) -> Samples:

@@ -74,7 +74,20 @@ On both, the path is lost where the CG is farther from it than
 to that instant, and the run's limit, ``"path lost at ay = 7.9 m/s^2"``, is
 reported beside them (:func:`path_limit`, the ``limit`` of ``metrics.json``).
 
-Any manoeuvre with a free speed:
+Any manoeuvre with a free speed: per-wheel torque, over the samples at 1 m/s
+and more where a rate is concerned.
+
+* ``yaw_rate_error_rms``: the yaw rate's RMS difference from torque
+  vectoring's reference (:func:`fullcar_sim.core.kernel.yaw_rate_reference`,
+  with ``tv_understeer_ratio``), whether or not a law tracks it (deg/s).
+* ``motor_energy``: ``integral of sum T_motor omega dt`` over the wheels, drive
+  less regeneration (J; the central drive's, for a car without in-wheel motors).
+* ``friction_brake_energy``: what the friction brakes turned to heat,
+  ``integral of -sum T_brake omega dt`` (J).
+* ``peak_motor_torque``: the largest motor torque at any wheel (N m).
+* ``torque_limited_fraction``: the share of samples in which a motor's torque
+  or power limit clipped what was asked of it (a braking request beyond it goes
+  to the friction brake); NaN without in-wheel motors.
 
 * ``lateral_force_loss``: what the tires' load variation costs in side force,
   through the tire model at the slip angles the run had:
@@ -95,7 +108,8 @@ from typing import Mapping, Optional
 import numpy as np
 
 from .course import body_outline, course_of, cones_hit
-from .kernel import lane_centre, lateral_force
+from .kernel import SLOW_SPEED, lane_centre, lateral_force, yaw_rate_reference
+from .model import vehicle_from_params
 from .manoeuvre import SWD_DURATION, SWD_FREQUENCY
 from .schema import GRAVITY, SWEEP_BAND, speed_is_free
 
@@ -121,6 +135,11 @@ HANDLING_UNITS: dict[str, str] = {
     'peak_sideslip': 'deg',
     'peak_yaw_rate': 'deg/s',
     'lateral_force_loss': '',
+    'yaw_rate_error_rms': 'deg/s',
+    'motor_energy': 'J',
+    'friction_brake_energy': 'J',
+    'peak_motor_torque': 'N m',
+    'torque_limited_fraction': '',
 }
 #: The metrics of each manoeuvre that has any.
 STEP_STEER_METRICS = tuple(HANDLING_UNITS)[:5]
@@ -128,10 +147,12 @@ SINE_WITH_DWELL_METRICS = tuple(HANDLING_UNITS)[5:8]
 STEER_SWEEP_METRICS = tuple(HANDLING_UNITS)[8:11]
 CIRCLE_METRICS = tuple(HANDLING_UNITS)[11:15]
 LANE_CHANGE_METRICS = tuple(HANDLING_UNITS)[15:19]
+TORQUE_METRICS = tuple(HANDLING_UNITS)[20:25]
 #: The :class:`~fullcar_sim.core.metrics.Samples` fields the handling metrics read.
 HANDLING_INPUTS = ('steer', 'yaw_rate', 'lateral_accel', 'lateral_position', 'position_x',
                    'heading', 'roll', 'forward_speed', 'lateral_speed', 'tire_load',
-                   'slip_angle')
+                   'slip_angle', 'wheel_speed', 'torque_request', 'motor_torque',
+                   'brake_torque')
 #: ISO 4138's linear range: the gradients are fitted up to this |a_y| (m/s^2).
 LINEAR_RANGE = 4.0
 #: Seconds at the start of a circle run left out of its fits: the car turns
@@ -173,13 +194,17 @@ def handling_info(params: Mapping[str, object]) -> Optional[dict[str, object]]:
     where the speed is imposed (``straight``: no handling metric applies)."""
     if not speed_is_free(params):
         return None
+    vehicle = vehicle_from_params(params)
     return {'manoeuvre': str(params['manoeuvre']), 'start': float(params['steer_start']),
             'tire': tuple(float(params[name]) for name in (
                 'friction_coefficient', 'cornering_stiffness_max',
                 'cornering_stiffness_peak_load', 'tire_shape_factor')),
             'wheelbase': float(params['cg_to_front_axle']) + float(params['cg_to_rear_axle']),
             'radius': float(params['circle_radius']), 'course': course_of(params),
-            'outline': body_outline(params)}
+            'outline': body_outline(params),
+            'reference': (float(params['tv_understeer_ratio']) * vehicle.understeer_gradient,
+                          float(params['friction_coefficient']) * GRAVITY),
+            'motored': vehicle.motor_torque_limit >= 0.0}
 
 
 #: The kernel's tire law as plain numpy, so that it takes whole runs at once.
@@ -401,6 +426,33 @@ def lane_change_metrics(time: np.ndarray, run: Mapping[str, np.ndarray],
     }
 
 
+#: The kernel's yaw-rate reference as plain numpy.
+_YAW_RATE_REFERENCE = getattr(yaw_rate_reference, 'py_func', yaw_rate_reference)
+
+
+def torque_metrics(time: np.ndarray, run: Mapping[str, np.ndarray],
+                   info: Mapping[str, object]) -> dict[str, float]:
+    """The per-wheel torque metrics (see the module) of one run."""
+    moving = run['forward_speed'] >= SLOW_SPEED
+    understeer, accel_limit = info['reference']
+    reference = _YAW_RATE_REFERENCE(run['steer'], run['forward_speed'], info['wheelbase'],
+                                    understeer, accel_limit)
+    error = np.degrees(run['yaw_rate'] - reference)[moving]
+    power = np.sum(run['motor_torque'] * run['wheel_speed'], axis=-1)
+    braking = -np.sum(run['brake_torque'] * run['wheel_speed'], axis=-1)
+    motored = np.asarray(info['motored'])
+    request, motor = run['torque_request'][:, motored], run['motor_torque'][:, motored]
+    clipped = np.abs(request - motor) > 1e-6 * np.maximum(np.abs(request), 1.0)
+    return {
+        'yaw_rate_error_rms': float(np.sqrt(np.mean(error ** 2))) if error.size else math.nan,
+        'motor_energy': float(np.trapezoid(power, time)),
+        'friction_brake_energy': float(np.trapezoid(braking, time)),
+        'peak_motor_torque': float(np.max(np.abs(run['motor_torque']))),
+        'torque_limited_fraction': float(np.mean(np.any(clipped, axis=-1)[moving]))
+        if motored.any() and np.any(moving) else math.nan,
+    }
+
+
 def handling_metrics(time: np.ndarray, run: Mapping[str, Optional[np.ndarray]],
                      info: Optional[Mapping[str, object]]) -> dict[str, float]:
     """Every metric of :data:`HANDLING_UNITS` of one run, whose arrays ``run``
@@ -411,6 +463,7 @@ def handling_metrics(time: np.ndarray, run: Mapping[str, Optional[np.ndarray]],
         return values
     values['lateral_force_loss'] = lateral_force_loss(run['tire_load'], run['slip_angle'],
                                                       info['tire'])
+    values.update(torque_metrics(time, run, info))
     kind, start = info['manoeuvre'], float(info['start'])
     if kind == 'step_steer':
         values.update(step_steer_metrics(time, run['steer'], run['yaw_rate'],

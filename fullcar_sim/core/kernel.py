@@ -29,13 +29,20 @@ from .model import (GRAVITY, LAW_ACTIVE_SKYHOOK, LAW_EXTERNAL, LAW_GROUNDHOOK, L
                     P_DRAG_H, P_DX, P_FM0, P_FMAX, P_FS0, P_FT0, P_GAIN, P_GND, P_HCG, P_IZ, P_J,
                     P_K, P_KM, P_KT, P_KX, P_LANE, P_LAW, P_MASS, P_MOTOR, P_MROLL, P_MU,
                     P_PREVIEW, P_RADIUS, P_ROLL, P_RW, P_SHAPE, P_SHAPE_X, P_SHARE, P_SIGMA,
-                    P_SKY, P_TAU, P_VHOLD, P_VRAMP, P_X, P_Y, T_ALPHA, T_FX, T_FY, T_KAPPA,
-                    T_LOAD, T_TORQUE, WHEEL_Q, XH_ACT, XH_DRIVE, XH_SLIP, XH_SPIN)
+                    P_SKY, P_TAU, P_TLAW, P_TMAX, P_TV, P_UTARGET, P_KAPPA, P_PMAX, P_VHOLD,
+                    P_VRAMP, P_X, P_Y, T_ALPHA, T_BRAKE, T_FX, T_FY, T_KAPPA, T_LOAD, T_MOTOR,
+                    T_REQUEST, T_TORQUE, TORQUE_VECTORING, TRACTION_CONTROL, WHEEL_Q, XH_ACT,
+                    XH_DRIVE, XH_SLIP, XH_SPIN, XH_YAW)
 
 #: Gains of the driver's speed hold, 1/s and 1/s^2: a critically damped loop
 #: of 1 rad/s on the speed error (doc/model.md, "The driver's speed hold").
 SPEED_GAIN_P = 2.0
 SPEED_GAIN_I = 1.0
+
+#: Gains of torque vectoring's yaw-rate PI, per unit of the yaw inertia: 1/s
+#: and 1/s^2 (doc/model.md, "Per-wheel torque").
+TV_GAIN_P = 5.0
+TV_GAIN_I = 10.0
 
 #: Below this speed (m/s) slip angles, slip ratios, brake torques and rolling
 #: resistance are regularised, so that a car at rest has no slip singularity and
@@ -66,6 +73,19 @@ def lane_centre(x, a_end, b_start, b_end, c_start, b_centre, c_centre):
     into_c = np.minimum(np.maximum((x - b_end) / (c_start - b_end), 0.0), 1.0)
     return (0.5 * b_centre * (1.0 - np.cos(np.pi * into_b))
             + 0.5 * (c_centre - b_centre) * (1.0 - np.cos(np.pi * into_c)))
+
+
+@inline_njit
+def yaw_rate_reference(steer, speed, wheelbase, understeer, accel_limit):
+    """Torque vectoring's yaw-rate reference (rad/s): the linear single-track
+    model's steady yaw rate ``v delta / (L + K v^2)`` with the understeer
+    gradient ``understeer`` (rad per m/s^2), bounded by ``accel_limit / v``
+    (mu g over v: no more than the tires can turn the car by).  Written in
+    numpy's functions, its ``py_func`` takes arrays too."""
+    safe = np.maximum(np.abs(speed), SLOW_SPEED)
+    steady = speed * steer / (wheelbase + understeer * speed * speed)
+    bound = accel_limit / safe
+    return np.minimum(np.maximum(steady, -bound), bound)
 
 
 @inline_njit
@@ -103,6 +123,7 @@ def free_rolling(xh, speed):
         xh[XH_SPIN + i] = speed
         xh[XH_SLIP + i] = 0.0
     xh[XH_DRIVE] = 0.0
+    xh[XH_YAW] = 0.0
 
 
 def initial_horizontal(speed: float, lag: np.ndarray) -> np.ndarray:
@@ -185,6 +206,46 @@ def _actuators(xv, xh, road, command, p, law, forces, rates, act, coef):
         forces[3 + i] -= extra
 
 
+@inline_njit
+def _yaw_moment(xh, steer, p, rates):
+    """Torque vectoring's yaw moment (N m, + turns left): a PI on the error from
+    :func:`yaw_rate_reference`, whose integral (``rates[XH_YAW]``) stops while the
+    moment is at what the motors can give (doc/model.md, "Per-wheel torque")."""
+    vx = xh[3]
+    rates[XH_YAW] = 0.0
+    if vx < SLOW_SPEED:
+        return 0.0
+    wheelbase = p[P_X] - p[P_X + 2]
+    error = yaw_rate_reference(steer, vx, wheelbase, p[P_UTARGET], p[P_MU] * GRAVITY) - xh[5]
+    moment = p[P_IZ] * (TV_GAIN_P * error + TV_GAIN_I * xh[XH_YAW])
+    most = 0.0
+    for i in range(4):
+        if p[P_TV + i] != 0.0:
+            most += p[P_TMAX + i] / abs(p[P_TV + i])
+    most *= 0.25
+    if abs(moment) >= most and moment * error > 0.0:
+        return math.copysign(most, moment)
+    rates[XH_YAW] = error
+    return min(max(moment, -most), most)
+
+
+@inline_njit
+def _split_torque(request, omega, p, i):
+    """What wheel ``i``'s motor (or the central drive) and its friction brake give
+    (N m) of the torque ``request`` at the wheel's spin ``omega`` (rad/s): an
+    in-wheel motor takes what its torque and power limits allow, driving or
+    regenerating, and the friction brake the rest of a braking request; a
+    wheel without one is driven by the central drive and braked by its
+    friction brake (doc/model.md, "Per-wheel torque")."""
+    cap = p[P_TMAX + i]
+    if cap < 0.0:
+        return max(request, 0.0), min(request, 0.0)
+    if abs(omega) * cap > p[P_PMAX]:
+        cap = p[P_PMAX] / abs(omega)
+    motor = min(max(request, -cap), cap)
+    return motor, min(request - motor, 0.0)
+
+
 @njit
 def nonlinear_forces(xv, xh, road, road_rate, steer, torque, command, p, forces, rates,
                      tires, accel, act, coef):
@@ -221,6 +282,8 @@ def nonlinear_forces(xv, xh, road, road_rate, steer, torque, command, p, forces,
     hold = p[P_VHOLD]
     drive = 0.0
     rates[XH_DRIVE] = 0.0
+    torque_law = int(p[P_TLAW])
+    moment = _yaw_moment(xh, steer, p, rates) if torque_law & TORQUE_VECTORING else 0.0
     if hold > 0.0:
         # The driver's speed hold: the resistance it expects, the ramp's
         # acceleration, and a PI on the error.  The target's square rises with
@@ -258,9 +321,22 @@ def nonlinear_forces(xv, xh, road, road_rate, steer, torque, command, p, forces,
             f_long = (limit * math.sin(p[P_SHAPE_X] * math.atan(b_x * deflection / sigma))
                       + p[P_DX + i] * deflection_rate)
             f_long = min(max(f_long, -limit), limit)
-        wheel_torque = torque[i] + p[P_SHARE + i] * drive
-        if wheel_torque < 0.0 and spin < SLOW_SPEED:
-            wheel_torque *= max(spin, 0.0) / SLOW_SPEED
+        kappa = -slip_speed / max(abs(v_long), SLOW_SPEED)
+        request = torque[i] + p[P_SHARE + i] * drive + p[P_TV + i] * moment
+        if moment != 0.0:
+            # Vectoring asks no wheel for more than its tire can pass on.
+            grip = radius * limit
+            request = min(max(request, -grip), grip)
+        if torque_law & TRACTION_CONTROL and request * kappa > 0.0:
+            # Traction control: cut a torque that spins or locks the wheel beyond
+            # the slip-ratio limit, linearly to none at twice it.
+            request *= min(max(2.0 - abs(kappa) / p[P_KAPPA], 0.0), 1.0)
+        motor, brake = _split_torque(request, spin / radius, p, i)
+        if motor + brake < 0.0 and spin < SLOW_SPEED:
+            scale = max(spin, 0.0) / SLOW_SPEED
+            motor *= scale
+            brake *= scale
+        wheel_torque = motor + brake
         rolling = p[P_ROLL] * load * radius * min(max(spin / SLOW_SPEED, -1.0), 1.0)
         rates[XH_SPIN + i] = radius * (wheel_torque - radius * f_long - rolling) / p[P_J + i]
         peak_lat = math.sqrt(max(limit * limit - f_long * f_long, 0.0))
@@ -275,8 +351,11 @@ def nonlinear_forces(xv, xh, road, road_rate, steer, torque, command, p, forces,
         tires[T_FX + i] = f_long
         tires[T_FY + i] = f_lat
         tires[T_ALPHA + i] = slip
-        tires[T_KAPPA + i] = -slip_speed / max(abs(v_long), SLOW_SPEED)
+        tires[T_KAPPA + i] = kappa
         tires[T_TORQUE + i] = wheel_torque
+        tires[T_REQUEST + i] = request
+        tires[T_MOTOR + i] = motor
+        tires[T_BRAKE + i] = brake
         fx = f_long * c - f_lat * s
         fy = f_long * s + f_lat * c
         sum_fx += fx

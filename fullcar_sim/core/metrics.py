@@ -86,8 +86,10 @@ class Samples:
     (the road-wheel angle, rad), ``position_x`` and ``lateral_position`` (x
     and y in ``odom``, m), ``heading`` (yaw, rad), ``roll`` (rad),
     ``forward_speed`` and ``lateral_speed`` (the CG's velocity along the body's
-    x and y, m/s) and each tire's ``slip_angle`` (rad, (n, 4)) feed the
-    handling metrics; None where they are not known.  Every array but ``time`` and ``motor_mounted``
+    x and y, m/s), each tire's ``slip_angle`` (rad, (n, 4)), each wheel's
+    ``wheel_speed`` (rad/s) and its ``torque_request``, ``motor_torque`` and
+    ``brake_torque`` (N m, (n, 4)) feed the handling metrics; None where they
+    are not known.  Every array but ``time`` and ``motor_mounted``
     may carry a leading axis of runs.
     """
 
@@ -115,6 +117,10 @@ class Samples:
     roll: Optional[np.ndarray] = None
     forward_speed: Optional[np.ndarray] = None
     lateral_speed: Optional[np.ndarray] = None
+    wheel_speed: Optional[np.ndarray] = None
+    torque_request: Optional[np.ndarray] = None
+    motor_torque: Optional[np.ndarray] = None
+    brake_torque: Optional[np.ndarray] = None
 
 
 def _wk_sections() -> dict[str, tuple[list[float], list[float]]]:

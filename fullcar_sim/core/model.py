@@ -19,8 +19,9 @@ frame, vx, vy in the body frame and ``distance`` the path length travelled;
 then each wheel's circumferential speed ``r_eff ω`` (m/s, so that a free-rolling
 wheel's slip is exactly zero) and its tire's longitudinal carcass deflection
 ``u`` (m, the transient slip ``κ' = u / σ``); then the speed hold's integral
-of its speed error (m); then each corner's actuator lag (the semi-active
-coefficient or the active force).
+of its speed error (m); then the torque vectoring's integral of its yaw-rate
+error (rad); then each corner's actuator lag (the semi-active coefficient or
+the active force).
 """
 
 from __future__ import annotations
@@ -55,19 +56,29 @@ N_HORIZONTAL = 7
 XH_SPIN = N_HORIZONTAL
 XH_SLIP = XH_SPIN + 4
 XH_DRIVE = XH_SLIP + 4
-XH_ACT = XH_DRIVE + 1
+XH_YAW = XH_DRIVE + 1
+XH_ACT = XH_YAW + 1
 N_XH = XH_ACT + 4
 #: What the kernel reports of each tire, four values (one per corner) each: the
 #: normal load (N), the longitudinal and lateral forces in the wheel's frame (N),
-#: the slip angle (rad), the slip ratio and the torque that acts on the wheel (N m).
+#: the slip angle (rad), the slip ratio, the torque that acts on the wheel (N m),
+#: and its parts: the torque asked of the wheel, what its motor (or the central
+#: drive) gives and what the friction brake gives (N m; wheel_torque is the sum
+#: of the last two).
 TIRE_QUANTITIES = ('tire_load', 'tire_force_long', 'tire_force_lat', 'slip_angle',
-                   'slip_ratio', 'wheel_torque')
-(T_LOAD, T_FX, T_FY, T_ALPHA, T_KAPPA, T_TORQUE) = (4 * i for i in range(6))
+                   'slip_ratio', 'wheel_torque', 'torque_request', 'motor_torque',
+                   'brake_torque')
+(T_LOAD, T_FX, T_FY, T_ALPHA, T_KAPPA, T_TORQUE, T_REQUEST, T_MOTOR,
+ T_BRAKE) = (4 * i for i in range(9))
 N_TIRE = 4 * len(TIRE_QUANTITIES)
 #: The suspension-control laws, by their code in the packed parameters.
 CONTROL_LAWS = ('passive', 'skyhook', 'groundhook', 'active_skyhook', 'external', 'lqr')
 (LAW_PASSIVE, LAW_SKYHOOK, LAW_GROUNDHOOK, LAW_ACTIVE_SKYHOOK, LAW_EXTERNAL,
  LAW_LQR) = range(6)
+#: The per-wheel torque laws, by their code in the packed parameters: bit 1
+#: is torque vectoring, bit 2 traction control.
+TORQUE_LAWS = ('none', 'torque_vectoring', 'traction_control', 'torque_vectoring_traction')
+TORQUE_VECTORING, TRACTION_CONTROL = 1, 2
 #: Generalised forces the nonlinear part adds: heave force, roll moment,
 #: pitch moment, then the four tire lift-off corrections (on the wheels).
 N_NL = 7
@@ -100,7 +111,14 @@ P_VHOLD, P_MROLL, P_SHARE = 83, 84, 85
 #: ``(v_end^2 - v^2) / s_end`` (m/s^2), the target's square rising with the
 #: distance travelled.
 P_PREVIEW, P_LANE, P_RADIUS, P_VRAMP = 89, 90, 96, 97
-N_P = 98
+#: Torque control (doc/model.md, "Per-wheel torque"): per corner its motor's
+#: torque limit (N m; negative: no in-wheel motor) and the torque it takes per
+#: N m of yaw moment asked; then the motors' power limit (W), the torque law's
+#: code, the yaw-rate reference's understeer gradient (rad per m/s^2) and the
+#: traction control's slip-ratio limit.
+P_TMAX, P_TV = 98, 102
+P_PMAX, P_TLAW, P_UTARGET, P_KAPPA = 106, 107, 108, 109
+N_P = 110
 #: Then, for the LQR, its feedback gains column by column (the design state of
 #: :func:`fullcar_sim.core.lqr.lqr_gain`, 2 n_q + 8, x 4 corners): the four corners'
 #: sums then run side by side on one vector of the core; none for the other laws.
@@ -251,6 +269,11 @@ class Vehicle:
     rolling_resistance: float
     drag_factor: float
     drag_height: float
+    motor_torque_limit: np.ndarray
+    motor_power_limit: float
+    torque_law: int
+    target_understeer_ratio: float
+    slip_ratio_limit: float
 
     @property
     def semi_active(self) -> bool:
@@ -295,6 +318,30 @@ class Vehicle:
         """The mass a longitudinal force accelerates (kg): the car's, plus each
         wheel's spin inertia over its radius squared."""
         return self.total_mass + float(self.wheel_inertia.sum()) / self.wheel_radius ** 2
+
+    @property
+    def understeer_gradient(self) -> float:
+        """The linear single-track model's understeer gradient (rad per m/s^2):
+        ``m / L (b / C_f - a / C_r)``, each axle's cornering stiffness that of its
+        tires at static load."""
+        a, b = self.corner_x[0], -self.corner_x[2]
+        ratio = self.static_tire_load / self.cornering_c2
+        stiffness = self.cornering_c1 * 2.0 * ratio / (1.0 + ratio * ratio)
+        front, rear = stiffness[:2].sum(), stiffness[2:].sum()
+        return float(self.total_mass / (a + b) * (b / front - a / rear))
+
+    @property
+    def vectoring_share(self) -> np.ndarray:
+        """Each corner's torque (N m) per N m of yaw moment that torque vectoring asks:
+        left and right of each axle with motors opposite, so that their
+        longitudinal forces' moment ``-sum y F_x`` is the one asked, shared
+        equally by those axles."""
+        motored = self.motor_torque_limit >= 0.0
+        axles = int(motored[0]) + int(motored[2])
+        if not axles:
+            return np.zeros(4)
+        return np.where(motored, -np.sign(self.corner_y) * self.wheel_radius
+                        / (2.0 * np.abs(self.corner_y) * axles), 0.0)
 
     @property
     def carcass_damping(self) -> np.ndarray:
@@ -436,6 +483,12 @@ class Vehicle:
         packed[P_LANE:P_RADIUS] = self.lane_centre_line
         packed[P_RADIUS] = self.circle_radius
         packed[P_VRAMP] = self.speed_ramp
+        packed[P_TMAX:P_TMAX + 4] = self.motor_torque_limit
+        packed[P_TV:P_TV + 4] = self.vectoring_share
+        packed[P_PMAX] = self.motor_power_limit
+        packed[P_TLAW] = self.torque_law
+        packed[P_UTARGET] = self.target_understeer_ratio * self.understeer_gradient
+        packed[P_KAPPA] = self.slip_ratio_limit
         packed[P_GAIN:] = self.feedback_gain.T.ravel()
         return packed
 
@@ -531,6 +584,11 @@ def vehicle_from_params(params: Mapping[str, object]) -> Vehicle:
         rolling_resistance=float(p['rolling_resistance_coefficient']) if free else 0.0,
         drag_factor=0.5 * AIR_DENSITY * float(p['drag_area']) if free else 0.0,
         drag_height=float(p['drag_height_above_cg']),
+        motor_torque_limit=np.where(motors > 0.0, float(p['motor_torque_max']), -1.0),
+        motor_power_limit=float(p['motor_power_max']),
+        torque_law=TORQUE_LAWS.index(str(p['torque_control'])),
+        target_understeer_ratio=float(p['tv_understeer_ratio']),
+        slip_ratio_limit=float(p['slip_ratio_max']),
     )
     if law == LAW_LQR:
         vehicle = dataclasses.replace(vehicle, feedback_gain=lqr_gain(vehicle))

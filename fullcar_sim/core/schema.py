@@ -149,6 +149,12 @@ SCHEMA: tuple[ParamSpec, ...] = (
        'that carries one (0 = conventional drive)', minimum=0.0, maximum=200.0, live=False),
     _p('motor_axles', 'all', '', 'vehicle', 'Which wheels carry an in-wheel motor',
        choices=('all', 'front', 'rear'), live=False),
+    _p('motor_torque_max', 1000.0, 'N m', 'vehicle',
+       "Each in-wheel motor's torque limit, driving and regenerating alike (an ASSUMPTION, "
+       'doc/parameters.md)', maximum=20000.0, **_POSITIVE),
+    _p('motor_power_max', 60000.0, 'W', 'vehicle',
+       "Each in-wheel motor's power limit, |T| <= P / |omega|, driving and regenerating "
+       'alike (an ASSUMPTION, doc/parameters.md)', maximum=1e7, **_POSITIVE),
     _p('motor_mount', 'rigid', '', 'vehicle',
        'How each motor is mounted: bolted to the wheel (rigid, unsprung) or hung on the '
        "wheel's knuckle by its own spring and damper (dynamic_damper: a tuned absorber of "
@@ -383,6 +389,18 @@ SCHEMA: tuple[ParamSpec, ...] = (
     _p('driven_axles', 'all', '', 'manoeuvre',
        'Which wheels drive_torque and the speed hold act on (split equally)',
        choices=('all', 'front', 'rear')),
+    _p('torque_control', 'none', '', 'control',
+       "Per-wheel torque law: torque_vectoring steers the car's yaw rate toward a reference "
+       'by left/right torque differences (in-wheel motors only), traction_control holds '
+       "each wheel's slip ratio within slip_ratio_max, torque_vectoring_traction does both",
+       choices=('none', 'torque_vectoring', 'traction_control', 'torque_vectoring_traction')),
+    _p('tv_understeer_ratio', 0.5, '', 'control',
+       "Torque vectoring: the yaw-rate reference's understeer gradient, as a multiple of the "
+       "car's own (its linear single-track value); 0 asks for a neutral car",
+       minimum=0.0, maximum=2.0),
+    _p('slip_ratio_max', 0.1, '', 'control',
+       "Traction control: the slip ratio beyond which a wheel's torque is cut (driving or "
+       'braking); none at twice it', minimum=0.01, maximum=1.0),
     _p('speed_control', 'off', '', 'manoeuvre',
        "The driver's speed: off (only drive_torque acts; drag and rolling resistance slow "
        'the car) or hold (a drive torque on the driven wheels holds speed, added to '
@@ -569,6 +587,14 @@ _RELEVANCE: tuple[tuple[tuple[str, ...], Any, str], ...] = (
     (('drag_area', 'drag_height_above_cg', 'rolling_resistance_coefficient'),
      speed_is_free, "a manoeuvre other than 'straight' (which imposes the speed)"),
     (('motor_rotor_inertia',), lambda v: float(v['motor_mass']) > 0.0, 'motor_mass > 0'),
+    (('motor_torque_max', 'motor_power_max'), lambda v: float(v['motor_mass']) > 0.0,
+     'motor_mass > 0 (in-wheel motors)'),
+    (('torque_control',), speed_is_free,
+     "a manoeuvre other than 'straight' (which imposes the speed)"),
+    (('tv_understeer_ratio',), lambda v: 'vectoring' in str(v['torque_control']),
+     'torque vectoring'),
+    (('slip_ratio_max',), lambda v: 'traction' in str(v['torque_control']),
+     'traction control'),
     (('speed_control',), speed_is_free,
      "a manoeuvre other than 'straight' (which imposes the speed)"),
 )
@@ -676,6 +702,12 @@ def _driver_problems(values: Mapping[str, Value]) -> list[str]:
                 f'tires\' friction_coefficient x g = {mu * GRAVITY:.2f} m/s^2 (allowed: '
                 f'speed < {highest:.2f} m/s, or circle_radius > '
                 f'{start ** 2 / (mu * GRAVITY):.1f} m)')
+    law = str(values['torque_control'])
+    if 'vectoring' in law and float(values['motor_mass']) <= 0.0:
+        problems.append(f"torque_control={law!r} needs in-wheel motors (motor_mass > 0): the "
+                        'standard car drives through an open differential, which splits each '
+                        "axle's torque equally and cannot vectorise (allowed: 'none' or "
+                        "'traction_control')")
     width, track = float(values['vehicle_width']), float(values['track_width'])
     if width <= track:
         problems.append(f'vehicle_width={width!r} is not wider than track_width={track!r} '

@@ -39,6 +39,7 @@ UNITS: dict[str, dict[str, float]] = {
     'N m': {'kg': 1, 'm': 2, 's': -2}, 'N/m': {'kg': 1, 's': -2}, 'N s/m': {'kg': 1, 's': -1},
     'N/rad': {'kg': 1, 'm': 1, 's': -2, 'rad': -1}, '1/N^2': {'kg': -2, 'm': -2, 's': 4},
     '1/m^2': {'m': -2}, 's^4/m^2': {'s': 4, 'm': -2}, 'm^2': {'m': 2},
+    'W': {'kg': 1, 'm': 2, 's': -3},
     # FMI 2.0 BaseUnit: the value in SI is factor x the value in this unit.
     'deg': {'rad': 1, 'factor': math.pi / 180.0},
 }

@@ -26,21 +26,24 @@ from .files import PathLike, atomic_write_bytes, atomic_write_csv, atomic_write_
 #: :data:`fullcar_sim.nodes.messages.OUTPUT_TOPICS`.
 OUTPUT_TOPIC_NAMES = ('body/odom', 'body/imu', 'body/attitude', 'suspension/travel',
                       'tire/deflection', 'motor/travel', 'suspension/actuator', 'wheel/state',
-                      'tire/force', 'tire/slip')
+                      'tire/force', 'tire/slip', 'wheel/torque')
 #: Published only by a car whose motors hang on dynamic-damper mounts.
 MOTOR_TOPIC = 'motor/travel'
 #: Published only by a car with a suspension-control law.
 ACTUATOR_TOPIC = 'suspension/actuator'
 #: Published only where the speed is free (any manoeuvre but 'straight'): the
-#: wheels' spin and torque with the steering, and each tire's forces and slip.
-HANDLING_TOPICS = ('wheel/state', 'tire/force', 'tire/slip')
+#: wheels' spin and torque with the steering, each tire's forces and slip, and
+#: each wheel's torque request with its motor's and friction brake's parts.
+HANDLING_TOPICS = ('wheel/state', 'tire/force', 'tire/slip', 'wheel/torque')
 #: The per-sample values kept of each output sample, in column order.
 SAMPLE_FIELDS = ('heave', 'heave_rate', 'body_accel', 'roll', 'pitch', 'pitch_rate') + tuple(
     f'{kind}_{corner}' for kind in ('susp_travel', 'tire_defl', 'tire_load', 'motor_travel',
                                     'actuator_force', 'susp_rate')
     for corner in CORNERS) + ('yaw_rate', 'lateral_accel', 'steer_angle', 'lateral_position') + \
     tuple(f'slip_angle_{corner}' for corner in CORNERS) + (
-        'position_x', 'heading', 'forward_speed', 'lateral_speed')
+        'position_x', 'heading', 'forward_speed', 'lateral_speed') + tuple(
+    f'{kind}_{corner}' for kind in ('wheel_speed', 'torque_request', 'motor_torque',
+                                    'brake_torque') for corner in CORNERS)
 
 
 def output_topic_names(params: Mapping[str, Value]) -> tuple[str, ...]:
@@ -74,6 +77,7 @@ def sample_values(messages: Mapping[str, Any]) -> list[float]:
     reading = np.array([force.x, force.y, force.z])
     accel = vertical_accel(attitude.x, attitude.y, reading)
     wheel, slip = messages.get(HANDLING_TOPICS[0]), messages.get(HANDLING_TOPICS[2])
+    torque = messages.get(HANDLING_TOPICS[3])
     deflection = messages['tire/deflection']
     motor = messages.get(MOTOR_TOPIC)
     mounts = dict(zip(motor.name, motor.position)) if motor is not None else {}
@@ -91,7 +95,10 @@ def sample_values(messages: Mapping[str, Any]) -> list[float]:
             + (list(slip.velocity) if slip is not None else [0.0] * 4)
             + [odom.pose.pose.position.x, yaw_of(orientation.x, orientation.y, orientation.z,
                                                  orientation.w),
-               odom.twist.twist.linear.x, odom.twist.twist.linear.y])
+               odom.twist.twist.linear.x, odom.twist.twist.linear.y]
+            + (list(wheel.velocity) if wheel is not None else [0.0] * 4)
+            + (list(torque.position) + list(torque.effort) + list(torque.velocity)
+               if torque is not None else [0.0] * 12))
 
 
 def samples_from_table(stamps_ns: np.ndarray, values: np.ndarray,
@@ -117,7 +124,9 @@ def samples_from_table(stamps_ns: np.ndarray, values: np.ndarray,
                    slip_angle=corners('slip_angle'), position_x=column('position_x'),
                    heading=column('heading'), roll=column('roll'),
                    forward_speed=column('forward_speed'),
-                   lateral_speed=column('lateral_speed'))
+                   lateral_speed=column('lateral_speed'), wheel_speed=corners('wheel_speed'),
+                   torque_request=corners('torque_request'),
+                   motor_torque=corners('motor_torque'), brake_torque=corners('brake_torque'))
 
 
 def write_results(directory: Path, metrics: Mapping[str, float], stamps_ns: np.ndarray,

@@ -26,7 +26,7 @@ from .ros_common import to_time
 #: Output topics of the simulator (relative names) and their types.
 OUTPUT_TOPICS: dict[str, type] = dict(zip(
     OUTPUT_TOPIC_NAMES, (Odometry, Imu, Vector3Stamped, JointState, JointState, JointState,
-                         JointState, JointState, JointState, JointState)))
+                         JointState, JointState, JointState, JointState, JointState)))
 _WHEEL_RATE = COL['wheel_rate_front_left']
 ROAD_TOPIC = 'road/heights'
 COMMAND_TOPIC = 'control/command'
@@ -71,7 +71,7 @@ def output_messages(stamp_ns: int, row: np.ndarray, motors: Sequence[int] = (),
     :attr:`~fullcar_sim.core.model.Layout.motors`); with any, ``motor/travel`` is one
     of the messages, with those corners alone.  With ``controlled`` (a control
     law) ``suspension/actuator`` is one too, and with ``handling`` (a free
-    speed) ``wheel/state``, ``tire/force`` and ``tire/slip``.
+    speed) ``wheel/state``, ``tire/force``, ``tire/slip`` and ``wheel/torque``.
     """
     roll, pitch, yaw = (float(row[COL[n]]) for n in ('roll', 'pitch', 'yaw'))
     rates = (float(row[COL['roll_rate']]), float(row[COL['pitch_rate']]),
@@ -139,6 +139,9 @@ def output_messages(stamp_ns: int, row: np.ndarray, motors: Sequence[int] = (),
                                               row[O_LOAD:O_LOAD + 4])
         messages['tire/slip'] = _joint_state(stamp_ns, _corners(row, 'slip_ratio'),
                                              _corners(row, 'slip_angle'), np.zeros(4))
+        messages['wheel/torque'] = _joint_state(stamp_ns, _corners(row, 'torque_request'),
+                                                _corners(row, 'brake_torque'),
+                                                _corners(row, 'motor_torque'))
     return messages
 
 

@@ -1,0 +1,143 @@
+"""Per-wheel torque: motor limits, friction brakes, torque vectoring and traction
+control (doc/model.md, "Per-wheel torque"), each held against a calculation of
+its own from the published samples, or against the single-track model."""
+
+import math
+
+import numpy as np
+import pytest
+
+from fullcar_sim.core.contract import samples_from_record
+from fullcar_sim.core.handling import handling_info
+from fullcar_sim.core.integrator import simulate
+from fullcar_sim.core.metrics import compute_metrics
+from fullcar_sim.core.model import vehicle_from_params
+from fullcar_sim.core.schema import ParameterError, defaults, validate
+
+#: The in-wheel car on a flat road.
+IN_WHEEL = {'motor_mass': 30.0, 'profile': 'step', 'step_height': 0.0}
+
+
+def run(**changes):
+    case = validate({**defaults(), **IN_WHEEL, **changes})
+    record = simulate(case)
+    samples = samples_from_record(record, case)
+    return case, record, compute_metrics(samples, None, handling_info(case))
+
+
+def caps(case, record):
+    """Each sample's and wheel's torque limit (N m): the torque limit, or the power
+    limit over the wheel's spin where that is lower."""
+    omega = np.abs(record.corners('wheel_speed'))
+    with np.errstate(divide='ignore'):
+        return np.minimum(case['motor_torque_max'], case['motor_power_max'] / omega)
+
+
+def test_no_motor_gives_more_than_its_torque_or_power_limit_and_the_clipping_is_counted():
+    # Asked for 1500 N m per wheel from 15 m/s: the torque limit clips at first,
+    # the power limit once the wheel spins faster than P / T_max.
+    case, record, metrics = run(manoeuvre='step_steer', steer_amplitude=0.0, speed=15.0,
+                                drive_torque=1500.0, duration=6.0)
+    motor, omega = record.corners('motor_torque'), record.corners('wheel_speed')
+    limit = caps(case, record)
+    assert np.all(np.abs(motor) <= limit * (1.0 + 1e-9))
+    assert np.all(np.abs(motor * omega) <= case['motor_power_max'] * (1.0 + 1e-9))
+    assert np.max(omega) * case['motor_torque_max'] > case['motor_power_max']  # power binds
+    assert np.all(record.corners('brake_torque') == 0.0)
+    assert metrics['torque_limited_fraction'] == 1.0
+    assert metrics['peak_motor_torque'] == pytest.approx(case['motor_torque_max'])
+
+
+def test_braking_beyond_regeneration_goes_to_the_friction_brakes_and_the_energy_closes():
+    # Front brakes only, 1000 N m each from 30 m/s: more than the motors can take
+    # back (60 kW / 82 rad/s = 730 N m), less than the front tires can pass on.
+    case, record, metrics = run(manoeuvre='step_steer', steer_amplitude=0.0, speed=30.0,
+                                drive_torque=-1000.0, driven_axles='front', duration=2.0)
+    motor, brake = record.corners('motor_torque'), record.corners('brake_torque')
+    request, omega = record.corners('torque_request'), record.corners('wheel_speed')
+    front = slice(0, 2)
+    np.testing.assert_allclose((motor + brake)[:, front], request[:, front], rtol=1e-12)
+    np.testing.assert_allclose(-motor[:, front], caps(case, record)[:, front], rtol=1e-12)
+    # The brakes work while the power limit is below the request, and only then.
+    beyond = np.abs(omega[:, front]) * 1000.0 > case['motor_power_max']
+    assert beyond.any() and not beyond.all()
+    assert np.all(brake[:, front][beyond] < 0.0) and np.all(brake[:, front][~beyond] == 0.0)
+    assert np.all(record.corners('wheel_torque')[:, 2:] == 0.0)
+    # Energies from the published samples, each interval's mean power times its
+    # length: regeneration (negative motor work) and the brakes' heat.
+    def work(torque):
+        power = np.sum(torque * omega, axis=1)
+        return float(np.sum(0.5 * (power[1:] + power[:-1]) * np.diff(record.time)))
+    regenerated, heat = work(motor), -work(brake)
+    assert metrics['motor_energy'] == pytest.approx(regenerated, rel=0.005)
+    assert metrics['friction_brake_energy'] == pytest.approx(heat, rel=0.005)
+    assert metrics['motor_energy'] < 0.0 < metrics['friction_brake_energy']
+
+
+def test_the_standard_car_cannot_vectorise_and_says_why():
+    with pytest.raises(ParameterError, match=r"torque_control='torque_vectoring' needs "
+                                             r'in-wheel motors .*open differential'):
+        validate({'manoeuvre': 'step_steer', 'torque_control': 'torque_vectoring'})
+
+
+def test_limits_out_of_reach_change_nothing():
+    base = dict(manoeuvre='double_lane_change', speed_control='hold', speed=15.0,
+                duration=6.0, profile='iso8608')
+    _, far, _ = run(**base, motor_torque_max=15000.0, motor_power_max=5e6)
+    _, farther, _ = run(**base, motor_torque_max=20000.0, motor_power_max=1e7)
+    np.testing.assert_allclose(far.rows, farther.rows, rtol=1e-12, atol=1e-12)
+    np.testing.assert_array_equal(far.corners('motor_torque'), far.corners('torque_request'))
+
+
+def test_a_neutral_yaw_rate_reference_raises_the_gain_by_the_single_track_models_change():
+    # Small steer, low CG: the car is its single-track model, whose steady gain is
+    # v / (L + K v^2); torque vectoring toward K = 0 makes it v / L.
+    linear = dict(manoeuvre='step_steer', steer_amplitude=0.004, steer_start=0.5, speed=20.0,
+                  duration=6.0, cg_height=0.05, drag_area=0.0,
+                  rolling_resistance_coefficient=0.0, speed_control='hold')
+    case, _, plain = run(**linear)
+    _, _, vectored = run(**linear, torque_control='torque_vectoring', tv_understeer_ratio=0.0)
+    vehicle = vehicle_from_params(case)
+    length, speed = vehicle.wheelbase, case['speed']
+    a, b = vehicle.corner_x[0], -vehicle.corner_x[2]
+    stiffness = case['cornering_stiffness_max'] * np.sin(
+        2.0 * np.arctan(vehicle.static_tire_load / case['cornering_stiffness_peak_load']))
+    understeer = vehicle.total_mass / length * (b / stiffness[:2].sum()
+                                                - a / stiffness[2:].sum())
+    predicted = speed / length - speed / (length + understeer * speed ** 2)
+    change = vectored['yaw_rate_gain'] - plain['yaw_rate_gain']
+    assert change == pytest.approx(predicted, rel=0.1)
+    assert vectored['yaw_rate_error_rms'] < plain['yaw_rate_error_rms']
+
+
+def test_the_vectoring_moment_is_what_the_longitudinal_forces_give_on_the_circle():
+    # In the steady turn each wheel's torque less its rolling resistance and
+    # spin-up passes to its tire: the moment -sum y F_x of the published forces is
+    # the one the published requests make.
+    case, record, _ = run(manoeuvre='steady_state_circle', speed=10.0, speed_end=12.0,
+                          duration=20.0, torque_control='torque_vectoring')
+    vehicle = vehicle_from_params(case)
+    r, y = case['wheel_radius'], vehicle.corner_y
+    steady = (record.time > 8.0) & (record.time < 18.0)
+    spin_up = vehicle.wheel_inertia * np.gradient(record.corners('wheel_speed'), record.time,
+                                                  axis=0)
+    rolling = case['rolling_resistance_coefficient'] * record.corners('tire_load') * r
+    passed = (record.corners('torque_request') - spin_up - rolling) / r
+    asked = -(passed * y).sum(axis=1)[steady]
+    given = -(record.corners('tire_force_long') * y).sum(axis=1)[steady]
+    assert np.max(np.abs(given - asked)) < 0.02 * np.max(np.abs(asked))
+    assert np.min(np.abs(asked)) > 100.0        # it does vectorise
+
+
+def test_traction_control_holds_a_spinning_wheel_near_its_slip_limit():
+    # On mu = 0.3 this tire's longitudinal force peaks near a slip ratio of
+    # 0.035 (B kappa = tan(pi / 2C), B = C_kappa / (C mu F_z) = 20 / (1.65 x 0.3)):
+    # held near it, the car pulls away faster than with its wheels spinning.
+    launch = dict(manoeuvre='step_steer', steer_amplitude=0.0, speed=3.0, duration=2.0,
+                  drive_torque=800.0, friction_coefficient=0.3)
+    _, free, _ = run(**launch)
+    case, held, _ = run(**launch, torque_control='traction_control', slip_ratio_max=0.03)
+    after = free.time > 0.5
+    assert np.max(free.corners('slip_ratio')[after]) > 0.5
+    assert np.max(held.corners('slip_ratio')[after]) < 2.0 * case['slip_ratio_max']
+    assert held['vx'][-1] > free['vx'][-1]
