@@ -2,7 +2,6 @@
 control (doc/model.md, "Per-wheel torque"), each held against a calculation of
 its own from the published samples, or against the single-track model."""
 
-
 import numpy as np
 import pytest
 
