@@ -43,8 +43,10 @@ def test_the_retuned_case_is_the_searchs_best_road_holding_design(study):
 def test_the_answer_table_gives_the_penalty_each_remedy_wins_back(study):
     output, summary = study
     text = (output / 'summary.md').read_text()
-    rows = {line.split(' | ')[0].strip('| '): line for line in text.splitlines()
-            if line.startswith('| in_wheel_') and line.count('%') == 5}
+    section = text[text.index('## What each remedy wins back (iso8608)'):]
+    section = section[:section.index('\n## ', 3)]
+    rows = {line.split(' | ')[0].strip('| '): line for line in section.splitlines()
+            if line.startswith('| in_wheel_')}
     assert set(rows) == set(CASES) - {'standard', 'in_wheel'}
     iso = {case: runs['iso8608'] for case, runs in summary.items()}
     for case, line in rows.items():
@@ -103,12 +105,12 @@ def test_the_study_sets_each_linear_cases_frequency_domain_rms_beside_its_run(st
 
 
 def test_the_handling_part_runs_every_car_through_every_test_on_both_roads(study):
-    from fullcar_sim.app.handling_study import (HANDLING_CASES, HANDLING_ROADS,
-                                                HANDLING_TESTS, TABLE_METRICS)
+    from fullcar_sim.app.handling_study import (HANDLING_ROADS, HANDLING_TESTS,
+                                                TABLE_METRICS)
     from fullcar_sim.core.handling import handling_info
     output, _ = study
     handling = json.loads((output / 'handling.json').read_text())
-    assert list(handling) == list(HANDLING_CASES)
+    assert list(handling) == list(CASES)
     assert all(list(roads) == list(HANDLING_ROADS) for roads in handling.values())
     # One entry against its own run: the in-wheel car's circle on the rough road.
     params = resolve([config_file('fullcar.yaml'), config_file('in_wheel_motor.yaml')], [],
@@ -126,3 +128,27 @@ def test_the_handling_part_runs_every_car_through_every_test_on_both_roads(study
             assert f'| {test} | `{name}` |' in section
     for figure in ('understeer_curve', 'step_steer_yaw_rate', 'sine_with_dwell', 'lane_change'):
         assert (output / 'plots' / 'handling' / f'{figure}.png').is_file()
+
+
+def test_the_handling_penalty_won_back_is_read_off_the_handling_runs(study):
+    from fullcar_sim.app.handling_study import PENALTY_METRICS
+    output, _ = study
+    handling = json.loads((output / 'handling.json').read_text())
+    text = (output / 'summary.md').read_text()
+    section = text[text.index('### What each remedy wins back of the handling penalty'):]
+    row = next(line for line in section.splitlines() if line.startswith('| in_wheel_tv |'))
+    cells = [c.strip() for c in row.strip('|').split('|')][1:]
+    for cell, (test, name) in zip(cells, PENALTY_METRICS):
+        value = {case: handling[case]['iso8608_C'][test]['metrics'][name]
+                 for case in ('standard', 'in_wheel', 'in_wheel_tv')}
+        penalty = value['in_wheel'] - value['standard']
+        if penalty == 0.0:
+            assert cell == 'n/a'
+        else:
+            assert cell == f"{100.0 * (value['in_wheel'] - value['in_wheel_tv']) / penalty:.0f} %"
+    # Torque vectoring toward half the car's own understeer: the motors' rise in
+    # understeer is more than taken back.
+    circle = {case: handling[case]['iso8608_C']['steady_state_circle']['metrics']
+              for case in ('standard', 'in_wheel_tv')}
+    assert circle['in_wheel_tv']['understeer_gradient'] < circle['standard'][
+        'understeer_gradient']

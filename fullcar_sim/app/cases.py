@@ -22,13 +22,14 @@ CASE_FILES: dict[str, tuple[str, ...]] = {
     'in_wheel_damped': ('in_wheel_motor_damped.yaml',),
     'in_wheel_skyhook': ('in_wheel_skyhook.yaml',),
     'in_wheel_active': ('in_wheel_active.yaml',),
-    'in_wheel_lqr': ('in_wheel_lqr.yaml',)}
+    'in_wheel_lqr': ('in_wheel_lqr.yaml',),
+    'in_wheel_tv': ('in_wheel_tv.yaml',)}
 CASES = tuple(CASE_FILES)
 #: How each case is drawn in the overlaid figures.
 CASE_STYLES = {'standard': '-', 'in_wheel': '--', 'in_wheel_retuned': (0, (5, 1)),
                'in_wheel_damped': ':',
                'in_wheel_skyhook': '-.', 'in_wheel_active': (0, (1, 3)),
-               'in_wheel_lqr': (0, (3, 1, 1, 1))}
+               'in_wheel_lqr': (0, (3, 1, 1, 1)), 'in_wheel_tv': (0, (8, 2))}
 #: The case whose springs and dampers the study's search retunes (its file is
 #: written by :func:`retune`, then read as the case's last parameter file).
 RETUNED = 'in_wheel_retuned'

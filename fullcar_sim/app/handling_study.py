@@ -1,20 +1,22 @@
-"""The study's handling part: what the motors' unsprung mass costs in handling.
+"""The study's handling part: what the motors' unsprung mass costs in handling,
+and what torque vectoring wins back.
 
-The standard car, the in-wheel car with rigid motors and the one with its
-motors on dynamic-damper mounts drive the ISO handling tests
+Every case of the study (:data:`~fullcar_sim.app.cases.CASES`, the in-wheel car
+with torque vectoring among them) drives the ISO handling tests
 (:data:`HANDLING_TESTS`) on a smooth road and on an ISO 8608 class C road
 (:data:`HANDLING_ROADS`; the road passes under the wheels at the car's own
 speed, which these tests vary).  Each run is in process: the ROS road node
-publishes at the constant ``speed`` only.  Writes ``handling.json``, a
-markdown table and four figures: the understeer curve, the step-steer yaw
-rate, the sine with dwell against FMVSS 126's criteria, and the lane-change
-path among the cones.
+publishes at the constant ``speed`` only.  Writes ``handling.json``, a table
+per road, the share of the motors' handling penalty each remedy wins back,
+and four figures of :data:`FIGURE_CASES`: the understeer curve, the
+step-steer yaw rate, the sine with dwell against FMVSS 126's criteria, and
+the lane-change path among the cones.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Mapping, Sequence
+from typing import Mapping, Optional, Sequence
 
 import numpy as np
 
@@ -27,15 +29,17 @@ from ..core.manoeuvre import SWD_DURATION, SWD_FREQUENCY
 from ..core.metrics import METRIC_UNITS, Samples, compute_metrics, handling_limit
 from ..core.schema import Value, resolve
 from ..io.files import ProgressBar, save_figure
-from .cases import CASE_STYLES, case_params, format_value, percent_change
+from .cases import CASE_STYLES, CASES, case_params, format_value, percent_change
 
-#: The cars of the handling part; the first is the baseline of the changes.
-HANDLING_CASES = ('standard', 'in_wheel', 'in_wheel_damped')
+#: The cars the figures draw: the baseline, the motors' cost, two remedies.
+FIGURE_CASES = ('standard', 'in_wheel', 'in_wheel_damped', 'in_wheel_tv')
 #: The roads, each on top of the test's parameters.
 HANDLING_ROADS: dict[str, dict[str, Value]] = {
     'smooth': {'profile': 'step', 'step_height': 0.0},
     'iso8608_C': {'profile': 'iso8608', 'road_class': 'C', 'road_speed_source': 'vehicle'},
 }
+#: The road the remedies are weighed on in handling, as in ride: the rough one.
+HANDLING_ROAD = 'iso8608_C'
 #: The tests: ISO 4138's circle (5 to 22 m/s on 40 m, past the limit), ISO
 #: 7401's step steer at 80 km/h (a road-wheel step of 0.03 rad, about 4 m/s^2,
 #: the standard's level), FMVSS 126's sine with dwell coasting from 80 km/h at 5 A,
@@ -62,6 +66,16 @@ TABLE_METRICS: dict[str, tuple[str, ...]] = {
     'double_lane_change': ('max_path_deviation', 'cones_hit', 'peak_sideslip', 'peak_yaw_rate',
                            'lateral_force_loss'),
 }
+#: What each test's drive costs, reported beside its handling metrics.
+ENERGY_METRICS = ('motor_energy', 'yaw_rate_error_rms')
+#: The handling metrics whose penalty (in_wheel against standard) the study
+#: weighs each remedy by: (test, metric).
+PENALTY_METRICS = (('steady_state_circle', 'understeer_gradient'),
+                   ('steady_state_circle', 'max_lateral_accel'),
+                   ('step_steer', 'yaw_rate_overshoot'),
+                   ('sine_with_dwell', 'lateral_displacement_1_07s'),
+                   ('double_lane_change', 'max_path_deviation'),
+                   ('double_lane_change', 'cones_hit'))
 
 #: One run of the handling part: its parameters and samples.
 Run = tuple[Mapping[str, Value], Samples]
@@ -69,11 +83,14 @@ Run = tuple[Mapping[str, Value], Samples]
 Runs = dict[str, dict[str, dict[str, Run]]]
 
 
-def handling_runs(base_files: Sequence[Path] = (), overrides: Sequence[str] = ()) -> Runs:
-    """Run every case on every road through every test, in process."""
+def handling_runs(base_files: Sequence[Path] = (), overrides: Sequence[str] = (),
+                  retuned: Optional[Path] = None, cases: Sequence[str] = CASES) -> Runs:
+    """Run every case on every road through every test, in process; ``retuned``
+    is :data:`~fullcar_sim.app.cases.RETUNED`'s parameter file, needed if that
+    case is among ``cases``."""
     runs: Runs = {}
-    for case in HANDLING_CASES:
-        base = case_params(case, base_files, overrides)
+    for case in cases:
+        base = case_params(case, base_files, overrides, retuned)
         runs[case] = {}
         for road, surface in HANDLING_ROADS.items():
             runs[case][road] = {}
@@ -95,36 +112,70 @@ def handling_summary(runs: Runs) -> dict[str, dict[str, dict[str, dict]]]:
                 info = handling_info(params)
                 metrics = compute_metrics(samples, None, info)
                 summary[case][road][test] = {
-                    'metrics': {name: metrics[name] for name in TABLE_METRICS[test]},
+                    'metrics': {name: metrics[name]
+                                for name in TABLE_METRICS[test] + ENERGY_METRICS},
                     'limit': handling_limit(samples, info)}
     return summary
 
 
 def handling_table(summary: Mapping[str, Mapping[str, Mapping[str, Mapping]]]) -> list[str]:
-    """Markdown rows: every test's metrics for each case on each road, with the
-    change against the first case on the same road (in %, or the difference
+    """Markdown: a table per road of every test's metrics and drive energy for
+    each case, with the change against the first case (in %, or the difference
     where the metric is itself a percentage or a count), then the limits reached."""
     cases = list(summary)
-    roads = list(next(iter(summary.values())))
-    header = '| test | metric | unit |' + ''.join(
-        f' {case}, {road} |' for road in roads for case in cases)
-    lines = [header, '|---|---|---|' + '---|' * (len(roads) * len(cases))]
-    for test, names in TABLE_METRICS.items():
-        for name in names:
-            cells = [f'| {test} | `{name}` | {METRIC_UNITS[name]} |']
-            for road in roads:
+    lines: list[str] = []
+    for road in next(iter(summary.values())):
+        lines += [f'### {road}', '', '| test | metric | unit |' + ''.join(
+            f' {case} |' for case in cases), '|---|---|---|' + '---|' * len(cases)]
+        for test, names in TABLE_METRICS.items():
+            for name in names + ENERGY_METRICS:
                 base = summary[cases[0]][road][test]['metrics'][name]
+                cells = [f'| {test} | `{name}` | {METRIC_UNITS[name]} |']
                 for case in cases:
                     value = summary[case][road][test]['metrics'][name]
                     cells.append(f' {format_value(value)}'
                                  + ('' if case == cases[0] else _change(name, base, value))
                                  + ' |')
-            lines.append(''.join(cells))
+                lines.append(''.join(cells))
+        lines.append('')
     limits = [f'- {case}, {road}, {test}: {result["limit"]}'
               for case, roads_ in summary.items() for road, tests in roads_.items()
               for test, result in tests.items() if result['limit']]
-    return lines + ['', 'Limits reached (the metrics are those up to that instant):', '']\
+    return lines + ['Limits reached (the metrics are those up to that instant):', '']\
         + (limits or ['- none'])
+
+
+def won_back(summary: Mapping[str, Mapping[str, Mapping[str, Mapping]]], case: str,
+             road: str, test: str, name: str) -> Optional[float]:
+    """The share (%) of the rigid motors' penalty in ``name`` (in_wheel against
+    standard) that ``case`` wins back on ``road``; over 100: better than the
+    standard car; None without a penalty."""
+    def value(which: str) -> float:
+        return summary[which][road][test]['metrics'][name]
+    penalty = value('in_wheel') - value('standard')
+    if not np.isfinite(penalty) or penalty == 0.0 or not np.isfinite(value(case)):
+        return None
+    return 100.0 * (value('in_wheel') - value(case)) / penalty
+
+
+def won_back_table(summary: Mapping[str, Mapping[str, Mapping[str, Mapping]]],
+                   road: str = HANDLING_ROAD) -> list[str]:
+    """Markdown rows: the share of each handling penalty of :data:`PENALTY_METRICS`
+    each remedy wins back on ``road``, and the circle's drive energy."""
+    header = ['| case | ' + ' | '.join(f'`{name}` ({test})' for test, name in
+                                       PENALTY_METRICS) + ' | circle `motor_energy` (kJ) |',
+              '|---|' + '---|' * (len(PENALTY_METRICS) + 1)]
+    rows = []
+    for case in summary:
+        if case in ('standard', 'in_wheel'):
+            continue
+        cells = []
+        for test, name in PENALTY_METRICS:
+            share = won_back(summary, case, road, test, name)
+            cells.append('n/a' if share is None else f'{share:.0f} %')
+        energy = summary[case][road]['steady_state_circle']['metrics']['motor_energy']
+        rows.append(f'| {case} | ' + ' | '.join(cells) + f' | {format_value(energy / 1e3)} |')
+    return header + rows
 
 
 #: Metrics whose change is told as a difference: a percentage of a percentage
@@ -154,7 +205,7 @@ def plot_handling(runs: Runs, directory: Path) -> list[Path]:
                        ('sine_with_dwell', _sine_with_dwell), ('lane_change', _lane_change)):
         figure, axes = plt.subplots(1, len(roads), figsize=(12, 4.5), sharey=True)
         for axis, road in zip(np.atleast_1d(axes), roads):
-            for case in runs:
+            for case in (c for c in FIGURE_CASES if c in runs):
                 draw(axis, case, *runs[case][road][_TEST_OF[name]])
             axis.set_title(f'{_TITLES[name]}: {road}')
             axis.grid(True, alpha=0.3)
@@ -201,7 +252,7 @@ def _sine_with_dwell(axis, case: str, params: Mapping[str, Value], samples: Samp
         samples.time <= start + SWD_DURATION + 1.0)
     ratio = 100.0 * turned / np.max(turned[after])
     axis.plot(samples.time, ratio, linestyle=CASE_STYLES[case], label=case)
-    if case == HANDLING_CASES[0]:
+    if case == FIGURE_CASES[0]:
         completion = start + SWD_DURATION
         axis.plot([completion + 1.0, completion + 1.0], [0.0, 35.0], 'r-', linewidth=3,
                   label='limits: 35 % at 1 s, 20 % at 1.75 s')
@@ -213,7 +264,7 @@ def _sine_with_dwell(axis, case: str, params: Mapping[str, Value], samples: Samp
 def _lane_change(axis, case: str, params: Mapping[str, Value], samples: Samples) -> None:
     axis.plot(samples.position_x, samples.lateral_position, linestyle=CASE_STYLES[case],
               label=case)
-    if case == HANDLING_CASES[0]:
+    if case == FIGURE_CASES[0]:
         cones = course_of(params).cones()
         axis.plot(cones[:, 0], cones[:, 1], '^', color='tab:orange', label='cones')
     axis.set_xlabel('x (m)')

@@ -29,8 +29,9 @@ from ..core.statespace import LINEAR_LAWS
 from ..io.files import ProgressBar, atomic_write_json, atomic_write_text, save_figure
 from .cases import CASE_STYLES, CASES, RETUNED, case_params, format_value, percent_change
 from .frf import by_axle, plot_bode
-from .handling_study import (HANDLING_CASES, HANDLING_ROADS, HANDLING_TESTS, handling_runs,
-                             handling_summary, handling_table, plot_handling)
+from .handling_study import (HANDLING_ROAD, HANDLING_ROADS, HANDLING_TESTS, PENALTY_METRICS,
+                             handling_runs, handling_summary, handling_table, plot_handling,
+                             won_back, won_back_table)
 from .scenarios import SCENARIOS, road_title
 
 #: The remedies table's columns: comfort, road holding, and what it costs.
@@ -150,11 +151,16 @@ def markdown_summary(summary: Mapping[str, Mapping[str, Mapping[str, float]]]) -
 
 
 def remedies_table(summary: Mapping[str, Mapping[str, Mapping[str, float]]],
+                   handling: Optional[Mapping[str, Mapping[str, Mapping[str, Mapping]]]] = None,
                    scenario: str = 'iso8608') -> list[str]:
     """Markdown rows: each case's comfort, road holding and cost on ``scenario``, with
-    the change against ``standard`` and against ``in_wheel`` (rigid motors)."""
-    lines = ['| case | ' + ' | '.join(f'`{m}` ({METRIC_UNITS[m]})' for m in REMEDY_METRICS)
-             + ' |', '|---|' + '---|' * len(REMEDY_METRICS)]
+    the change against ``standard`` and against ``in_wheel`` (rigid motors); with
+    ``handling`` (the handling part's summary), the handling axis too: the share
+    of each of its penalties (:data:`PENALTY_METRICS`, on ISO C) the case wins back."""
+    names = [f'`{m}` ({METRIC_UNITS[m]})' for m in REMEDY_METRICS]
+    if handling is not None:
+        names += [f'handling: `{name}` won back' for _, name in PENALTY_METRICS]
+    lines = ['| case | ' + ' | '.join(names) + ' |', '|---|' + '---|' * len(names)]
     standard, rigid = summary['standard'][scenario], summary['in_wheel'][scenario]
     for case, runs in summary.items():
         cells = []
@@ -166,28 +172,41 @@ def remedies_table(summary: Mapping[str, Mapping[str, Mapping[str, float]]],
                 text += ' (' + ', '.join('n/a' if c is None else f'{c:+.0f} %'
                                          for c in changes) + ')'
             cells.append(text)
+        if handling is not None:
+            for test, name in PENALTY_METRICS:
+                share = (None if case in ('standard', 'in_wheel') else
+                         won_back(handling, case, HANDLING_ROAD, test, name))
+                cells.append('–' if share is None else f'{share:.0f} %')
         lines.append(f'| {case} | ' + ' | '.join(cells) + ' |')
     return lines
 
 
-def plot_remedies(summary: Mapping[str, Mapping[str, Mapping[str, float]]], path: Path,
+def plot_remedies(summary: Mapping[str, Mapping[str, Mapping[str, float]]],
+                  handling: Mapping[str, Mapping[str, Mapping[str, Mapping]]], path: Path,
                   scenario: str = 'iso8608') -> Path:
-    """Comfort against road holding, one point per case: lower left is better."""
+    """Comfort against road holding, and road holding against handling (the
+    understeer gradient on ISO C's circle), one point per case: lower left is
+    better in both."""
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
 
-    figure, axis = plt.subplots(figsize=(7, 5.5))
+    figure, (ride, turn) = plt.subplots(1, 2, figsize=(13, 5.5))
     for case, runs in summary.items():
         metrics = runs[scenario]
         holding = 0.5 * (metrics['rms_dyn_tire_load_front'] + metrics['rms_dyn_tire_load_rear'])
-        axis.plot(metrics['rms_body_accel_wk'], holding, 'o', markersize=9)
-        axis.annotate(case, (metrics['rms_body_accel_wk'], holding), textcoords='offset points',
-                      xytext=(7, 5))
-    axis.set_xlabel('comfort: Wk-weighted body acceleration RMS (m/s^2)')
-    axis.set_ylabel('road holding: dynamic tire load RMS, mean of axles (N)')
-    axis.set_title(f'The remedies for unsprung mass ({scenario}): lower left is better')
-    axis.grid(True, alpha=0.3)
+        understeer = handling[case][HANDLING_ROAD]['steady_state_circle']['metrics'][
+            'understeer_gradient']
+        for axis, point in ((ride, (metrics['rms_body_accel_wk'], holding)),
+                            (turn, (understeer, holding))):
+            axis.plot(*point, 'o', markersize=9)
+            axis.annotate(case, point, textcoords='offset points', xytext=(7, 5))
+    ride.set_xlabel('comfort: Wk-weighted body acceleration RMS (m/s^2)')
+    turn.set_xlabel(f'handling: understeer gradient on the circle, {HANDLING_ROAD} (deg/g)')
+    for axis in (ride, turn):
+        axis.set_ylabel('road holding: dynamic tire load RMS, mean of axles (N)')
+        axis.grid(True, alpha=0.3)
+    figure.suptitle(f'The remedies for unsprung mass ({scenario}): lower left is better')
     save_figure(figure, path)
     return path
 
@@ -365,16 +384,16 @@ def run_study(output: Path, runner: Runner = in_process, base_files: Sequence[Pa
     atomic_write_json(output / 'summary.json', summary)
     spectral = frequency_domain(output, base_files, overrides, retuned)
     atomic_write_json(output / 'frequency_domain.json', spectral)
-    print(f'handling: {", ".join(HANDLING_CASES)} through {", ".join(HANDLING_TESTS)}, '
+    print(f'handling: every case through {", ".join(HANDLING_TESTS)}, '
           f'on {" and ".join(HANDLING_ROADS)} roads, in process ...', flush=True)
-    runs = handling_runs(base_files, overrides)
+    runs = handling_runs(base_files, overrides, retuned)
     handling = handling_summary(runs)
     atomic_write_json(output / 'handling.json', handling)
     plot_handling(runs, output / 'plots' / 'handling')
     atomic_write_text(output / 'summary.md', markdown_summary(summary) + '\n'.join(
         ['', '## Remedies on iso8608', '',
          'Each remedy against standard, then against in_wheel (rigid motors).', '']
-        + remedies_table(summary)
+        + remedies_table(summary, handling)
         + ['', '## What each remedy wins back (iso8608)', '',
            f'`{RETUNED}` is the in-wheel car with the springs and dampers that '
            '`fullcar-sim optimize` found best for road holding (retune/, tuned on the next '
@@ -389,9 +408,14 @@ def run_study(output: Path, runner: Runner = in_process, base_files: Sequence[Pa
         + ['', '## Handling', '',
            'The ISO handling tests on a smooth road and on ISO 8608 class C (the road under '
            "the wheels at the car's own speed), in process; each change against standard on "
-           'the same road. Figures: plots/handling/.', '']
+           'the same road. Figures: plots/handling/.', '',
+           '### What each remedy wins back of the handling penalty (iso8608_C)', '',
+           'The share of the rise (or fall) from standard to in_wheel in each metric that '
+           'the remedy takes back; over 100 %: better than the standard car. The energy is '
+           "the circle's drive, motor work less regeneration.", '']
+        + won_back_table(handling) + ['']
         + handling_table(handling)) + '\n')
-    plot_remedies(summary, output / 'plots' / 'remedies.png')
+    plot_remedies(summary, handling, output / 'plots' / 'remedies.png')
     if sweep:
         print('motor-mass sweep: 0 to 60 kg, rigid and retuned damper mounts, one batch '
               'run ...', flush=True)

@@ -70,7 +70,7 @@ course from lane A's entry to lane C's exit:
 * ``peak_yaw_rate``: the largest yaw rate (deg/s).
 
 On both, the path is lost where the CG is farther from it than
-:data:`PATH_LOST` (m, per manoeuvre): the metrics are then those of the run up
+:data:`PATH_LOST` (m, per manoeuvre): every metric is then that of the run up
 to that instant, and the run's limit, ``"path lost at ay = 7.9 m/s^2"``, is
 reported beside them (:func:`path_limit`, the ``limit`` of ``metrics.json``).
 
@@ -461,6 +461,10 @@ def handling_metrics(time: np.ndarray, run: Mapping[str, Optional[np.ndarray]],
     values = {name: math.nan for name in HANDLING_UNITS}
     if info is None or any(run[name] is None for name in HANDLING_INPUTS):
         return values
+    if info['manoeuvre'] in PATH_LOST:
+        # A run on a path counts up to where the path was lost, if it was.
+        held, _ = path_held(time, run, info)
+        time, run = time[:held], {name: run[name][:held] for name in HANDLING_INPUTS}
     values['lateral_force_loss'] = lateral_force_loss(run['tire_load'], run['slip_angle'],
                                                       info['tire'])
     values.update(torque_metrics(time, run, info))
