@@ -34,7 +34,7 @@ from fullcar_sim.io.files import atomic_write_json
 from fullcar_sim.core.batch import simulate_batch, sweep_metrics
 from fullcar_sim.core.integrator import simulate
 from fullcar_sim.core.metrics import period_errors_ms
-from fullcar_sim.core.model import N_BASE_Q, N_HORIZONTAL
+from fullcar_sim.core.model import N_BASE_Q, N_HORIZONTAL, TORQUE_LAWS
 from fullcar_sim.core.reference import ContinuousModel, reference_states
 from fullcar_sim.core.schema import defaults
 
@@ -210,6 +210,19 @@ def handling_speed(duration: float) -> dict:
     return {name: {'real_time_factor': duration / seconds,
                    'ratio_to_straight': times['straight'] / seconds}
             for name, seconds in times.items()}
+
+
+def torque_speed(duration: float) -> dict:
+    """Each per-wheel torque law on the in-wheel car's lane change (ISO C, speed
+    held), in interleaved rounds: one car's real-time factor, and its ratio to
+    the car without a law."""
+    base = case(duration=duration, manoeuvre='double_lane_change', speed_control='hold',
+                speed=15.0, motor_mass=30.0)
+    times = best_times({law: (lambda c={**base, 'torque_control': law}: simulate(c))
+                        for law in TORQUE_LAWS}, repeats=7)
+    return {law: {'real_time_factor': duration / seconds,
+                  'ratio_to_none': times['none'] / seconds}
+            for law, seconds in times.items()}
 
 
 def frequency_speed(duration: float) -> dict:
@@ -697,6 +710,9 @@ def print_table(results: dict) -> None:
     for name, row in results['handling'].items():
         print(f"11. {name}: one car {row['real_time_factor']:.0f} x real time, "
               f"{row['ratio_to_straight']:.2f} of straight")
+    for law, row in results['torque'].items():
+        print(f"13. torque_control {law}: one car {row['real_time_factor']:.0f} x real time, "
+              f"{row['ratio_to_none']:.2f} of none")
     row = results['fmu']
     print(f"10. FMU at 10 ms steps: {row['fmu_real_time_factor']:.0f} x real time, "
           f"{row['ratio']:.2f} of simulate()")
@@ -836,6 +852,11 @@ def markdown(results: dict) -> str:
         lines.append(f"| 11 | {name}: one car's real-time factor, ratio to straight (ISO C"
                      + ('' if name == 'straight' else ', speed hold') + ") | "
                      f"{row['real_time_factor']:.0f}x, {row['ratio_to_straight']:.2f} | |")
+    for law, row in results['torque'].items():
+        lines.append(f"| 13 | torque_control {law}: one car's real-time factor, ratio to none "
+                     "(30 kg motors, ISO C, lane change, speed hold) | "
+                     f"{row['real_time_factor']:.0f}x, {row['ratio_to_none']:.2f} | "
+                     + ('' if law == 'none' else '>= 0.75') + ' |')
     row = results['frequency']
     lines.append(f"| 9 | FRF of {row['frequencies']} frequencies and {row['outputs']} outputs "
                  f"(one input) | {row['frf_seconds'] * 1000:.0f} ms | < 1000 ms |")
@@ -908,6 +929,7 @@ def main() -> int:
              ('frequency', lambda: frequency_speed(20.0 if quick else 200.0)),
              ('fmu', lambda: fmu_speed(2.0 if quick else 20.0)),
              ('handling', lambda: handling_speed(2.0 if quick else 20.0)),
+             ('torque', lambda: torque_speed(2.0 if quick else 20.0)),
              ('scaling_rate', lambda: scaling_rates(1.0 if quick else 10.0)),
              ('scaling_cars', lambda: scaling_cars(2.0 if quick else 20.0,
                                                    [1, 2] if quick else [1, 2, 3, 4]))]
