@@ -63,6 +63,7 @@
     controller_in_loop: true  # external: lockstep with the controller node
     controller_timeout: 0.5  # [s] external without lockstep: fall back to no force
     controller_law: 'skyhook'  # the example suspension_controller's law
+    controller_torque_law: 'none'  # the example node's torque law (torque_control 'external')
     # --- tire
     friction_coefficient: 1.0  # ASSUMPTION: dry asphalt
     cornering_stiffness_max: 70000.0  # [N/rad] ASSUMPTION, see doc/parameters.md

@@ -18,3 +18,4 @@
 /tire/force: {history: keep_last, depth: 1100, reliability: reliable, durability: transient_local}
 /tire/slip: {history: keep_last, depth: 1100, reliability: reliable, durability: transient_local}
 /wheel/torque: {history: keep_last, depth: 1100, reliability: reliable, durability: transient_local}
+/driver/demand: {history: keep_last, depth: 1100, reliability: reliable, durability: transient_local}

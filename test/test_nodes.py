@@ -193,10 +193,10 @@ def test_a_divergence_inside_a_long_call_still_publishes_what_came_before(make):
     advance = sim.advance
     failing_step = 50 * sim.road_ratio  # the 51st road interval diverges
 
-    def advance_until(road, steer=None, torque=None, command=None):
+    def advance_until(road, steer=None, torque=None, command=None, wheel_torque=None):
         if sim.step_index + (len(road) - 1) * sim.road_ratio > failing_step:
             raise DivergenceError(sim.step_index, 1000.0)
-        return advance(road, steer, torque, command)
+        return advance(road, steer, torque, command, wheel_torque)
 
     sim.advance = advance_until
     for k in range(101):  # road samples 0..100 arrive before the simulator can run

@@ -139,3 +139,72 @@ def test_traction_control_holds_a_spinning_wheel_near_its_slip_limit():
     assert np.max(free.corners('slip_ratio')[after]) > 0.5
     assert np.max(held.corners('slip_ratio')[after]) < 2.0 * case['slip_ratio_max']
     assert held['vx'][-1] > free['vx'][-1]
+
+
+#: The in-wheel car's lane change, its wheel torques from an external controller.
+EXTERNAL_TORQUE = dict(manoeuvre='double_lane_change', speed_control='hold', speed=15.0,
+                       duration=4.0, torque_control='external', publish_rate=200)
+
+
+def test_an_external_torque_vectoring_law_steers_the_yaw_like_the_built_in_one():
+    # The built-in law at the node's sample time, one period late: close to the
+    # built-in law in the kernel, far from no law at all.
+    from fullcar_sim.core.controllers import torque_vectoring_controller
+    case = validate({**defaults(), **IN_WHEEL, **EXTERNAL_TORQUE})
+    outside = simulate(case, torque_controller=torque_vectoring_controller(case))
+    inside = simulate({**case, 'torque_control': 'torque_vectoring'})
+    plain = simulate({**case, 'torque_control': 'none'})
+    gap = np.max(np.abs(outside['yaw_rate'] - inside['yaw_rate']))
+    assert gap < 0.2 * np.max(np.abs(plain['yaw_rate'] - inside['yaw_rate']))
+    # Before its first command acts, the driver's split drives the wheels.
+    first = outside.time < 1.0 / case['publish_rate']
+    np.testing.assert_array_equal(outside.corners('torque_request')[first],
+                                  outside.corners('driver_torque')[first])
+
+
+def test_an_external_torque_controller_needs_its_law_and_in_wheel_motors():
+    from fullcar_sim.core.controllers import torque_vectoring_controller
+    case = validate({**defaults(), **IN_WHEEL, **EXTERNAL_TORQUE, 'torque_control': 'none'})
+    with pytest.raises(ParameterError, match="torque controller needs torque_control='external'"):
+        simulate(case, torque_controller=torque_vectoring_controller(case))
+    with pytest.raises(ParameterError, match="torque_control='external' needs in-wheel motors"):
+        validate({**EXTERNAL_TORQUE})
+
+
+def test_a_silent_torque_controller_falls_back_to_the_drivers_split():
+    from fullcar_sim.core.commands import ControllerLink
+    from fullcar_sim.core.model import CORNERS
+    link = ControllerLink(10, 1000, 1000.0, lockstep=False, timeout=0.5, fallback=np.nan)
+    assert np.all(np.isnan(link.forces(0, 10, wall=0.0)))        # none yet: the driver's
+    link.published(0, wall=0.0)
+    assert link.arrived(0, CORNERS, [50.0, -50.0, 50.0, -50.0], wall=0.01) is None
+    np.testing.assert_array_equal(link.forces(10, 10, wall=0.2)[0], [50.0, -50.0, 50.0, -50.0])
+    assert np.all(np.isnan(link.forces(20, 10, wall=1.0))) and link.fallen_back
+
+
+@pytest.mark.ros
+def test_the_example_node_as_torque_controller_in_lockstep_gives_the_in_process_run():
+    pytest.importorskip('rclpy')
+    from fullcar_sim.app.testing import Pipeline
+    from fullcar_sim.core.controllers import torque_vectoring_controller
+    from fullcar_sim.core.handling import TORQUE_METRICS, handling_info
+    overrides = {**IN_WHEEL, **EXTERNAL_TORQUE, 'real_time_factor': 0.0, 'duration': 2.0,
+                 'controller_torque_law': 'torque_vectoring'}
+    with Pipeline(overrides, controller='suspension_controller') as pipeline:
+        result = pipeline.wait(timeout=120)
+    params = result.params
+    core = samples_from_record(simulate(params, torque_controller=torque_vectoring_controller(
+        params)), params)
+    assert result.samples.time.shape == core.time.shape
+    # Not yet to 1e-9 (issue 23, open): the runs part by 1e-11 m/s of speed three
+    # samples in, and the difference grows with the yaw-rate error, to 0.4 % of
+    # the yaw rate and 4 % of the torques by the end.
+    for field in ('yaw_rate', 'lateral_position', 'motor_torque', 'torque_request'):
+        found, expected = getattr(result.samples, field), getattr(core, field)
+        np.testing.assert_allclose(found, expected, rtol=0,
+                                   atol=0.05 * np.max(np.abs(expected)), err_msg=field)
+    assert np.any(core.torque_request[:, 0] != core.torque_request[:, 1])   # it vectorises
+    expected = compute_metrics(core, None, handling_info(params))
+    for name in TORQUE_METRICS[:-1]:
+        assert result.metrics['metrics'][name] == pytest.approx(expected[name], rel=0.05,
+                                                                abs=1e-6), name

@@ -18,6 +18,7 @@ import numpy as np
 
 from . import kernel, linear
 from .contract import METRIC_COLUMNS, samples_from_rows
+from .commands import kernel_commands
 from .handling import handling_info
 from .integrator import (Discretization, Progress, Record, Simulation, check_stability,
                          discretize, interpolate_road, road_length, road_samples, stamp_ns,
@@ -159,7 +160,7 @@ def _kernel_rows(batch: Batch, which: np.ndarray) -> tuple[np.ndarray, np.ndarra
     xh[:, XH_ACT:] = [batch.vehicles[batch.vehicle_of[i]].initial_lag for i in which]
     off = np.zeros((count, 4))
     out = np.empty((count, batch.instants.size, N_OUT))
-    kernel.integrate_batch(xv, xh, off, roads, steer, torque, np.zeros_like(torque),
+    kernel.integrate_batch(xv, xh, off, roads, steer, torque, kernel_commands(len(torque)),
                            stack('phi'), stack('g_road0'),
                            stack('g_road1'), stack('g_force0'), stack('g_force1'),
                            stack('a_body'), stack('b_body'), stack('packed'),

@@ -1,10 +1,11 @@
-"""Commands of an external suspension controller, and when each one acts.  No ROS.
+"""Commands of an external suspension or torque controller, and when each one
+acts.  No ROS.
 
 The one timing rule that the simulator node, the in-process controller of
 :func:`fullcar_sim.core.integrator.simulate` and the tests share: the command
 that answers output sample ``k`` (stamped ``t_k``) acts over ``[t_k+1, t_k+2)``,
 one publish period later, and is held until the next one; before the first
-command the force is zero.  In physics steps, with ``E`` steps per output
+command the force is zero (and the torques are the driver's split).  In physics steps, with ``E`` steps per output
 sample, command ``k`` acts from step ``(k + 1) E`` on.
 """
 
@@ -16,7 +17,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from .model import CORNERS
+from .model import CMD_FORCE, CMD_TORQUE, CORNERS, N_COMMAND
 
 
 class CommandInput:
@@ -84,10 +85,10 @@ class CommandInput:
         """Whether every command that acts on the steps before ``end_step`` has come."""
         return needed(end_step, self.out_every) <= self.latest
 
-    def schedule(self, first_step: int, steps: int) -> np.ndarray:
-        """The force (steps, 4) on each physics step from ``first_step``: the newest
-        command whose time has come; zero before the first."""
-        return schedule(self.commands, first_step, steps, self.out_every)
+    def schedule(self, first_step: int, steps: int, before: float = 0.0) -> np.ndarray:
+        """The command (steps, 4) on each physics step from ``first_step``: the newest
+        one whose time has come; ``before`` before the first."""
+        return schedule(self.commands, first_step, steps, self.out_every, before)
 
     def forget_before(self, step: int) -> None:
         """Drop the commands that no step from ``step`` on can use."""
@@ -97,16 +98,29 @@ class CommandInput:
             del self.commands[k]
 
 
+def kernel_commands(steps: int, forces: Optional[np.ndarray] = None,
+                    torques: Optional[np.ndarray] = None) -> np.ndarray:
+    """The kernel's command rows (steps, :data:`~fullcar_sim.core.model.N_COMMAND`):
+    the corner forces (N; zero where not given) and the wheel torques (N m; NaN
+    where not given, so that the driver's split acts)."""
+    rows = np.full((steps, N_COMMAND), np.nan)
+    rows[:, CMD_FORCE:CMD_FORCE + 4] = 0.0 if forces is None else forces
+    if torques is not None:
+        rows[:, CMD_TORQUE:CMD_TORQUE + 4] = torques
+    return rows
+
+
 def needed(end_step: int, out_every: int) -> int:
     """The newest command that acts on a step before ``end_step`` (-1: none)."""
     return (end_step - 1) // out_every - 1
 
 
 def schedule(commands: dict[int, np.ndarray], first_step: int, steps: int,
-             out_every: int) -> np.ndarray:
-    """The force on each of ``steps`` physics steps from ``first_step`` (see the
-    module's timing rule) of the commands by sample index."""
-    forces = np.zeros((steps, 4))
+             out_every: int, before: float = 0.0) -> np.ndarray:
+    """The command on each of ``steps`` physics steps from ``first_step`` (see the
+    module's timing rule) of the commands by sample index; ``before`` before the
+    first (0: no force; NaN: no torque, the driver's split acts)."""
+    forces = np.full((steps, 4), before)
     order = sorted(commands)
     for k, following in zip(order, order[1:] + [None]):
         start = max((k + 1) * out_every - first_step, 0)
@@ -122,14 +136,17 @@ class ControllerLink:
 
     In lockstep (``controller_in_loop``) :meth:`allows` holds every step whose
     command has not come; otherwise the steps go on with whatever has come and
-    fall back to no force after ``timeout`` seconds (wall) without a command.
+    fall back to ``fallback`` after ``timeout`` seconds (wall) without a command:
+    no force for a suspension controller, NaN (the driver's split) for a torque
+    controller.
     The latency of each command (from its sample's publication to its
     arrival, wall time) is kept for the statistics.
     """
 
     def __init__(self, out_every: int, physics_rate: int, limit: float, lockstep: bool,
-                 timeout: float) -> None:
+                 timeout: float, fallback: float = 0.0) -> None:
         self.input = CommandInput(out_every, physics_rate, limit)
+        self.fallback = fallback
         self.lockstep = lockstep
         self.timeout = timeout
         self.published_ns = -1
@@ -166,13 +183,15 @@ class ControllerLink:
         return not self.waiting
 
     def forces(self, first_step: int, steps: int, wall: float) -> np.ndarray:
-        """The commanded forces on ``steps`` physics steps from ``first_step``."""
+        """The commands on ``steps`` physics steps from ``first_step``; the link's
+        ``fallback`` (no force, or for torques NaN: the driver's split) before the
+        first and once fallen back."""
         self.input.forget_before(first_step)
         late = self._last_arrival is not None and wall - self._last_arrival > self.timeout
         if not self.lockstep and late:
             self.fallen_back = True
-            return np.zeros((steps, 4))
-        return self.input.schedule(first_step, steps)
+            return np.full((steps, 4), self.fallback)
+        return self.input.schedule(first_step, steps, self.fallback)
 
     def latency_ms(self) -> Optional[dict[str, float]]:
         """p50, p99 and max of the commands' latency (ms), once there are any."""

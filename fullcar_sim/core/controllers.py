@@ -1,5 +1,6 @@
-"""Suspension controllers that run outside the model: one observation of an output
-sample in, four corner forces out.  No ROS.
+"""Controllers that run outside the model: one observation of an output sample in,
+four corner forces (a suspension controller) or four wheel torques (a torque
+controller) out.  No ROS.
 
 The same logic runs in process (:func:`fullcar_sim.core.integrator.simulate` with
 ``controller=``) and as the example node ``suspension_controller``, which builds
@@ -9,13 +10,14 @@ its :class:`Observation` from the topics alone; both see exactly the same number
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable, Mapping
+from typing import Callable, Mapping, Optional
 
 import numpy as np
 
+from .kernel import SLOW_SPEED, TV_GAIN_I, TV_GAIN_P, yaw_rate_reference
 from .lqr import delayed_lqr_gain
 from .model import COL, CORNERS, Vehicle, vehicle_from_params
-from .schema import SPECS, Value
+from .schema import GRAVITY, SPECS, Value
 
 #: The example controller's laws (parameter ``controller_law``).
 EXAMPLE_LAWS: tuple[str, ...] = tuple(SPECS['controller_law'].choices)
@@ -31,7 +33,11 @@ class Observation:
     suspension's compression and its rate (``suspension/travel``), the tire's
     deflection and its rate (``tire/deflection``), the motor mount's
     compression and its rate (``motor/travel``; 0 where no motor hangs on a
-    mount) and the actuator's force (N, ``suspension/actuator`` effort).
+    mount) and the actuator's force (N, ``suspension/actuator`` effort); what a
+    torque law needs: the yaw rate (rad/s) and the forward speed (m/s, both
+    ``body/odom``), the road-wheel steering angle (rad) and each wheel's spin
+    (rad/s, ``wheel/state``), and the driver's torque per wheel (N m,
+    ``driver/demand``: the split an external torque controller replaces).
     """
 
     stamp_ns: int
@@ -48,6 +54,11 @@ class Observation:
     motor_travel: np.ndarray
     motor_travel_rate: np.ndarray
     actuator_force: np.ndarray
+    yaw_rate: float
+    forward_speed: float
+    steer: float
+    wheel_speed: np.ndarray
+    driver_torque: np.ndarray
 
 
 def _corners(row: np.ndarray, kind: str) -> np.ndarray:
@@ -65,10 +76,13 @@ def observation_from_row(stamp_ns: int, row: np.ndarray) -> Observation:
                        _corners(row, 'tire_defl'),
                        _corners(row, 'road_rate') - _corners(row, 'wheel_rate'),
                        _corners(row, 'motor_travel'), _corners(row, 'motor_travel_rate'),
-                       _corners(row, 'actuator_force'))
+                       _corners(row, 'actuator_force'), value('yaw_rate'), value('vx'),
+                       value('steer_angle'), _corners(row, 'wheel_speed'),
+                       _corners(row, 'driver_torque'))
 
 
-#: A controller: an observation in, the four corner forces u (N) out.
+#: A controller: an observation in, the four corner forces u (N), or the four wheel
+#: torques (N m) of a torque controller, out.
 Controller = Callable[[Observation], np.ndarray]
 
 
@@ -142,3 +156,35 @@ def skyhook_controller(params: Mapping[str, Value], law: str) -> Controller:
                                low)
         return (np.clip(coefficient, low, high) - passive) * rate
     return control
+
+
+def torque_vectoring_controller(params: Mapping[str, Value]) -> Controller:
+    """The built-in torque vectoring (doc/model.md, "Per-wheel torque") as an
+    external torque controller at the node's sample time: the same reference and
+    PI gains, its integral summed once per sample, the moment distributed left and
+    right on the axles with motors and added to the driver's split.  It keeps its
+    integral: call it once per sample, in order."""
+    vehicle = vehicle_from_params({**params, 'torque_control': 'torque_vectoring'})
+    period = 1.0 / int(params['publish_rate'])
+    understeer = float(params['tv_understeer_ratio']) * vehicle.understeer_gradient
+    accel_limit = vehicle.friction * GRAVITY
+    share = vehicle.vectoring_share
+    limit = np.where(vehicle.motor_torque_limit >= 0.0, vehicle.motor_torque_limit, np.inf)
+    reference = getattr(yaw_rate_reference, 'py_func', yaw_rate_reference)
+    integral = [0.0]
+
+    def control(seen: Observation) -> np.ndarray:
+        if seen.forward_speed < SLOW_SPEED:
+            return seen.driver_torque.copy()
+        error = float(reference(seen.steer, seen.forward_speed, vehicle.wheelbase, understeer,
+                                accel_limit)) - seen.yaw_rate
+        moment = vehicle.inertia_yaw * (TV_GAIN_P * error + TV_GAIN_I * integral[0])
+        integral[0] += error * period
+        return np.clip(seen.driver_torque + share * moment, -limit, limit)
+    return control
+
+
+def example_torque_controller(params: Mapping[str, Value]) -> Optional[Controller]:
+    """The example node's torque law (``controller_torque_law``), or None (none)."""
+    law = str(params['controller_torque_law'])
+    return torque_vectoring_controller(params) if law == 'torque_vectoring' else None

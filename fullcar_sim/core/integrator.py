@@ -10,6 +10,7 @@ the in-process core and the ROS pipeline produce identical samples.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 from typing import Callable, Mapping, Optional
 
@@ -17,7 +18,7 @@ import numpy as np
 from scipy.linalg import expm
 
 from . import kernel
-from .commands import CommandInput
+from .commands import CommandInput, kernel_commands
 from .controllers import Controller, observation_from_row
 from .handling import reference_angle
 from .manoeuvre import steering_angle, wheel_torques
@@ -195,13 +196,16 @@ class Simulation:
 
     def advance(self, road_samples: np.ndarray, steer: Optional[np.ndarray] = None,
                 torque: Optional[np.ndarray] = None,
-                command: Optional[np.ndarray] = None) -> Record:
+                command: Optional[np.ndarray] = None,
+                wheel_torque: Optional[np.ndarray] = None) -> Record:
         """Advance over the intervals between ``road_samples`` (k+1, 4).
 
         The first sample must be the road at the current instant.  ``steer``
         (rad) and ``torque`` (N m, per wheel) are given per physics step, or
         taken from the built-in manoeuvre; ``command`` (N, per corner and step)
-        is an external controller's force, zero when not given.  Returns the
+        is an external controller's force, zero when not given, and
+        ``wheel_torque`` (N m, per wheel and step) an external torque
+        controller's, which replaces the driver's split where it is not NaN.  Returns the
         outputs that fall due, including the initial sample on the first call.
         """
         if len(road_samples) < 2:
@@ -216,7 +220,7 @@ class Simulation:
             torque = default_torque if torque is None else torque
         steer = np.asarray(steer, dtype=float)
         torque = np.asarray(torque, dtype=float)
-        command = np.zeros((steps, 4)) if command is None else np.asarray(command, dtype=float)
+        command = kernel_commands(steps, command, wheel_torque)
         first = self.step_index == 0
         out = np.empty((steps // self.out_every + 2, N_OUT))
         xv, xh, off = self.xv.copy(), self.xh.copy(), self.off_time.copy()
@@ -347,29 +351,38 @@ def road_samples(profile: RoadProfile, params: Mapping[str, Value], first: int, 
 
 def simulate(params: Mapping[str, Value], profile: Optional[RoadProfile] = None,
              progress: Optional[Progress] = None,
-             controller: Optional[Controller] = None) -> Record:
+             controller: Optional[Controller] = None,
+             torque_controller: Optional[Controller] = None) -> Record:
     """Run one car over the whole ``duration`` in process and return its outputs.
 
     ``controller`` (with ``suspension_control: external``) is called with the
     :class:`~fullcar_sim.core.controllers.Observation` of each output sample and
     returns the four corner forces, which act as the node's commands do
     (:mod:`fullcar_sim.core.commands`): one publish period later, clipped to
-    the limit.
+    the limit.  ``torque_controller`` (with ``torque_control: external``) returns
+    the four wheel torques in the same way, clipped to ``motor_torque_max``; the
+    driver's split acts until its first.
     """
     sim = Simulation(params)
     params = sim.params
-    commands = None
-    if controller is not None:
-        if params['suspension_control'] != 'external':
-            raise ParameterError([f"a controller needs suspension_control='external' "
-                                  f"(it is {params['suspension_control']!r})"])
-        commands = CommandInput(sim.out_every, sim.physics_rate,
-                                float(params['actuator_force_limit']))
+    # Each external controller, by what it commands: its call, its commands so
+    # far, and what acts before its first (no force; the driver's split).
+    links: dict[str, tuple[Controller, CommandInput, float]] = {}
+    for kind, given, setting, limit, before in (
+            ('force', controller, 'suspension_control', 'actuator_force_limit', 0.0),
+            ('torque', torque_controller, 'torque_control', 'motor_torque_max', math.nan)):
+        if given is None:
+            continue
+        if params[setting] != 'external':
+            raise ParameterError([f"a {kind} controller needs {setting}='external' "
+                                  f"(it is {params[setting]!r})"])
+        links[kind] = (given, CommandInput(sim.out_every, sim.physics_rate,
+                                           float(params[limit])), before)
     profile = profile or build_profile(params, road_length(params))
     intervals = int(round(float(params['duration']) * int(params['road_rate'])))
     wheelbase = sim.vehicle.wheelbase
     vehicle_speed = params['road_speed_source'] == 'vehicle'
-    chunk = 1 if vehicle_speed or commands else max(1, int(params['road_rate']))
+    chunk = 1 if vehicle_speed or links else max(1, int(params['road_rate']))
     parts = []
     done = 0
     road_now = road_samples(profile, params, 0, 1, wheelbase)
@@ -382,13 +395,15 @@ def simulate(params: Mapping[str, Value], profile: Optional[RoadProfile] = None,
             road_next = corner_heights(profile, np.array([ahead]), wheelbase)
         else:
             road_next = road_samples(profile, params, done + 1, count, wheelbase)
-        command = None if commands is None else commands.schedule(sim.step_index,
-                                                                  count * sim.road_ratio)
-        parts.append(sim.advance(np.vstack((road_now, road_next)), command=command))
-        if commands is not None:
+        scheduled = {kind: commands.schedule(sim.step_index, count * sim.road_ratio, before)
+                     for kind, (_, commands, before) in links.items()}
+        parts.append(sim.advance(np.vstack((road_now, road_next)),
+                                 command=scheduled.get('force'),
+                                 wheel_torque=scheduled.get('torque')))
+        for call, commands, _ in links.values():
             for stamp, row in zip(parts[-1].stamps_ns, parts[-1].rows):
                 reason = commands.offer(int(stamp), CORNERS,
-                                        controller(observation_from_row(int(stamp), row)),
+                                        call(observation_from_row(int(stamp), row)),
                                         int(stamp))
                 if reason is not None:
                     raise ParameterError([f'the controller\'s command for {int(stamp)} ns: '
@@ -399,4 +414,3 @@ def simulate(params: Mapping[str, Value], profile: Optional[RoadProfile] = None,
             progress(done / intervals)
     return Record(np.concatenate([p.stamps_ns for p in parts]),
                   np.vstack([p.rows for p in parts]), sim.off_time.copy())
-

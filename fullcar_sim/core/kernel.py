@@ -21,18 +21,18 @@ import math
 import numpy as np
 
 from ._jit import dot_njit, inline_njit, njit, parallel_njit, prange
-from .model import (GRAVITY, LAW_ACTIVE_SKYHOOK, LAW_EXTERNAL, LAW_GROUNDHOOK, LAW_LQR,
-                    LAW_PASSIVE, LAW_SKYHOOK, N_BASE_Q, N_HORIZONTAL, N_NL, N_OUT, N_TIRE, N_XH,
-                    O_ACC, O_ACT, O_AXY, O_COEF, O_LOAD, O_MFORCE, O_MTRAVEL, O_MTRAVEL_RATE,
-                    O_RATES, O_ROAD, O_ROAD_RATE, O_SFORCE, O_SPIN, O_STEER, O_TDEFL, O_TIRE,
-                    O_TRAVEL, O_TRAVEL_RATE, P_C, P_C1, P_C2, P_CM, P_CMAX, P_CMIN, P_CT, P_DRAG,
-                    P_DRAG_H, P_DX, P_FM0, P_FMAX, P_FS0, P_FT0, P_GAIN, P_GND, P_HCG, P_IZ, P_J,
-                    P_K, P_KM, P_KT, P_KX, P_LANE, P_LAW, P_MASS, P_MOTOR, P_MROLL, P_MU,
-                    P_PREVIEW, P_RADIUS, P_ROLL, P_RW, P_SHAPE, P_SHAPE_X, P_SHARE, P_SIGMA,
-                    P_SKY, P_TAU, P_TLAW, P_TMAX, P_TV, P_UTARGET, P_KAPPA, P_PMAX, P_VHOLD,
-                    P_VRAMP, P_X, P_Y, T_ALPHA, T_BRAKE, T_FX, T_FY, T_KAPPA, T_LOAD, T_MOTOR,
-                    T_REQUEST, T_TORQUE, TORQUE_VECTORING, TRACTION_CONTROL, WHEEL_Q, XH_ACT,
-                    XH_DRIVE, XH_SLIP, XH_SPIN, XH_YAW)
+from .model import (CMD_FORCE, CMD_TORQUE, GRAVITY, LAW_ACTIVE_SKYHOOK, LAW_EXTERNAL,
+                    LAW_GROUNDHOOK, LAW_LQR, LAW_PASSIVE, LAW_SKYHOOK, N_BASE_Q, N_COMMAND,
+                    N_HORIZONTAL, N_NL, N_OUT, N_TIRE, N_XH, O_ACC, O_ACT, O_AXY, O_COEF, O_LOAD,
+                    O_MFORCE, O_MTRAVEL, O_MTRAVEL_RATE, O_RATES, O_ROAD, O_ROAD_RATE, O_SFORCE,
+                    O_SPIN, O_STEER, O_TDEFL, O_TIRE, O_TRAVEL, O_TRAVEL_RATE, P_C, P_C1, P_C2,
+                    P_CM, P_CMAX, P_CMIN, P_CT, P_DRAG, P_DRAG_H, P_DX, P_FM0, P_FMAX, P_FS0,
+                    P_FT0, P_GAIN, P_GND, P_HCG, P_IZ, P_J, P_K, P_KAPPA, P_KM, P_KT, P_KX, P_LANE,
+                    P_LAW, P_MASS, P_MOTOR, P_MROLL, P_MU, P_PMAX, P_PREVIEW, P_RADIUS, P_ROLL,
+                    P_RW, P_SHAPE, P_SHAPE_X, P_SHARE, P_SIGMA, P_SKY, P_TAU, P_TLAW, P_TMAX, P_TV,
+                    P_UTARGET, P_VHOLD, P_VRAMP, P_X, P_Y, TORQUE_VECTORING, TRACTION_CONTROL,
+                    T_ALPHA, T_BRAKE, T_DRIVER, T_FX, T_FY, T_KAPPA, T_LOAD, T_MOTOR, T_REQUEST,
+                    T_TORQUE, WHEEL_Q, XH_ACT, XH_DRIVE, XH_SLIP, XH_SPIN, XH_YAW)
 
 #: Gains of the driver's speed hold, 1/s and 1/s^2: a critically damped loop
 #: of 1 rad/s on the speed error (doc/model.md, "The driver's speed hold").
@@ -169,7 +169,7 @@ def _actuators(xv, xh, road, command, p, law, forces, rates, act, coef):
         wheel = xv[n_q + WHEEL_Q + i]
         rate = wheel - body
         if law == LAW_EXTERNAL:
-            target = command[i]   # clipped to the limit when it was received
+            target = command[CMD_FORCE + i]   # clipped to the limit when it was received
         elif law == LAW_ACTIVE_SKYHOOK:
             target = -p[P_SKY] * body
             target = min(max(target, -p[P_FMAX]), p[P_FMAX])
@@ -258,8 +258,9 @@ def nonlinear_forces(xv, xh, road, road_rate, steer, torque, command, p, forces,
     steering angle (``steer``, or where it is NaN the path follower's), and
     each corner's controlled force ``act`` and damper coefficient ``coef``
     (zeros when passive).  ``torque`` is the torque (N m) on each wheel, and
-    ``command`` an external controller's force per corner (N), used with the
-    external law.  The tire and wheel equations are doc/model.md's "Wheel spin
+    ``command`` an external controller's row (:data:`~fullcar_sim.core.model.N_COMMAND`):
+    its force per corner (N), used with the external law, and its torque per
+    wheel (N m), which where it is not NaN replaces the driver's split.  The tire and wheel equations are doc/model.md's "Wheel spin
     and combined slip".
     """
     if steer != steer:
@@ -322,7 +323,11 @@ def nonlinear_forces(xv, xh, road, road_rate, steer, torque, command, p, forces,
                       + p[P_DX + i] * deflection_rate)
             f_long = min(max(f_long, -limit), limit)
         kappa = -slip_speed / max(abs(v_long), SLOW_SPEED)
-        request = torque[i] + p[P_SHARE + i] * drive + p[P_TV + i] * moment
+        split = torque[i] + p[P_SHARE + i] * drive + p[P_TV + i] * moment
+        tires[T_DRIVER + i] = split
+        given = command[CMD_TORQUE + i]
+        # An external torque controller's torque replaces the driver's split.
+        request = given if given == given else split
         if moment != 0.0:
             # Vectoring asks no wheel for more than its tire can pass on.
             grip = radius * limit
@@ -490,7 +495,7 @@ def integrate(xv, xh, off_time, first_step, road, steer, torque, command, phi, g
 
     ``road`` holds the road heights at the physics grid points from the
     current instant on (one more row than steps).  ``steer``, ``torque`` and
-    an external controller's ``command`` (steps, 4) are held over each step.  A row
+    an external controller's ``command`` (steps, N_COMMAND) are held over each step.  A row
     is written into ``out`` after every step
     whose global index ``first_step + k + 1`` is a multiple of ``out_every``,
     and first of all for the current instant when ``emit_first``.
@@ -681,6 +686,8 @@ def linear_batch(step_map, state_maps, load_maps, load_slack, load_values, load_
         road_block = np.empty((ratio + 1, 4))
         no_steer = np.zeros(ratio)
         no_torque = np.zeros((ratio, 4))
+        no_command = np.full((ratio, N_COMMAND), np.nan)
+        no_command[:, CMD_FORCE:CMD_FORCE + 4] = 0.0
         full_rows = np.empty((ratio + 1, N_OUT))
         work = workspace(n_x)
         # This car's maps, taken once: views made in the loop would cost more
@@ -721,7 +728,7 @@ def linear_batch(step_map, state_maps, load_maps, load_slack, load_values, load_
                 xh[0] = speed * step * (m * ratio)
                 xh[6] = xh[0]
                 written = integrate(xv, xh, off_c, m * ratio, road_block, no_steer, no_torque,
-                                    no_torque, phi[c], g_road0[c], g_road1[c], g_force0[c],
+                                    no_command, phi[c], g_road0[c], g_road1[c], g_force0[c],
                                     g_force1[c],
                                     a_body[c], b_body[c], p[c], step, out_every, m == 0,
                                     full_rows, work)

@@ -25,6 +25,7 @@ from typing import Mapping, Optional, Sequence
 import numpy as np
 
 from . import kernel
+from .commands import kernel_commands
 from .integrator import Discretization
 from .manoeuvre import wheel_torques
 from .model import COL, N_OUT, O_LOAD
@@ -65,11 +66,12 @@ def output_map(discretization: Discretization, speed: float) -> tuple[np.ndarray
     n_xv = start.start
     xh = kernel.initial_horizontal(speed, np.zeros(4))
     torque = np.zeros(4)
+    command = kernel_commands(1)[0]
     work = kernel.workspace(n_xv)
 
     def row(args: np.ndarray) -> np.ndarray:
         out = np.empty(N_OUT)
-        kernel.write_output(out, args[:n_xv], xh, args[start], args[end], 0.0, torque, torque,
+        kernel.write_output(out, args[:n_xv], xh, args[start], args[end], 0.0, torque, command,
                             d.a_body, d.b_body, d.packed, work)
         return out
 

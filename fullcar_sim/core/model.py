@@ -64,12 +64,13 @@ N_XH = XH_ACT + 4
 #: the slip angle (rad), the slip ratio, the torque that acts on the wheel (N m),
 #: and its parts: the torque asked of the wheel, what its motor (or the central
 #: drive) gives and what the friction brake gives (N m; wheel_torque is the sum
-#: of the last two).
+#: of the last two); and the driver's split (N m: its torque, the speed hold's
+#: share and a built-in torque law's), which an external torque controller replaces.
 TIRE_QUANTITIES = ('tire_load', 'tire_force_long', 'tire_force_lat', 'slip_angle',
                    'slip_ratio', 'wheel_torque', 'torque_request', 'motor_torque',
-                   'brake_torque')
+                   'brake_torque', 'driver_torque')
 (T_LOAD, T_FX, T_FY, T_ALPHA, T_KAPPA, T_TORQUE, T_REQUEST, T_MOTOR,
- T_BRAKE) = (4 * i for i in range(9))
+ T_BRAKE, T_DRIVER) = (4 * i for i in range(10))
 N_TIRE = 4 * len(TIRE_QUANTITIES)
 #: The suspension-control laws, by their code in the packed parameters.
 CONTROL_LAWS = ('passive', 'skyhook', 'groundhook', 'active_skyhook', 'external', 'lqr')
@@ -77,8 +78,14 @@ CONTROL_LAWS = ('passive', 'skyhook', 'groundhook', 'active_skyhook', 'external'
  LAW_LQR) = range(6)
 #: The per-wheel torque laws, by their code in the packed parameters: bit 1
 #: is torque vectoring, bit 2 traction control.
-TORQUE_LAWS = ('none', 'torque_vectoring', 'traction_control', 'torque_vectoring_traction')
+TORQUE_LAWS = ('none', 'torque_vectoring', 'traction_control', 'torque_vectoring_traction',
+               'external')
 TORQUE_VECTORING, TRACTION_CONTROL = 1, 2
+#: An external controller's command row, one per physics step: each corner's
+#: force (N, with the external suspension law), then each wheel's torque (N m;
+#: NaN: none given, the driver's split acts).
+CMD_FORCE, CMD_TORQUE = 0, 4
+N_COMMAND = 8
 #: Generalised forces the nonlinear part adds: heave force, roll moment,
 #: pitch moment, then the four tire lift-off corrections (on the wheels).
 N_NL = 7

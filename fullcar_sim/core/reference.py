@@ -16,6 +16,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from .integrator import road_length, road_samples, with_reference_angle
+from .commands import kernel_commands
 from .kernel import initial_horizontal, nonlinear_forces
 from .manoeuvre import steering_angle, wheel_torques
 from .model import N_NL, N_TIRE, N_XH, vehicle_from_params
@@ -41,6 +42,7 @@ class ContinuousModel:
         self._forces = np.empty(N_NL)
         self._horizontal = np.empty(N_XH)
         self._tires = np.empty(N_TIRE)
+        self._command = kernel_commands(1)[0]
         self._accel = np.empty(3)
         self._act = np.empty(4)
         self._coef = np.empty(4)
@@ -61,7 +63,7 @@ class ContinuousModel:
         heights, slope = self.road_at(t)
         steer = float(steering_angle(self.params, np.array([t]), self.vehicle.wheelbase)[0])
         xv, xh = state[:self.n_xv], state[self.n_xv:]
-        nonlinear_forces(xv, xh, heights, slope, steer, self.torque, np.zeros(4), self.packed,
+        nonlinear_forces(xv, xh, heights, slope, steer, self.torque, self._command, self.packed,
                          self._forces, self._horizontal, self._tires, self._accel, self._act,
                          self._coef)
         return np.concatenate((self.a @ xv + self.b_height @ heights + self.b_rate @ slope

@@ -242,12 +242,17 @@ SCHEMA: tuple[ParamSpec, ...] = (
        'would', read_only=True),
     _p('controller_timeout', 0.5, 's', 'control',
        'external, not in lockstep: after this long (wall time) without a command the '
-       'actuators fall back to no force', maximum=60.0, **_POSITIVE),
+       'actuators fall back to no force, and the wheels to the driver\'s torque split',
+       maximum=60.0, **_POSITIVE),
     _p('controller_law', 'skyhook', '', 'control',
        'The law of the example suspension_controller node, with the gains above: skyhook '
        '(a semi-active damper emulated by the actuator), active_skyhook, or lqr (the lqr '
        'weights, designed for the node\'s sample time and one period of delay)',
        choices=('skyhook', 'active_skyhook', 'lqr'), read_only=True),
+    _p('controller_torque_law', 'none', '', 'control',
+       'The example node\'s torque law (torque_control=external): torque_vectoring, the '
+       'built-in law\'s PI at the node\'s sample time, on control/wheel_torque; none sends '
+       'no torques', choices=('none', 'torque_vectoring'), read_only=True),
     _p('skyhook_damping', 4000.0, 'N s/m', 'control',
        'Skyhook gain: the force asked for is -skyhook_damping x the body\'s absolute '
        'vertical velocity at the corner', minimum=0.0, maximum=1e6),
@@ -392,8 +397,11 @@ SCHEMA: tuple[ParamSpec, ...] = (
     _p('torque_control', 'none', '', 'control',
        "Per-wheel torque law: torque_vectoring steers the car's yaw rate toward a reference "
        'by left/right torque differences (in-wheel motors only), traction_control holds '
-       "each wheel's slip ratio within slip_ratio_max, torque_vectoring_traction does both",
-       choices=('none', 'torque_vectoring', 'traction_control', 'torque_vectoring_traction')),
+       "each wheel's slip ratio within slip_ratio_max, torque_vectoring_traction does both; "
+       'external takes the four wheel torques from control/wheel_torque (any ROS node, in '
+       'place of the driver\'s split; in-wheel motors only)',
+       choices=('none', 'torque_vectoring', 'traction_control', 'torque_vectoring_traction',
+                'external')),
     _p('tv_understeer_ratio', 0.5, '', 'control',
        "Torque vectoring: the yaw-rate reference's understeer gradient, as a multiple of the "
        "car's own (its linear single-track value); 0 asks for a neutral car",
@@ -703,7 +711,8 @@ def _driver_problems(values: Mapping[str, Value]) -> list[str]:
                 f'speed < {highest:.2f} m/s, or circle_radius > '
                 f'{start ** 2 / (mu * GRAVITY):.1f} m)')
     law = str(values['torque_control'])
-    if 'vectoring' in law and float(values['motor_mass']) <= 0.0:
+    if law in ('torque_vectoring', 'torque_vectoring_traction', 'external') and float(
+            values['motor_mass']) <= 0.0:
         problems.append(f"torque_control={law!r} needs in-wheel motors (motor_mass > 0): the "
                         'standard car drives through an open differential, which splits each '
                         "axle's torque equally and cannot vectorise (allowed: 'none' or "

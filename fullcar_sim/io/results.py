@@ -26,7 +26,7 @@ from .files import PathLike, atomic_write_bytes, atomic_write_csv, atomic_write_
 #: :data:`fullcar_sim.nodes.messages.OUTPUT_TOPICS`.
 OUTPUT_TOPIC_NAMES = ('body/odom', 'body/imu', 'body/attitude', 'suspension/travel',
                       'tire/deflection', 'motor/travel', 'suspension/actuator', 'wheel/state',
-                      'tire/force', 'tire/slip', 'wheel/torque')
+                      'tire/force', 'tire/slip', 'wheel/torque', 'driver/demand')
 #: Published only by a car whose motors hang on dynamic-damper mounts.
 MOTOR_TOPIC = 'motor/travel'
 #: Published only by a car with a suspension-control law.
@@ -35,6 +35,9 @@ ACTUATOR_TOPIC = 'suspension/actuator'
 #: wheels' spin and torque with the steering, each tire's forces and slip, and
 #: each wheel's torque request with its motor's and friction brake's parts.
 HANDLING_TOPICS = ('wheel/state', 'tire/force', 'tire/slip', 'wheel/torque')
+#: Published only with an external torque controller: the driver's split per
+#: wheel (effort, N m), which the controller's torques replace.
+DEMAND_TOPIC = 'driver/demand'
 #: The per-sample values kept of each output sample, in column order.
 SAMPLE_FIELDS = ('heave', 'heave_rate', 'body_accel', 'roll', 'pitch', 'pitch_rate') + tuple(
     f'{kind}_{corner}' for kind in ('susp_travel', 'tire_defl', 'tire_load', 'motor_travel',
@@ -51,9 +54,10 @@ def output_topic_names(params: Mapping[str, Value]) -> tuple[str, ...]:
     mounted = vehicle_from_params(params).layout.motors
     controlled = params['suspension_control'] != 'passive'
     free = speed_is_free(params)
+    external = params['torque_control'] == 'external' and free
     return tuple(t for t in OUTPUT_TOPIC_NAMES
                  if (t != MOTOR_TOPIC or mounted) and (t != ACTUATOR_TOPIC or controlled)
-                 and (t not in HANDLING_TOPICS or free))
+                 and (t not in HANDLING_TOPICS or free) and (t != DEMAND_TOPIC or external))
 _COLUMN = {name: i for i, name in enumerate(SAMPLE_FIELDS)}
 
 

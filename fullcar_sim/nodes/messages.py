@@ -20,19 +20,22 @@ from ..core.model import (COL, CORNERS, O_ACT, O_AXY, O_COEF, O_LOAD, O_MFORCE, 
                           O_MTRAVEL_RATE,
                           O_ROAD_RATE, O_SFORCE, O_TDEFL, O_TRAVEL, O_TRAVEL_RATE)
 from ..core.scene import Primitive
-from ..io.results import ACTUATOR_TOPIC, MOTOR_TOPIC, OUTPUT_TOPIC_NAMES
+from ..io.results import ACTUATOR_TOPIC, DEMAND_TOPIC, MOTOR_TOPIC, OUTPUT_TOPIC_NAMES
 from .ros_common import to_time
 
 #: Output topics of the simulator (relative names) and their types.
 OUTPUT_TOPICS: dict[str, type] = dict(zip(
     OUTPUT_TOPIC_NAMES, (Odometry, Imu, Vector3Stamped, JointState, JointState, JointState,
-                         JointState, JointState, JointState, JointState, JointState)))
+                         JointState, JointState, JointState, JointState, JointState,
+                         JointState)))
 _WHEEL_RATE = COL['wheel_rate_front_left']
 ROAD_TOPIC = 'road/heights'
 COMMAND_TOPIC = 'control/command'
 MARKER_TOPIC = 'visualization/markers'
 #: An external suspension controller's commands, to the simulator.
 SUSPENSION_TOPIC = 'control/suspension'
+#: An external torque controller's wheel torques, to the simulator.
+WHEEL_TORQUE_TOPIC = 'control/wheel_torque'
 ACK_TOPIC = 'sim/ack'
 #: The road node's credit: the simulator's sim time, in the car's namespace (``/clock``
 #: is global, so two cars in one graph would mix theirs).
@@ -64,14 +67,17 @@ def road_message(stamp_ns: int, heights: np.ndarray, rates: np.ndarray) -> Joint
 
 
 def output_messages(stamp_ns: int, row: np.ndarray, motors: Sequence[int] = (),
-                    controlled: bool = False, handling: bool = False) -> dict[str, Any]:
+                    controlled: bool = False, handling: bool = False,
+                    torque_external: bool = False) -> dict[str, Any]:
     """The output messages of one output sample (a kernel output row).
 
     ``motors`` are the corners whose motor hangs on a mount (the vehicle's
     :attr:`~fullcar_sim.core.model.Layout.motors`); with any, ``motor/travel`` is one
     of the messages, with those corners alone.  With ``controlled`` (a control
     law) ``suspension/actuator`` is one too, and with ``handling`` (a free
-    speed) ``wheel/state``, ``tire/force``, ``tire/slip`` and ``wheel/torque``.
+    speed) ``wheel/state``, ``tire/force``, ``tire/slip`` and ``wheel/torque``; with
+    ``torque_external`` (an external torque controller) ``driver/demand``, the
+    driver's split it replaces.
     """
     roll, pitch, yaw = (float(row[COL[n]]) for n in ('roll', 'pitch', 'yaw'))
     rates = (float(row[COL['roll_rate']]), float(row[COL['pitch_rate']]),
@@ -142,6 +148,9 @@ def output_messages(stamp_ns: int, row: np.ndarray, motors: Sequence[int] = (),
         messages['wheel/torque'] = _joint_state(stamp_ns, _corners(row, 'torque_request'),
                                                 _corners(row, 'brake_torque'),
                                                 _corners(row, 'motor_torque'))
+    if torque_external:
+        messages[DEMAND_TOPIC] = _joint_state(stamp_ns, np.zeros(4), np.zeros(4),
+                                              _corners(row, 'driver_torque'))
     return messages
 
 

@@ -33,7 +33,7 @@ from ..core.schema import Value
 from ..io.realtime import CpuLatencyHold
 from ..io.results import HANDLING_TOPICS, output_topic_names, write_timing
 from .messages import (ACK_TOPIC, COMMAND_TOPIC, CREDIT_TOPIC, OUTPUT_TOPICS, ROAD_TOPIC,
-                       SUSPENSION_TOPIC, output_messages)
+                       SUSPENSION_TOPIC, WHEEL_TORQUE_TOPIC, output_messages)
 from .ros_common import (ACK_QOS, CONTROL_QOS, DATA_QOS, LATEST_QOS, declare_schema, flush,
                          from_time, parameter_guard, run_node, to_time)
 
@@ -42,6 +42,10 @@ DIVERGED = 3
 #: Publish instants kept for the period statistics (10 min at 100 Hz).
 PERIOD_WINDOW = 60_000
 
+
+#: What acts once an external controller has fallen silent, by what it commands.
+FALLBACK_TEXT = {'suspension': 'the actuators fall back to no force',
+                 'torque': "the wheels fall back to the driver's torque split"}
 
 class SimulatorNode(Node):
     """Integrates the model on road samples and publishes the contract's outputs."""
@@ -101,13 +105,19 @@ class SimulatorNode(Node):
         self.create_subscription(JointState, ROAD_TOPIC, self._on_road, DATA_QOS)
         self.create_subscription(TimeReference, ACK_TOPIC, self._on_ack, ACK_QOS)
         self.create_subscription(JointState, COMMAND_TOPIC, self._on_command, 10)
-        self.controller: Optional[ControllerLink] = None
-        if params['suspension_control'] == 'external':
-            self.controller = ControllerLink(
-                self.sim.out_every, self.sim.physics_rate, float(params['actuator_force_limit']),
-                bool(params['controller_in_loop']), float(params['controller_timeout']))
-            self.create_subscription(JointState, SUSPENSION_TOPIC, self._on_suspension,
-                                     CONTROL_QOS)
+        # The external controllers, by what they command: each a link with its
+        # own commands, lockstep and fallback (no force; the driver's split).
+        self.links: dict[str, ControllerLink] = {}
+        for kind, setting, topic, limit, fallback in (
+                ('suspension', 'suspension_control', SUSPENSION_TOPIC, 'actuator_force_limit',
+                 0.0),
+                ('torque', 'torque_control', WHEEL_TORQUE_TOPIC, 'motor_torque_max', math.nan)):
+            if params[setting] == 'external':
+                self.links[kind] = ControllerLink(
+                    self.sim.out_every, self.sim.physics_rate, float(params[limit]),
+                    bool(params['controller_in_loop']), float(params['controller_timeout']),
+                    fallback)
+                self.create_subscription(JointState, topic, self._on_link(kind), CONTROL_QOS)
         parameter_guard(self, apply=self._apply)
         self._tick = None
         self.create_timer(1.0, self._publish_diagnostics)
@@ -143,15 +153,18 @@ class SimulatorNode(Node):
             self.get_logger().info('control/command drives the car: the speed hold is off')
         self.command = (0.5 * (values[0] + values[1]), np.array(values[2:]))
 
-    def _on_suspension(self, message: JointState) -> None:
-        reason = self.controller.arrived(from_time(message.header.stamp), message.name,
-                                         message.effort, time.monotonic())
-        if reason is not None:
-            self.get_logger().warning(f'rejected suspension command '
-                                      f'({self.controller.input.rejected} so far): {reason}',
-                                      throttle_duration_sec=1.0)
-            return
-        self._pump()
+    def _on_link(self, kind: str) -> Any:
+        link = self.links[kind]
+
+        def receive(message: JointState) -> None:
+            reason = link.arrived(from_time(message.header.stamp), message.name,
+                                  message.effort, time.monotonic())
+            if reason is not None:
+                self.get_logger().warning(f'rejected {kind} command ({link.input.rejected} '
+                                          f'so far): {reason}', throttle_duration_sec=1.0)
+                return
+            self._pump()
+        return receive
 
     def _apply(self, changes: dict[str, Value]) -> None:
         self.sim.update(changes)
@@ -236,14 +249,12 @@ class SimulatorNode(Node):
         if self.command is not None:
             steer = np.full(intervals * ratio, self.command[0])
             torque = np.tile(self.command[1], (intervals * ratio, 1))
-        command = None
-        if self.controller is not None:
-            command = self.controller.forces(self.sim.step_index, intervals * ratio,
-                                             time.monotonic())
-            if self.controller.fallen_back:
-                self.get_logger().warning('no suspension command for controller_timeout: the '
-                                          'actuators fall back to no force',
-                                          throttle_duration_sec=1.0)
+        commanded = {kind: link.forces(self.sim.step_index, intervals * ratio,
+                                       time.monotonic()) for kind, link in self.links.items()}
+        for kind, link in self.links.items():
+            if link.fallen_back:
+                self.get_logger().warning(f'no {kind} command for controller_timeout: '
+                                          f'{FALLBACK_TEXT[kind]}', throttle_duration_sec=1.0)
         begun_ns = self.sim.stamp_ns
         woke = time.monotonic()
         woke_thread = self.thread_times.read()
@@ -252,7 +263,8 @@ class SimulatorNode(Node):
             self.sampler.thread_id = threading.get_ident()
             stacks = tuple(self.sampler.take())
         try:
-            record = self.sim.advance(road, steer, torque, command)
+            record = self.sim.advance(road, steer, torque, commanded.get('suspension'),
+                                      commanded.get('torque'))
         except DivergenceError as error:
             if intervals > 1:
                 # Nothing of the call was kept: publish the good intervals
@@ -267,7 +279,7 @@ class SimulatorNode(Node):
         for stamp, row in zip(record.stamps_ns, record.rows):
             built = time.monotonic()
             messages = output_messages(int(stamp), row, self.motors, self.controlled,
-                                       self.handling)
+                                       self.handling, 'torque' in self.links)
             publishing = time.monotonic()
             for topic, message in messages.items():
                 self.outputs[topic].publish(message)
@@ -276,8 +288,8 @@ class SimulatorNode(Node):
             self.publish_stamps.append(int(stamp))
             self.publish_starts.append(publishing)
             self.stages.add(build=publishing - built, publish=self.publish_times[-1] - publishing)
-            if self.controller is not None:
-                self.controller.published(int(stamp), self.publish_times[-1])
+            for link in self.links.values():
+                link.published(int(stamp), self.publish_times[-1])
         self.stages.add(step=stepped - woke)
         stepped_out = record.stamps_ns[record.stamps_ns > begun_ns]   # not the initial sample
         if self._rtf > 0.0 and stepped_out.size:
@@ -297,7 +309,7 @@ class SimulatorNode(Node):
             return 'road'
         if not self._consumers_allow(end_step):
             return 'acks'
-        if self.controller is not None and not self.controller.allows(end_step):
+        if not all([link.allows(end_step) for link in self.links.values()]):
             return 'controller'
         return None
 
@@ -350,21 +362,22 @@ class SimulatorNode(Node):
                   **{f'time_off_ground_{c}': t for c, t in zip(CORNERS, self.sim.off_time)}}
         message = 'finished' if self.sim.step_index >= self.final_step else 'running'
         warn = bool(self.road.rejected)
-        if self.controller is not None:
-            link = self.controller
-            values.update({'commands_clipped': link.input.clipped,
-                           'commands_rejected': link.input.rejected,
-                           **{f'commands_rejected_{k.replace(" ", "_")}': v
+        for kind, link in self.links.items():
+            prefix = '' if kind == 'suspension' else f'{kind}_'
+            values.update({f'{prefix}commands_clipped': link.input.clipped,
+                           f'{prefix}commands_rejected': link.input.rejected,
+                           **{f'{prefix}commands_rejected_{k.replace(" ", "_")}': v
                               for k, v in link.input.rejections.items()},
-                           **{f'controller_latency_ms_{k}': v
+                           **{f'{prefix}controller_latency_ms_{k}': v
                               for k, v in (link.latency_ms() or {}).items()}})
+            label = 'controller' if kind == 'suspension' else f'{kind} controller'
             if link.waiting and message == 'running':
-                message, warn = 'waiting for controller', True
+                message, warn = f'waiting for {label}', True
                 self.get_logger().warning(
-                    f'waiting for controller: no command yet for the sample at '
+                    f'waiting for {label}: no command yet for the sample at '
                     f'{link.published_ns * 1e-9:.3f} s (lockstep)', throttle_duration_sec=5.0)
             elif link.fallen_back:
-                message, warn = 'no controller: actuators at no force', True
+                message, warn = f'no {label}: {FALLBACK_TEXT[kind]}', True
             warn = warn or bool(link.input.rejected or link.input.clipped)
         status = DiagnosticStatus(
             level=DiagnosticStatus.WARN if warn else DiagnosticStatus.OK,
@@ -396,10 +409,11 @@ class SimulatorNode(Node):
             worst = '' if self.worst_stall is None else f': the worst {self.worst_stall.text()}'
             self.get_logger().info(f'stalls (stepping over {LATE_PERIODS:g} publish periods '
                                    f'late): {self.stalls}{worst}')
-        latency = None if self.controller is None else self.controller.latency_ms()
-        if latency is not None:
-            self.get_logger().info('controller latency ms: ' + ' '.join(
-                f'{k} {v:.3f}' for k, v in latency.items()))
+        for kind, link in self.links.items():
+            latency = link.latency_ms()
+            if latency is not None:
+                self.get_logger().info(f'{kind} controller latency ms: ' + ' '.join(
+                    f'{k} {v:.3f}' for k, v in latency.items()))
         self._publish_diagnostics()
         flush((*self.outputs.values(), self.clock, self.credit, self.diagnostics))
         if self.sim.params['timing_file']:

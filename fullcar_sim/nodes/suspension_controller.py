@@ -10,7 +10,13 @@ it sends the four corner forces on ``control/suspension``, stamped with the
 sample's stamp; the simulator applies them one publish period later
 (:mod:`fullcar_sim.core.commands`).  The logic is
 :func:`fullcar_sim.core.controllers.example_controller` of ``controller_law``,
-the same that ``simulate(params, controller=...)`` runs in process.
+the same that ``simulate(params, controller=...)`` runs in process.  With a
+``controller_torque_law`` it also sends the four wheel torques on
+``control/wheel_torque`` (``torque_control: external``), from the yaw rate and
+speed (``body/odom``), the steering angle and wheel speeds (``wheel/state``) and
+the driver's split (``driver/demand``):
+:func:`fullcar_sim.core.controllers.example_torque_controller`, as
+``simulate(params, torque_controller=...)`` runs it.
 """
 
 from __future__ import annotations
@@ -22,10 +28,11 @@ from rclpy.node import Node
 from rclpy.task import Future
 from sensor_msgs.msg import JointState
 
-from ..core.controllers import Observation, example_controller
+from ..core.controllers import Observation, example_controller, example_torque_controller
 from ..core.model import CORNERS
-from ..io.results import ACTUATOR_TOPIC, MOTOR_TOPIC, output_topic_names
-from .messages import BODY_FRAME, OUTPUT_TOPICS, SUSPENSION_TOPIC
+from ..io.results import (ACTUATOR_TOPIC, DEMAND_TOPIC, HANDLING_TOPICS, MOTOR_TOPIC,
+                          output_topic_names)
+from .messages import BODY_FRAME, OUTPUT_TOPICS, SUSPENSION_TOPIC, WHEEL_TORQUE_TOPIC
 from .ros_common import (CONTROL_QOS, DATA_QOS, declare_schema, flush, from_time,
                          parameter_guard, run_node, to_time, with_sim_time)
 
@@ -50,6 +57,9 @@ class SuspensionControllerNode(Node):
         self.pending: dict[int, dict[str, Any]] = {}
         self.answered = -1
         self.commands = self.create_publisher(JointState, SUSPENSION_TOPIC, CONTROL_QOS)
+        self.torque_control = example_torque_controller(self.params)
+        self.torques = (None if self.torque_control is None else
+                        self.create_publisher(JointState, WHEEL_TORQUE_TOPIC, CONTROL_QOS))
         self.topics = output_topic_names(self.params)
         for topic in self.topics:
             self.create_subscription(OUTPUT_TOPICS[topic], topic, self._receiver(topic),
@@ -74,28 +84,37 @@ class SuspensionControllerNode(Node):
         attitude = parts['body/attitude'].vector
         travel, tire = parts['suspension/travel'], parts['tire/deflection']
         motor, actuator = parts.get(MOTOR_TOPIC), parts.get(ACTUATOR_TOPIC)
+        wheel, demand = parts.get(HANDLING_TOPICS[0]), parts.get(DEMAND_TOPIC)
         return Observation(stamp, parts['body/odom'].pose.pose.position.z, odom.linear.z,
                            attitude.x, gyro.x, attitude.y, gyro.y,
                            _by_corner(travel, 'position'), _by_corner(travel, 'velocity'),
                            _by_corner(tire, 'position'), _by_corner(tire, 'velocity'),
                            _by_corner(motor, 'position'), _by_corner(motor, 'velocity'),
-                           _by_corner(actuator, 'effort'))
+                           _by_corner(actuator, 'effort'), odom.angular.z, odom.linear.x,
+                           float(_by_corner(wheel, 'position')[0]),
+                           _by_corner(wheel, 'velocity'), _by_corner(demand, 'effort'))
 
     def answer(self, stamp: int, parts: dict[str, Any]) -> None:
         """Send the command that answers the sample stamped ``stamp``."""
-        forces = self.control(self.observe(stamp, parts))
-        message = JointState(name=list(CORNERS), effort=[float(f) for f in forces],
-                             position=[0.0] * 4, velocity=[0.0] * 4)
-        message.header.stamp = to_time(stamp)
-        message.header.frame_id = BODY_FRAME
-        self.commands.publish(message)
+        seen = self.observe(stamp, parts)
+        self.commands.publish(self._command(stamp, self.control(seen)))
+        if self.torques is not None:
+            self.torques.publish(self._command(stamp, self.torque_control(seen)))
         self.answered = stamp
         if stamp >= self.final_ns and not self.done.done():
             self.done.set_result(0)
 
+    @staticmethod
+    def _command(stamp: int, efforts: np.ndarray) -> JointState:
+        message = JointState(name=list(CORNERS), effort=[float(f) for f in efforts],
+                             position=[0.0] * 4, velocity=[0.0] * 4)
+        message.header.stamp = to_time(stamp)
+        message.header.frame_id = BODY_FRAME
+        return message
+
     def finish(self) -> None:
         """Let the simulator receive the last commands."""
-        flush((self.commands,))
+        flush((self.commands,) + (() if self.torques is None else (self.torques,)))
 
 
 def main(args: Optional[list[str]] = None) -> int:
