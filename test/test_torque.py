@@ -143,7 +143,7 @@ def test_traction_control_holds_a_spinning_wheel_near_its_slip_limit():
 
 #: The in-wheel car's lane change, its wheel torques from an external controller.
 EXTERNAL_TORQUE = dict(manoeuvre='double_lane_change', speed_control='hold', speed=15.0,
-                       duration=4.0, torque_control='external', publish_rate=200)
+                       duration=4.0, torque_control='external')
 
 
 def test_an_external_torque_vectoring_law_steers_the_yaw_like_the_built_in_one():
@@ -169,6 +169,9 @@ def test_an_external_torque_controller_needs_its_law_and_in_wheel_motors():
         simulate(case, torque_controller=torque_vectoring_controller(case))
     with pytest.raises(ParameterError, match="torque_control='external' needs in-wheel motors"):
         validate({**EXTERNAL_TORQUE})
+    with pytest.raises(ParameterError, match="torque_control='external' needs publish_rate "
+                                             "<= road_rate"):
+        validate({**IN_WHEEL, **EXTERNAL_TORQUE, 'publish_rate': 500, 'road_rate': 250})
 
 
 def test_a_silent_torque_controller_falls_back_to_the_drivers_split():
@@ -196,9 +199,10 @@ def test_the_example_node_as_torque_controller_in_lockstep_gives_the_in_process_
     core = samples_from_record(simulate(params, torque_controller=torque_vectoring_controller(
         params)), params)
     assert result.samples.time.shape == core.time.shape
-    # Not yet to 1e-9 (issue 23, open): the runs part by 1e-11 m/s of speed three
-    # samples in, and the difference grows with the yaw-rate error, to 0.4 % of
-    # the yaw rate and 4 % of the torques by the end.
+    # Not yet to 1e-9 (issue 23, open): the speeds part by about 1e-11 m/s a few
+    # samples in, as if one physics step per sample took the driver's split in
+    # one run and the command in the other; the difference grows with the
+    # vectoring moment, to 0.4 % of the yaw rate and 4 % of the torques.
     for field in ('yaw_rate', 'lateral_position', 'motor_torque', 'torque_request'):
         found, expected = getattr(result.samples, field), getattr(core, field)
         np.testing.assert_allclose(found, expected, rtol=0,

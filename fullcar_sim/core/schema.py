@@ -647,11 +647,12 @@ def cross_check(values: Mapping[str, Value]) -> list[str]:
         if low > high:
             problems.append(f'damping_min_{axle}={low!r} is above damping_max_{axle}={high!r} '
                             f'(allowed: damping_min_{axle} <= damping_max_{axle})')
-    if values['suspension_control'] == 'external' and int(values['publish_rate']) > int(
-            values['road_rate']):
-        problems.append(f"suspension_control='external' needs publish_rate <= road_rate "
-                        f"(publish_rate={values['publish_rate']}, road_rate="
-                        f"{values['road_rate']}): commands change at output samples")
+    for setting in ('suspension_control', 'torque_control'):
+        if values[setting] == 'external' and int(values['publish_rate']) > int(
+                values['road_rate']):
+            problems.append(f"{setting}='external' needs publish_rate <= road_rate "
+                            f"(publish_rate={values['publish_rate']}, road_rate="
+                            f"{values['road_rate']}): commands change at output samples")
     lag, step = float(values['actuator_time_constant']), 1.0 / physics
     if 0.0 < lag < 2.0 * step:
         problems.append(f'actuator_time_constant={lag!r} is shorter than 2 physics steps '
