@@ -186,7 +186,7 @@ def test_a_silent_torque_controller_falls_back_to_the_drivers_split():
 
 
 @pytest.mark.ros
-def test_the_example_node_as_torque_controller_in_lockstep_gives_the_in_process_run():
+def test_the_example_node_as_suspension_and_torque_controller_gives_the_in_process_run():
     pytest.importorskip('rclpy')
     from fullcar_sim.app.testing import Pipeline
     from fullcar_sim.core.controllers import torque_vectoring_controller
@@ -195,20 +195,21 @@ def test_the_example_node_as_torque_controller_in_lockstep_gives_the_in_process_
                  'controller_torque_law': 'torque_vectoring'}
     with Pipeline(overrides, controller='suspension_controller') as pipeline:
         result = pipeline.wait(timeout=120)
+    # The example node answers the suspension too (the plan makes its law
+    # external): suspension and torque control from one node.
+    from fullcar_sim.core.controllers import example_controller
     params = result.params
-    core = samples_from_record(simulate(params, torque_controller=torque_vectoring_controller(
-        params)), params)
+    assert params['suspension_control'] == 'external'
+    core = samples_from_record(simulate(
+        params, controller=example_controller(params, str(params['controller_law'])),
+        torque_controller=torque_vectoring_controller(params)), params)
     assert result.samples.time.shape == core.time.shape
-    # Not yet to 1e-9 (issue 23, open): the speeds part by about 1e-11 m/s a few
-    # samples in, as if one physics step per sample took the driver's split in
-    # one run and the command in the other; the difference grows with the
-    # vectoring moment, to 0.4 % of the yaw rate and 4 % of the torques.
-    for field in ('yaw_rate', 'lateral_position', 'motor_torque', 'torque_request'):
-        found, expected = getattr(result.samples, field), getattr(core, field)
-        np.testing.assert_allclose(found, expected, rtol=0,
-                                   atol=0.05 * np.max(np.abs(expected)), err_msg=field)
+    for field in ('yaw_rate', 'lateral_position', 'forward_speed', 'motor_torque',
+                  'torque_request', 'wheel_speed', 'actuator_force', 'heave'):
+        np.testing.assert_allclose(getattr(result.samples, field), getattr(core, field),
+                                   rtol=0, atol=1e-9, err_msg=field)
     assert np.any(core.torque_request[:, 0] != core.torque_request[:, 1])   # it vectorises
     expected = compute_metrics(core, None, handling_info(params))
     for name in TORQUE_METRICS[:-1]:
-        assert result.metrics['metrics'][name] == pytest.approx(expected[name], rel=0.05,
-                                                                abs=1e-6), name
+        assert result.metrics['metrics'][name] == pytest.approx(expected[name], rel=1e-9,
+                                                                abs=1e-9), name

@@ -212,7 +212,6 @@ def _yaw_moment(xh, steer, p, rates):
     :func:`yaw_rate_reference`, whose integral (``rates[XH_YAW]``) stops while the
     moment is at what the motors can give (doc/model.md, "Per-wheel torque")."""
     vx = xh[3]
-    rates[XH_YAW] = 0.0
     if vx < SLOW_SPEED:
         return 0.0
     wheelbase = p[P_X] - p[P_X + 2]
@@ -284,6 +283,7 @@ def nonlinear_forces(xv, xh, road, road_rate, steer, torque, command, p, forces,
     drive = 0.0
     rates[XH_DRIVE] = 0.0
     torque_law = int(p[P_TLAW])
+    rates[XH_YAW] = 0.0
     moment = _yaw_moment(xh, steer, p, rates) if torque_law & TORQUE_VECTORING else 0.0
     if hold > 0.0:
         # The driver's speed hold: the resistance it expects, the ramp's
