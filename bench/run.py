@@ -42,6 +42,10 @@ HERE = Path(__file__).resolve().parent
 #: The core row of our integrator, the one the others are compared with; its
 #: speed also says how fast the machine was in a run.
 CORE_ROW = 'fullcar_sim (exact hold + ETD2RK, numba)'
+#: The external torque controller's run: the in-wheel car, its wheel torques from
+#: the example node's torque vectoring.
+TORQUE_CONTROLLER = {'motor_mass': 30.0, 'torque_control': 'external',
+                     'controller_torque_law': 'torque_vectoring'}
 CORE_CASE = {'profile': 'iso8608', 'road_class': 'C', 'speed': 20.0, 'manoeuvre': 'sine_steer',
              'physics_rate': 1000, 'publish_rate': 100}
 
@@ -679,6 +683,7 @@ def print_table(results: dict) -> None:
     for key, title in (('pipeline_fast', '3. Pipeline as fast as possible'),
                        ('pipeline_fast_view', '3. The same with the visualizer'),
                        ('pipeline_fast_controller', '3. The same with a controller in lockstep'),
+                       ('pipeline_fast_torque', '3. The same with a torque controller too'),
                        *((key, f'4. Pipeline in real time, {label}')
                          for key, label in REALTIME_ROWS)):
         row = results[key]
@@ -814,6 +819,12 @@ def markdown(results: dict) -> str:
                  f"{held['real_time_factor']:.2f}x, "
                  f"{held['real_time_factor'] / fast['real_time_factor']:.2f}; {held['lost']} | "
                  ">= 0.5; 0 |")
+    torque = results['pipeline_fast_torque']
+    lines.append(f"| 3 | the same with the example node as suspension and torque controller "
+                 f"(30 kg motors, torque vectoring) in lockstep: real-time factor, ratio to "
+                 f"the plain pipeline; samples lost | {torque['real_time_factor']:.2f}x, "
+                 f"{torque['real_time_factor'] / fast['real_time_factor']:.2f}; "
+                 f"{torque['lost']} | >= 0.5; 0 |")
     for key, label in REALTIME_ROWS:
         row = results[key]
         period = row.get('publish_period_error_ms') or {}
@@ -908,6 +919,9 @@ def main() -> int:
                                                          view=True)),
              ('pipeline_fast_controller', lambda: pipeline_run(
                  2.0 if quick else 60.0, 0.0, 'events', controller='suspension_controller')),
+             ('pipeline_fast_torque', lambda: pipeline_run(
+                 2.0 if quick else 60.0, 0.0, 'events', controller='suspension_controller',
+                 **TORQUE_CONTROLLER)),
              ('machine_floor', lambda: machine_floor(4.0 if quick else 60.0)),
              ('pipeline_realtime_events', lambda: pipeline_run(2.0 if quick else 60.0, 1.0,
                                                                'events', independent=True)),
