@@ -125,6 +125,10 @@ def test_the_vectoring_moment_is_what_the_longitudinal_forces_give_on_the_circle
     given = -(record.corners('tire_force_long') * y).sum(axis=1)[steady]
     assert np.max(np.abs(given - asked)) < 0.02 * np.max(np.abs(asked))
     assert np.min(np.abs(asked)) > 100.0        # it does vectorise
+    # And no tire passes more than its friction ellipse allows, sample by sample.
+    force = np.hypot(record.corners('tire_force_long'), record.corners('tire_force_lat'))
+    assert np.all(force <= case['friction_coefficient'] * record.corners('tire_load')
+                  * (1.0 + 1e-9) + 1e-9)
 
 
 def test_traction_control_holds_a_spinning_wheel_near_its_slip_limit():
