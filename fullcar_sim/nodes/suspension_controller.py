@@ -37,6 +37,12 @@ from .ros_common import (CONTROL_QOS, DATA_QOS, declare_schema, flush, from_time
                          parameter_guard, run_node, to_time, with_sim_time)
 
 
+#: The topics the suspension laws read, and those a torque law reads besides.
+SUSPENSION_READS = ('body/odom', 'body/imu', 'body/attitude', 'suspension/travel',
+                    'tire/deflection', MOTOR_TOPIC, ACTUATOR_TOPIC)
+TORQUE_READS = (HANDLING_TOPICS[0], DEMAND_TOPIC)
+
+
 def _by_corner(message: Optional[Any], field: str) -> np.ndarray:
     """A JointState's ``field`` in corner order; 0 for a corner it does not name."""
     if message is None:
@@ -60,7 +66,9 @@ class SuspensionControllerNode(Node):
         self.torque_control = example_torque_controller(self.params)
         self.torques = (None if self.torque_control is None else
                         self.create_publisher(JointState, WHEEL_TORQUE_TOPIC, CONTROL_QOS))
-        self.topics = output_topic_names(self.params)
+        # Only the topics its laws read: each one more is a message to take per sample.
+        read = SUSPENSION_READS + (TORQUE_READS if self.torque_control is not None else ())
+        self.topics = tuple(t for t in output_topic_names(self.params) if t in read)
         for topic in self.topics:
             self.create_subscription(OUTPUT_TOPICS[topic], topic, self._receiver(topic),
                                      DATA_QOS)
