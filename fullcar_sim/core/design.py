@@ -202,9 +202,10 @@ def same_road(base: Mapping[str, Value], grid: Grid) -> dict[str, Value]:
     random road: the longest distance any of them covers.
 
     An ISO 8608 realisation depends on its length, which a run takes from its
-    speed (or its speed ramp's end) and duration (``road_length`` 0); a sweep over either would otherwise
-    compare each variant on a road of its own.  ``base`` is returned unchanged
-    where no variant drives a random road or its length is already set.
+    speed (or its speed ramp's end) and duration (``road_length`` 0); a sweep over
+    either would otherwise compare each variant on a road of its own.  ``base`` is
+    returned unchanged where no variant drives a random road or its length is
+    already set.
     """
     if float(base['road_length']) or not {'speed', 'speed_end', 'duration'} & set(grid.names):
         return dict(base)

@@ -199,7 +199,7 @@ def handling_info(params: Mapping[str, object]) -> Optional[dict[str, object]]:
             'tire': tuple(float(params[name]) for name in (
                 'friction_coefficient', 'cornering_stiffness_max',
                 'cornering_stiffness_peak_load', 'tire_shape_factor')),
-            'wheelbase': float(params['cg_to_front_axle']) + float(params['cg_to_rear_axle']),
+            'wheelbase': vehicle.wheelbase,
             'radius': float(params['circle_radius']), 'course': course_of(params),
             'outline': body_outline(params),
             'reference': (float(params['tv_understeer_ratio']) * vehicle.understeer_gradient,
@@ -304,7 +304,7 @@ def yaw_rate_response(time: np.ndarray, steer: np.ndarray, yaw_rate: np.ndarray,
     (s) to the end of the run: frequencies (Hz) inside the sweep band and the
     complex gain (1/s) at each."""
     inside = time >= start
-    rate = 1.0 / float(np.median(np.diff(time)))
+    rate = sample_rate(time)
     steer_f, yaw_f = np.fft.rfft(steer[inside]), np.fft.rfft(yaw_rate[inside])
     frequency = np.fft.rfftfreq(int(inside.sum()), 1.0 / rate)
     band = (frequency >= SWEEP_BAND[0]) & (frequency <= SWEEP_BAND[1])
@@ -353,7 +353,7 @@ def path_held(time: np.ndarray, run: Mapping[str, np.ndarray], info: Mapping[str
 
 def steady_mean(time: np.ndarray, values: np.ndarray) -> np.ndarray:
     """``values`` averaged over the last :data:`STEADY_WINDOW` (fewer samples at the start)."""
-    width = max(int(round(STEADY_WINDOW * _rate(time))), 1)
+    width = max(int(round(STEADY_WINDOW * sample_rate(time))), 1)
     total = np.cumsum(np.concatenate(([0.0], values)))
     ends = np.arange(1, values.size + 1)
     starts = np.maximum(ends - width, 0)
@@ -372,7 +372,8 @@ def path_limit(time: np.ndarray, run: Mapping[str, np.ndarray],
     return f'path lost at ay = {accel:.1f} m/s^2 (t = {time[held]:.2f} s)'
 
 
-def _rate(time: np.ndarray) -> float:
+def sample_rate(time: np.ndarray) -> float:
+    """The rate (Hz) of samples at ``time`` (s); 1 for a single sample."""
     return 1.0 / float(np.median(np.diff(time))) if time.size > 1 else 1.0
 
 
@@ -385,16 +386,16 @@ def _slope(x: np.ndarray, y: np.ndarray) -> float:
 
 def steady_state_circle_metrics(time: np.ndarray, run: Mapping[str, np.ndarray],
                                 info: Mapping[str, object]) -> dict[str, float]:
-    """The ISO 4138 constant-radius metrics (see the module) of one run."""
-    held, _ = path_held(time, run, info)
-    inside = slice(int(np.searchsorted(time, time[0] + SETTLE_TIME)), held)
+    """The ISO 4138 constant-radius metrics (see the module) of one run, up to
+    where its path was lost (:func:`handling_metrics` cuts it there)."""
+    inside = slice(int(np.searchsorted(time, time[0] + SETTLE_TIME)), None)
     accel = run['lateral_accel'][inside]
     linear = np.abs(accel) <= LINEAR_RANGE
     in_g = accel[linear] / GRAVITY
     speed = np.hypot(run['forward_speed'], run['lateral_speed'])[inside][linear]
     kinematic = float(info['wheelbase']) * run['yaw_rate'][inside][linear] / speed
     sideslip = np.arctan2(run['lateral_speed'], run['forward_speed'])[inside][linear]
-    steady = steady_mean(time, run['lateral_accel'][:held])[inside]
+    steady = steady_mean(time, run['lateral_accel'])[inside]
     return {
         'understeer_gradient': _slope(in_g, np.degrees(run['steer'][inside][linear]
                                                        - kinematic)),
@@ -406,19 +407,18 @@ def steady_state_circle_metrics(time: np.ndarray, run: Mapping[str, np.ndarray],
 
 def lane_change_metrics(time: np.ndarray, run: Mapping[str, np.ndarray],
                         info: Mapping[str, object]) -> dict[str, float]:
-    """The ISO 3888 lane-change metrics (see the module) of one run."""
-    held, _ = path_held(time, run, info)
+    """The ISO 3888 lane-change metrics (see the module) of one run, up to where
+    its path was lost (:func:`handling_metrics` cuts it there)."""
     course = info['course']
-    x = run['position_x'][:held]
+    x = run['position_x']
     on = (x >= course.lanes[0].start) & (x <= course.end)
     if not np.any(on):
         return {name: math.nan for name in LANE_CHANGE_METRICS}
-    pick = {name: run[name][:held][on] for name in ('position_x', 'lateral_position',
-                                                     'heading', 'yaw_rate', 'forward_speed',
-                                                     'lateral_speed')}
+    pick = {name: run[name][on] for name in ('position_x', 'lateral_position', 'heading',
+                                             'yaw_rate', 'forward_speed', 'lateral_speed')}
     sideslip = np.arctan2(pick['lateral_speed'], pick['forward_speed'])
     return {
-        'max_path_deviation': float(np.max(np.abs(path_deviation(run, info)[:held][on]))),
+        'max_path_deviation': float(np.max(np.abs(path_deviation(run, info)[on]))),
         'cones_hit': float(cones_hit(course, info['outline'], pick['position_x'],
                                      pick['lateral_position'], pick['heading'])),
         'peak_sideslip': float(np.degrees(np.max(np.abs(sideslip)))),

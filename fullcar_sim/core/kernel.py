@@ -28,8 +28,9 @@ from .model import (CMD_FORCE, CMD_TORQUE, GRAVITY, LAW_ACTIVE_SKYHOOK, LAW_EXTE
                     O_SPIN, O_STEER, O_TDEFL, O_TIRE, O_TRAVEL, O_TRAVEL_RATE, P_C, P_C1, P_C2,
                     P_CM, P_CMAX, P_CMIN, P_CT, P_DRAG, P_DRAG_H, P_DX, P_FM0, P_FMAX, P_FS0,
                     P_FT0, P_GAIN, P_GND, P_HCG, P_IZ, P_J, P_K, P_KAPPA, P_KM, P_KT, P_KX, P_LANE,
-                    P_LAW, P_MASS, P_MOTOR, P_MROLL, P_MU, P_PMAX, P_PREVIEW, P_RADIUS, P_ROLL,
-                    P_RW, P_SHAPE, P_SHAPE_X, P_SHARE, P_SIGMA, P_SKY, P_TAU, P_TLAW, P_TMAX, P_TV,
+                    P_LAW, P_MASS, P_MMAX, P_MOTOR, P_MROLL, P_MU, P_PMAX, P_PREVIEW, P_RADIUS,
+                    P_ROLL, P_RW, P_SHAPE, P_SHAPE_X, P_SHARE, P_SIGMA, P_SKY, P_TAU, P_TLAW,
+                    P_TMAX, P_TV,
                     P_UTARGET, P_VHOLD, P_VRAMP, P_X, P_Y, TORQUE_VECTORING, TRACTION_CONTROL,
                     T_ALPHA, T_BRAKE, T_DRIVER, T_FX, T_FY, T_KAPPA, T_LOAD, T_MOTOR, T_REQUEST,
                     T_TORQUE, WHEEL_Q, XH_ACT, XH_DRIVE, XH_SLIP, XH_SPIN, XH_YAW)
@@ -217,11 +218,7 @@ def _yaw_moment(xh, steer, p, rates):
     wheelbase = p[P_X] - p[P_X + 2]
     error = yaw_rate_reference(steer, vx, wheelbase, p[P_UTARGET], p[P_MU] * GRAVITY) - xh[5]
     moment = p[P_IZ] * (TV_GAIN_P * error + TV_GAIN_I * xh[XH_YAW])
-    most = 0.0
-    for i in range(4):
-        if p[P_TV + i] != 0.0:
-            most += p[P_TMAX + i] / abs(p[P_TV + i])
-    most *= 0.25
+    most = p[P_MMAX]
     if abs(moment) >= most and moment * error > 0.0:
         return math.copysign(most, moment)
     rates[XH_YAW] = error
@@ -259,8 +256,8 @@ def nonlinear_forces(xv, xh, road, road_rate, steer, torque, command, p, forces,
     (zeros when passive).  ``torque`` is the torque (N m) on each wheel, and
     ``command`` an external controller's row (:data:`~fullcar_sim.core.model.N_COMMAND`):
     its force per corner (N), used with the external law, and its torque per
-    wheel (N m), which where it is not NaN replaces the driver's split.  The tire and wheel equations are doc/model.md's "Wheel spin
-    and combined slip".
+    wheel (N m), which where it is not NaN replaces the driver's split.  The tire
+    and wheel equations are doc/model.md's "Wheel spin and combined slip".
     """
     if steer != steer:
         # No steering input (NaN): the driver's path follower steers.

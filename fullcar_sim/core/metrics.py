@@ -19,7 +19,8 @@ from typing import Any, Mapping, NamedTuple, Optional, Sequence, Union
 import numpy as np
 from scipy import signal
 
-from .handling import HANDLING_INPUTS, HANDLING_UNITS, handling_metrics, path_limit
+from .handling import (HANDLING_INPUTS, HANDLING_UNITS, handling_metrics, path_limit,
+                       sample_rate)
 
 #: Metric names, in report order, with units.
 METRIC_UNITS: dict[str, str] = {
@@ -296,7 +297,7 @@ def compute_metrics(samples: Samples,
     time = samples.time
     batched = samples.heave.ndim == 2
     series, corners = (-1,), (-2, -1)
-    rate = 1.0 / float(np.median(np.diff(time))) if time.size > 1 else 1.0
+    rate = sample_rate(time)
     weighted = wk_filter(samples.body_accel, rate)  # causal: VDV keeps its phase
     dynamic_load = samples.tire_load - samples.static_tire_load[..., None, :]
     front, rear = slice(0, 2), slice(2, 4)

@@ -122,10 +122,11 @@ P_PREVIEW, P_LANE, P_RADIUS, P_VRAMP = 89, 90, 96, 97
 #: torque limit (N m; negative: no in-wheel motor) and the torque it takes per
 #: N m of yaw moment asked; then the motors' power limit (W), the torque law's
 #: code, the yaw-rate reference's understeer gradient (rad per m/s^2) and the
-#: traction control's slip-ratio limit.
+#: traction control's slip-ratio limit, and the most yaw moment (N m) the
+#: motors' torque limits let vectoring ask for.
 P_TMAX, P_TV = 98, 102
-P_PMAX, P_TLAW, P_UTARGET, P_KAPPA = 106, 107, 108, 109
-N_P = 110
+P_PMAX, P_TLAW, P_UTARGET, P_KAPPA, P_MMAX = 106, 107, 108, 109, 110
+N_P = 111
 #: Then, for the LQR, its feedback gains column by column (the design state of
 #: :func:`fullcar_sim.core.lqr.lqr_gain`, 2 n_q + 8, x 4 corners): the four corners'
 #: sums then run side by side on one vector of the core; none for the other laws.
@@ -351,6 +352,14 @@ class Vehicle:
                         / (2.0 * np.abs(self.corner_y) * axles), 0.0)
 
     @property
+    def vectoring_moment_max(self) -> float:
+        """The most yaw moment (N m) vectoring can ask for within the motors' torque
+        limits: the moment of every motor at its limit, averaged over them."""
+        share = self.vectoring_share
+        used = share != 0.0
+        return float(np.sum(self.motor_torque_limit[used] / np.abs(share[used]))) * 0.25
+
+    @property
     def carcass_damping(self) -> np.ndarray:
         """Each tire's longitudinal carcass damping (N s/m): a wheel-spin mode
         damped at :data:`SPIN_DAMPING_RATIO` at static load and at rest
@@ -496,6 +505,7 @@ class Vehicle:
         packed[P_TLAW] = self.torque_law
         packed[P_UTARGET] = self.target_understeer_ratio * self.understeer_gradient
         packed[P_KAPPA] = self.slip_ratio_limit
+        packed[P_MMAX] = self.vectoring_moment_max
         packed[P_GAIN:] = self.feedback_gain.T.ravel()
         return packed
 
