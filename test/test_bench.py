@@ -1,9 +1,10 @@
-"""Smoke test of the benchmarks: `make bench QUICK=1` runs and writes valid JSON.
+"""The benchmarks: `make bench QUICK=1` runs and writes valid JSON; same_as compares.
 
-It checks that the benchmark works, not how fast anything is: speed goals
+The smoke test checks that the benchmark works, not how fast anything is: speed goals
 live in bench/, as ratios measured in one run.  It takes two minutes (real-time
 pipelines, a Dask cluster, the optimizer), so it belongs to `make soak`: run
-that after changing bench/.
+that after changing bench/.  bench/same_as.py's comparison is tested on
+arrays made here, in no time.
 """
 
 import json
@@ -13,6 +14,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 REPO = Path(__file__).resolve().parent.parent
@@ -86,3 +88,35 @@ def _check_series(output: Path, results: dict) -> None:
         assert ('**missed**' in longest_cell) == (independent['longest_interval_periods'] > 2)
         busiest = max(results[key]['cpu_share_of_one_core'].values())
         assert ('CPU:' in line.split('|')[7]) == (busiest >= 0.25)
+
+
+def _same_as():
+    sys.path.insert(0, str(REPO / 'bench'))
+    try:
+        import same_as
+    finally:
+        sys.path.remove(str(REPO / 'bench'))
+    return same_as
+
+
+def test_same_as_finds_each_kind_of_difference():
+    same_as = _same_as()
+    column = np.linspace(-3.0, 2.0, 50)
+    before = {('car', 'run'): ({'x': column, 'y': np.full(50, np.nan)},
+                               {'rms': 0.5, 'gain': np.nan}, None)}
+
+    def worst(after):
+        return same_as.differences(before, after)[0][0]
+
+    assert worst(before) == 0.0
+    shifted = column + 1e-9
+    assert worst({('car', 'run'): ({'x': shifted, 'y': np.full(50, np.nan)},
+                                   {'rms': 0.5, 'gain': np.nan}, None)}) == pytest.approx(
+        1e-9 / 3.0, rel=1e-6)
+    assert worst({('car', 'run'): ({'x': column, 'y': np.zeros(50)},
+                                   {'rms': 0.5, 'gain': np.nan}, None)}) == math.inf
+    assert worst({('car', 'run'): ({'x': column, 'y': np.full(50, np.nan)},
+                                   {'rms': 0.5 * (1 + 2e-12), 'gain': np.nan},
+                                   None)}) == pytest.approx(2e-12, rel=1e-3)
+    assert worst({('car', 'run'): ({'x': column, 'y': np.full(50, np.nan)},
+                                   {'rms': 0.5, 'gain': np.nan}, 'path lost')}) == math.inf
