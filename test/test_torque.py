@@ -217,3 +217,31 @@ def test_the_example_node_as_suspension_and_torque_controller_gives_the_in_proce
     for name in TORQUE_METRICS[:-1]:
         assert result.metrics['metrics'][name] == pytest.approx(expected[name], rel=1e-9,
                                                                 abs=1e-9), name
+
+
+@pytest.mark.ros
+def test_without_lockstep_a_killed_torque_controller_leaves_the_wheels_to_the_drivers_split():
+    pytest.importorskip('rclpy')
+    from fullcar_sim.app.testing import Pipeline
+    from fullcar_sim.io.results import SAMPLE_FIELDS
+    column = {name: i for i, name in enumerate(SAMPLE_FIELDS)}
+    left = [column[f'torque_request_{axle}_left'] for axle in ('front', 'rear')]
+    right = [column[f'torque_request_{axle}_right'] for axle in ('front', 'rear')]
+    overrides = {**IN_WHEEL, **EXTERNAL_TORQUE, 'real_time_factor': 1.0, 'duration': 5.0,
+                 'controller_in_loop': False, 'controller_timeout': 0.2,
+                 'controller_torque_law': 'torque_vectoring'}
+    with Pipeline(overrides, controller='suspension_controller') as pipeline:
+        collector = pipeline.collector
+        # The driver's split is the same on both sides of an axle: the
+        # controller is in once a side differs.
+        while np.array_equal(collector.values[:, left], collector.values[:, right]):
+            assert collector.wait_for_samples(collector.count + 5, timeout=60)
+        killed_at = collector.count
+        pipeline.kill('suspension_controller')
+        result = pipeline.wait(timeout=60)
+        log = (pipeline.output_dir / 'logs' / 'simulator.log').read_text()
+    assert result.columns['time'].size == 501     # never held
+    assert killed_at < 350 and "the wheels fall back to the driver's torque split" in log
+    requests = result.samples.torque_request
+    np.testing.assert_array_equal(requests[-100:, [0, 2]], requests[-100:, [1, 3]])
+    assert np.any(requests[-100:] != 0.0)     # the speed hold still drives them

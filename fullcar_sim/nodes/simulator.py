@@ -251,10 +251,12 @@ class SimulatorNode(Node):
             torque = np.tile(self.command[1], (intervals * ratio, 1))
         commanded = {kind: link.forces(self.sim.step_index, intervals * ratio,
                                        time.monotonic()) for kind, link in self.links.items()}
-        for kind, link in self.links.items():
-            if link.fallen_back:
-                self.get_logger().warning(f'no {kind} command for controller_timeout: '
-                                          f'{FALLBACK_TEXT[kind]}', throttle_duration_sec=1.0)
+        # One warning for all links: rclpy throttles by call site, so a line per
+        # link would hide the second link's fallback behind the first's.
+        fallen = [f'no {kind} command for controller_timeout: {FALLBACK_TEXT[kind]}'
+                  for kind, link in self.links.items() if link.fallen_back]
+        if fallen:
+            self.get_logger().warning('; '.join(fallen), throttle_duration_sec=1.0)
         begun_ns = self.sim.stamp_ns
         woke = time.monotonic()
         woke_thread = self.thread_times.read()
