@@ -43,9 +43,11 @@ HERE = Path(__file__).resolve().parent
 #: speed also says how fast the machine was in a run.
 CORE_ROW = 'fullcar_sim (exact hold + ETD2RK, numba)'
 #: The external torque controller's run: the in-wheel car, its wheel torques from
-#: the example node's torque vectoring.
+#: the example node's torque vectoring (the suspension stays passive).
 TORQUE_CONTROLLER = {'motor_mass': 30.0, 'torque_control': 'external',
                      'controller_torque_law': 'torque_vectoring'}
+#: The same node answering the suspension too.
+BOTH_CONTROLLERS = {**TORQUE_CONTROLLER, 'suspension_control': 'external'}
 CORE_CASE = {'profile': 'iso8608', 'road_class': 'C', 'speed': 20.0, 'manoeuvre': 'sine_steer',
              'physics_rate': 1000, 'publish_rate': 100}
 
@@ -683,7 +685,8 @@ def print_table(results: dict) -> None:
     for key, title in (('pipeline_fast', '3. Pipeline as fast as possible'),
                        ('pipeline_fast_view', '3. The same with the visualizer'),
                        ('pipeline_fast_controller', '3. The same with a controller in lockstep'),
-                       ('pipeline_fast_torque', '3. The same with a torque controller too'),
+                       ('pipeline_fast_torque', '3. The same with a torque controller instead'),
+                       ('pipeline_fast_both', '3. The same with one node controlling both'),
                        *((key, f'4. Pipeline in real time, {label}')
                          for key, label in REALTIME_ROWS)):
         row = results[key]
@@ -819,12 +822,14 @@ def markdown(results: dict) -> str:
                  f"{held['real_time_factor']:.2f}x, "
                  f"{held['real_time_factor'] / fast['real_time_factor']:.2f}; {held['lost']} | "
                  ">= 0.5; 0 |")
-    torque = results['pipeline_fast_torque']
-    lines.append(f"| 3 | the same with the example node as suspension and torque controller "
-                 f"(30 kg motors, torque vectoring) in lockstep: real-time factor, ratio to "
-                 f"the plain pipeline; samples lost | {torque['real_time_factor']:.2f}x, "
-                 f"{torque['real_time_factor'] / fast['real_time_factor']:.2f}; "
-                 f"{torque['lost']} | >= 0.5; 0 |")
+    for key, role, goal in (('pipeline_fast_torque', 'torque controller', '>= 0.5; 0'),
+                            ('pipeline_fast_both', 'suspension and torque controller', '')):
+        row = results[key]
+        lines.append(f"| 3 | the same with the example node as {role} (30 kg motors, torque "
+                     f"vectoring) in lockstep: real-time factor, ratio to the plain pipeline; "
+                     f"samples lost | {row['real_time_factor']:.2f}x, "
+                     f"{row['real_time_factor'] / fast['real_time_factor']:.2f}; "
+                     f"{row['lost']} | {goal} |")
     for key, label in REALTIME_ROWS:
         row = results[key]
         period = row.get('publish_period_error_ms') or {}
@@ -922,6 +927,9 @@ def main() -> int:
              ('pipeline_fast_torque', lambda: pipeline_run(
                  2.0 if quick else 60.0, 0.0, 'events', controller='suspension_controller',
                  **TORQUE_CONTROLLER)),
+             ('pipeline_fast_both', lambda: pipeline_run(
+                 2.0 if quick else 60.0, 0.0, 'events', controller='suspension_controller',
+                 **BOTH_CONTROLLERS)),
              ('machine_floor', lambda: machine_floor(4.0 if quick else 60.0)),
              ('pipeline_realtime_events', lambda: pipeline_run(2.0 if quick else 60.0, 1.0,
                                                                'events', independent=True)),

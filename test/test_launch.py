@@ -22,6 +22,17 @@ def test_the_plan_starts_the_pipeline_paced_by_its_consumers(tmp_path):
     assert shared['ack_consumers'] == 2 and shared['bag_path'] == str(tmp_path / 'bag')
 
 
+def test_a_controller_answers_the_laws_made_external_or_else_the_suspension():
+    shared, names = pipeline_plan(defaults(), controller='my_controller', lockstep=False)
+    assert names[-1] == 'my_controller' and shared['controller_in_loop'] is False
+    assert shared['suspension_control'] == 'external' and shared['torque_control'] == 'none'
+    torque_only = {**defaults(), 'motor_mass': 30.0, 'manoeuvre': 'step_steer',
+                   'torque_control': 'external'}
+    shared, _ = pipeline_plan(torque_only, controller='my_controller')
+    assert shared['suspension_control'] == 'passive' and shared['torque_control'] == 'external'
+    assert shared['controller_in_loop'] is True
+
+
 def test_launch_arguments_become_the_nodes_parameters(tmp_path):
     nodes = launch_nodes({'motor_mass': '30.0', 'profile': 'iso8608', 'namespace': '/car2',
                           'record': str(tmp_path / 'bag')})

@@ -190,29 +190,32 @@ def test_a_silent_torque_controller_falls_back_to_the_drivers_split():
 
 
 @pytest.mark.ros
-def test_the_example_node_as_suspension_and_torque_controller_gives_the_in_process_run():
+@pytest.mark.parametrize('suspension', ['external', 'passive'])
+def test_the_example_node_as_torque_controller_gives_the_in_process_run(suspension):
+    # 'external': one node answers the suspension and the torques; 'passive':
+    # the torques alone (the plan leaves the suspension as the run has it).
     pytest.importorskip('rclpy')
     from fullcar_sim.app.testing import Pipeline
-    from fullcar_sim.core.controllers import torque_vectoring_controller
+    from fullcar_sim.core.controllers import example_controller, torque_vectoring_controller
     from fullcar_sim.core.handling import TORQUE_METRICS, handling_info
     overrides = {**IN_WHEEL, **EXTERNAL_TORQUE, 'real_time_factor': 0.0, 'duration': 2.0,
-                 'controller_torque_law': 'torque_vectoring'}
+                 'controller_torque_law': 'torque_vectoring', 'suspension_control': suspension}
     with Pipeline(overrides, controller='suspension_controller') as pipeline:
         result = pipeline.wait(timeout=120)
-    # The example node answers the suspension too (the plan makes its law
-    # external): suspension and torque control from one node.
-    from fullcar_sim.core.controllers import example_controller
     params = result.params
-    assert params['suspension_control'] == 'external'
+    assert params['suspension_control'] == suspension
+    forces = (example_controller(params, str(params['controller_law']))
+              if suspension == 'external' else None)
     core = samples_from_record(simulate(
-        params, controller=example_controller(params, str(params['controller_law'])),
-        torque_controller=torque_vectoring_controller(params)), params)
+        params, controller=forces, torque_controller=torque_vectoring_controller(params)),
+        params)
     assert result.samples.time.shape == core.time.shape
     for field in ('yaw_rate', 'lateral_position', 'forward_speed', 'motor_torque',
                   'torque_request', 'wheel_speed', 'actuator_force', 'heave'):
         np.testing.assert_allclose(getattr(result.samples, field), getattr(core, field),
                                    rtol=0, atol=1e-9, err_msg=field)
     assert np.any(core.torque_request[:, 0] != core.torque_request[:, 1])   # it vectorises
+    assert np.any(core.actuator_force != 0.0) == (suspension == 'external')
     expected = compute_metrics(core, None, handling_info(params))
     for name in TORQUE_METRICS[:-1]:
         assert result.metrics['metrics'][name] == pytest.approx(expected[name], rel=1e-9,

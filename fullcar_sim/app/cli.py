@@ -329,8 +329,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument('--namespace', metavar='NS',
                      help='run the car in namespace NS (e.g. /car2), beside other cars')
     run.add_argument('--controller', metavar='EXE',
-                     help='start EXE as the suspension controller, in lockstep '
-                          '(suspension_control:=external), e.g. suspension_controller')
+                     help='start EXE as the controller, in lockstep, of the laws made '
+                          'external (suspension_control, torque_control; with neither, '
+                          'suspension_control:=external), e.g. suspension_controller')
     run.add_argument('--view', action='store_true',
                      help='start the visualizer: visualization/markers (and /tf) for RViz')
     run.add_argument('--foxglove', type=int, nargs='?', const=8765, metavar='PORT',

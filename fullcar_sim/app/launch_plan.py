@@ -28,8 +28,9 @@ ARGUMENTS: dict[str, tuple[str, str]] = {
        for name in OVERRIDES},
     'namespace': ('', 'namespace of the car, e.g. /car2'),
     'record': ('', 'bag directory to record into (must not exist); empty: no recorder'),
-    'controller': ('', 'executable to start as the suspension controller (e.g. '
-                       'suspension_controller); sets suspension_control:=external and '
+    'controller': ('', 'executable to start as the controller (e.g. suspension_controller) '
+                       'of the laws made external (suspension_control, torque_control; with '
+                       'neither, it sets suspension_control:=external); sets '
                        'controller_in_loop:=true'),
     'view': ('false', 'start the visualizer (markers for RViz)'),
 }
@@ -53,15 +54,18 @@ def pipeline_plan(params: Mapping[str, Value], record: Optional[Path] = None,
 
     The analysis node, and the recorder with ``record`` (the bag's path), pace the
     simulator, so ``ack_consumers`` counts them; the visualizer does not pace it.
-    A ``controller`` (an executable) sets the external law, in lockstep with
-    the simulator unless ``lockstep`` is false.
+    A ``controller`` (an executable) answers the laws that ``params`` make
+    external (``suspension_control``, ``torque_control``), or the suspension's
+    when neither is, in lockstep with the simulator unless ``lockstep`` is false.
     """
     names = PIPELINE + (('recorder',) if record is not None else ()) + (
         ('visualizer',) if view else ()) + ((controller,) if controller else ())
     consumers = sum(name in PACING for name in names)
     extra: dict[str, Value] = {} if record is None else {'bag_path': str(Path(record).resolve())}
     if controller:
-        extra.update(suspension_control='external', controller_in_loop=lockstep)
+        extra['controller_in_loop'] = lockstep
+        if 'external' not in (params.get('suspension_control'), params.get('torque_control')):
+            extra['suspension_control'] = 'external'
     shared = validate({**params, **extra,
                        'ack_consumers': max(consumers, int(params.get('ack_consumers', 0)))})
     return shared, names

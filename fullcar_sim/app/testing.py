@@ -29,7 +29,7 @@ from ..core.metrics import Samples
 from ..core.schema import Value, resolve
 from ..io.results import SAMPLE_FIELDS, read_metrics, samples_from_table
 from ..nodes.consumer import ConsumerNode
-from ..nodes.messages import SUSPENSION_TOPIC
+from ..nodes.messages import SUSPENSION_TOPIC, WHEEL_TORQUE_TOPIC
 from ..nodes.ros_common import CONTROL_QOS, make_executor
 from .launch_plan import pipeline_plan
 from .runner import (PipelineError, log_path, log_tail, start_nodes, stop_nodes,
@@ -59,17 +59,17 @@ class RunResult:
 class Collector(ConsumerNode):
     """A consumer that keeps every output sample and every road sample.
 
-    With ``wait_for_controller`` it announces itself, and so lets the run
-    start, only once a controller publishes on ``control/suspension``: a run
-    not in lockstep would otherwise start without the controller, and run
-    for however long the controller takes to start.
+    With ``controller_topics`` it announces itself, and so lets the run start,
+    only once a controller publishes on each of them: a run not in lockstep
+    would otherwise start without the controller, and run for however long
+    the controller takes to start.
     """
 
-    def __init__(self, wait_for_controller: bool = False, **node_options: Any) -> None:
+    def __init__(self, controller_topics: Sequence[str] = (), **node_options: Any) -> None:
         super().__init__('test_collector', track_road=True, **node_options)
-        if wait_for_controller:
+        for topic in controller_topics:
             self._data.append(self.create_subscription(
-                JointState, SUSPENSION_TOPIC, lambda message: None, CONTROL_QOS))
+                JointState, topic, lambda message: None, CONTROL_QOS))
         self.finished = threading.Event()
         self._arrived = threading.Condition()
         self.road: dict[int, list[float]] = {}
@@ -127,7 +127,7 @@ class Pipeline:
                    args=['--ros-args', '--params-file', str(params_file)])
         try:
             self.collector = Collector(context=self.context,
-                                       wait_for_controller=bool(self.controller))
+                                       controller_topics=self.controller_topics)
             self._nodes = [self.collector]
             if self.processes:
                 self._children = start_nodes(params_file, self.output_dir / 'logs',
@@ -148,6 +148,15 @@ class Pipeline:
             self.__exit__(None, None, None)
             raise
         return self
+
+    @property
+    def controller_topics(self) -> tuple[str, ...]:
+        """The command topics the controller answers: those of the external laws."""
+        if not self.controller:
+            return ()
+        return tuple(topic for setting, topic in (('suspension_control', SUSPENSION_TOPIC),
+                                                  ('torque_control', WHEEL_TORQUE_TOPIC))
+                     if self.params[setting] == 'external')
 
     @property
     def children(self) -> dict:

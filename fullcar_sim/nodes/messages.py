@@ -140,6 +140,11 @@ def output_messages(stamp_ns: int, row: np.ndarray, motors: Sequence[int] = (),
         messages['wheel/state'] = _joint_state(stamp_ns, [steer, steer, 0.0, 0.0],
                                                _corners(row, 'wheel_speed'),
                                                _corners(row, 'wheel_torque'))
+        # Published in this order: a torque controller in lockstep has all it
+        # reads, and can answer, while the tires' topics are still going out.
+        if torque_external:
+            messages[DEMAND_TOPIC] = _joint_state(stamp_ns, np.zeros(4), np.zeros(4),
+                                                  _corners(row, 'driver_torque'))
         messages['tire/force'] = _joint_state(stamp_ns, _corners(row, 'tire_force_long'),
                                               _corners(row, 'tire_force_lat'),
                                               row[O_LOAD:O_LOAD + 4])
@@ -148,9 +153,6 @@ def output_messages(stamp_ns: int, row: np.ndarray, motors: Sequence[int] = (),
         messages['wheel/torque'] = _joint_state(stamp_ns, _corners(row, 'torque_request'),
                                                 _corners(row, 'brake_torque'),
                                                 _corners(row, 'motor_torque'))
-    if torque_external:
-        messages[DEMAND_TOPIC] = _joint_state(stamp_ns, np.zeros(4), np.zeros(4),
-                                              _corners(row, 'driver_torque'))
     return messages
 
 

@@ -31,7 +31,7 @@ from ..core.road_input import RoadInput
 from ..core.sampler import StallSampler
 from ..core.schema import Value
 from ..io.realtime import CpuLatencyHold
-from ..io.results import HANDLING_TOPICS, output_topic_names, write_timing
+from ..io.results import DEMAND_TOPIC, HANDLING_TOPICS, output_topic_names, write_timing
 from .messages import (ACK_TOPIC, COMMAND_TOPIC, CREDIT_TOPIC, OUTPUT_TOPICS, ROAD_TOPIC,
                        SUSPENSION_TOPIC, WHEEL_TORQUE_TOPIC, output_messages)
 from .ros_common import (ACK_QOS, CONTROL_QOS, DATA_QOS, LATEST_QOS, declare_schema, flush,
@@ -99,6 +99,7 @@ class SimulatorNode(Node):
         self.controlled = params['suspension_control'] != 'passive'
         # Fixed with the publishers: a manoeuvre changed during the run keeps them.
         self.handling = HANDLING_TOPICS[0] in self.outputs
+        self.demand = DEMAND_TOPIC in self.outputs
         self.clock = self.create_publisher(Clock, '/clock', LATEST_QOS)
         self.credit = self.create_publisher(Clock, CREDIT_TOPIC, LATEST_QOS)
         self.diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
@@ -281,7 +282,7 @@ class SimulatorNode(Node):
         for stamp, row in zip(record.stamps_ns, record.rows):
             built = time.monotonic()
             messages = output_messages(int(stamp), row, self.motors, self.controlled,
-                                       self.handling, 'torque' in self.links)
+                                       self.handling, self.demand)
             publishing = time.monotonic()
             for topic, message in messages.items():
                 self.outputs[topic].publish(message)

@@ -10,13 +10,14 @@ it sends the four corner forces on ``control/suspension``, stamped with the
 sample's stamp; the simulator applies them one publish period later
 (:mod:`fullcar_sim.core.commands`).  The logic is
 :func:`fullcar_sim.core.controllers.example_controller` of ``controller_law``,
-the same that ``simulate(params, controller=...)`` runs in process.  With a
-``controller_torque_law`` it also sends the four wheel torques on
-``control/wheel_torque`` (``torque_control: external``), from the yaw rate and
-speed (``body/odom``), the steering angle and wheel speeds (``wheel/state``) and
-the driver's split (``driver/demand``):
+the same that ``simulate(params, controller=...)`` runs in process.  With
+``torque_control: external`` and a ``controller_torque_law`` it sends the four
+wheel torques on ``control/wheel_torque``, from the yaw rate and speed
+(``body/odom``), the steering angle and wheel speeds (``wheel/state``) and the
+driver's split (``driver/demand``):
 :func:`fullcar_sim.core.controllers.example_torque_controller`, as
-``simulate(params, torque_controller=...)`` runs it.
+``simulate(params, torque_controller=...)`` runs it.  It answers only the
+laws the parameters make external, and reads only the topics those laws read.
 """
 
 from __future__ import annotations
@@ -25,10 +26,12 @@ from typing import Any, Optional
 
 import numpy as np
 from rclpy.node import Node
+from rclpy.publisher import Publisher
 from rclpy.task import Future
 from sensor_msgs.msg import JointState
 
-from ..core.controllers import Observation, example_controller, example_torque_controller
+from ..core.controllers import (Controller, Observation, example_controller,
+                                example_torque_controller)
 from ..core.model import CORNERS
 from ..io.results import (ACTUATOR_TOPIC, DEMAND_TOPIC, HANDLING_TOPICS, MOTOR_TOPIC,
                           output_topic_names)
@@ -40,7 +43,12 @@ from .ros_common import (CONTROL_QOS, DATA_QOS, declare_schema, flush, from_time
 #: The topics the suspension laws read, and those a torque law reads besides.
 SUSPENSION_READS = ('body/odom', 'body/imu', 'body/attitude', 'suspension/travel',
                     'tire/deflection', MOTOR_TOPIC, ACTUATOR_TOPIC)
-TORQUE_READS = (HANDLING_TOPICS[0], DEMAND_TOPIC)
+TORQUE_READS = ('body/odom', HANDLING_TOPICS[0], DEMAND_TOPIC)
+
+
+def _vector(message: Optional[Any]) -> tuple[float, float, float]:
+    """A Vector3's components; zeros for a topic not read."""
+    return (0.0, 0.0, 0.0) if message is None else (message.x, message.y, message.z)
 
 
 def _by_corner(message: Optional[Any], field: str) -> np.ndarray:
@@ -52,22 +60,32 @@ def _by_corner(message: Optional[Any], field: str) -> np.ndarray:
 
 
 class SuspensionControllerNode(Node):
-    """Answers each output sample with the four corner forces."""
+    """Answers each output sample with the four corner forces, the wheel torques, or both."""
 
     def __init__(self, **node_options: Any) -> None:
         super().__init__('suspension_controller', **with_sim_time(node_options))
         self.done = Future()
         self.params = declare_schema(self)
-        self.control = example_controller(self.params, str(self.params['controller_law']))
         self.final_ns = int(round(float(self.params['duration']) * 1e9))
         self.pending: dict[int, dict[str, Any]] = {}
         self.answered = -1
-        self.commands = self.create_publisher(JointState, SUSPENSION_TOPIC, CONTROL_QOS)
-        self.torque_control = example_torque_controller(self.params)
-        self.torques = (None if self.torque_control is None else
-                        self.create_publisher(JointState, WHEEL_TORQUE_TOPIC, CONTROL_QOS))
+        # Each law the simulator takes from outside, with its publisher and reads.
+        self.laws: list[tuple[Controller, Publisher]] = []
+        read: tuple[str, ...] = ()
+        if self.params['suspension_control'] == 'external':
+            self.laws.append((example_controller(self.params, str(self.params['controller_law'])),
+                              self.create_publisher(JointState, SUSPENSION_TOPIC, CONTROL_QOS)))
+            read += SUSPENSION_READS
+        torque_law = example_torque_controller(self.params)
+        if self.params['torque_control'] == 'external' and torque_law is not None:
+            self.laws.append((torque_law, self.create_publisher(JointState, WHEEL_TORQUE_TOPIC,
+                                                                CONTROL_QOS)))
+            read += TORQUE_READS
+        if not self.laws:
+            raise ValueError("the example controller has no law to answer: it needs "
+                             "suspension_control='external', or torque_control='external' "
+                             "with controller_torque_law='torque_vectoring'")
         # Only the topics its laws read: each one more is a message to take per sample.
-        read = SUSPENSION_READS + (TORQUE_READS if self.torque_control is not None else ())
         self.topics = tuple(t for t in output_topic_names(self.params) if t in read)
         for topic in self.topics:
             self.create_subscription(OUTPUT_TOPICS[topic], topic, self._receiver(topic),
@@ -88,13 +106,14 @@ class SuspensionControllerNode(Node):
 
     def observe(self, stamp: int, parts: dict[str, Any]) -> Observation:
         """What the topics say of one sample."""
-        odom, gyro = parts['body/odom'].twist.twist, parts['body/imu'].angular_velocity
-        attitude = parts['body/attitude'].vector
-        travel, tire = parts['suspension/travel'], parts['tire/deflection']
+        odom = parts['body/odom'].twist.twist
+        gyro = _vector(getattr(parts.get('body/imu'), 'angular_velocity', None))
+        attitude = _vector(getattr(parts.get('body/attitude'), 'vector', None))
+        travel, tire = parts.get('suspension/travel'), parts.get('tire/deflection')
         motor, actuator = parts.get(MOTOR_TOPIC), parts.get(ACTUATOR_TOPIC)
         wheel, demand = parts.get(HANDLING_TOPICS[0]), parts.get(DEMAND_TOPIC)
         return Observation(stamp, parts['body/odom'].pose.pose.position.z, odom.linear.z,
-                           attitude.x, gyro.x, attitude.y, gyro.y,
+                           attitude[0], gyro[0], attitude[1], gyro[1],
                            _by_corner(travel, 'position'), _by_corner(travel, 'velocity'),
                            _by_corner(tire, 'position'), _by_corner(tire, 'velocity'),
                            _by_corner(motor, 'position'), _by_corner(motor, 'velocity'),
@@ -105,9 +124,8 @@ class SuspensionControllerNode(Node):
     def answer(self, stamp: int, parts: dict[str, Any]) -> None:
         """Send the command that answers the sample stamped ``stamp``."""
         seen = self.observe(stamp, parts)
-        self.commands.publish(self._command(stamp, self.control(seen)))
-        if self.torques is not None:
-            self.torques.publish(self._command(stamp, self.torque_control(seen)))
+        for law, publisher in self.laws:
+            publisher.publish(self._command(stamp, law(seen)))
         self.answered = stamp
         if stamp >= self.final_ns and not self.done.done():
             self.done.set_result(0)
@@ -122,7 +140,7 @@ class SuspensionControllerNode(Node):
 
     def finish(self) -> None:
         """Let the simulator receive the last commands."""
-        flush((self.commands,) + (() if self.torques is None else (self.torques,)))
+        flush(tuple(publisher for _, publisher in self.laws))
 
 
 def main(args: Optional[list[str]] = None) -> int:
