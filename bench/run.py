@@ -389,8 +389,8 @@ class CpuWatch:
                     fields = Path(f'/proc/{process.pid}/stat').read_text().rsplit(')', 1)[1]
                     utime, stime = (int(v) for v in fields.split()[11:13])
                     cpu[name] = (utime + stime) / ticks
-                except (FileNotFoundError, ValueError):
-                    pass
+                except (FileNotFoundError, ProcessLookupError, ValueError):
+                    pass   # the process ended between the listing and the read
             now = time.monotonic()
             self.series.append((now, cpu))
             # /proc/stat: 'cpuN user nice system idle iowait irq softirq steal ...'
