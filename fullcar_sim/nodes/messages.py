@@ -140,8 +140,8 @@ def output_messages(stamp_ns: int, row: np.ndarray, motors: Sequence[int] = (),
         messages['wheel/state'] = _joint_state(stamp_ns, [steer, steer, 0.0, 0.0],
                                                _corners(row, 'wheel_speed'),
                                                _corners(row, 'wheel_torque'))
-        # Published in this order: a torque controller in lockstep has all it
-        # reads, and can answer, while the tires' topics are still going out.
+        # Like the handling topics, only where the speed is free: the topics
+        # of output_topic_names, which the simulator has publishers for.
         if torque_external:
             messages[DEMAND_TOPIC] = _joint_state(stamp_ns, np.zeros(4), np.zeros(4),
                                                   _corners(row, 'driver_torque'))
