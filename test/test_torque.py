@@ -189,6 +189,16 @@ def test_a_silent_torque_controller_falls_back_to_the_drivers_split():
     assert np.all(np.isnan(link.forces(20, 10, wall=1.0))) and link.fallen_back
 
 
+def test_a_torque_controller_is_refused_a_nan_and_clipped_to_the_motor_limit():
+    case = validate({**defaults(), **IN_WHEEL, **EXTERNAL_TORQUE, 'duration': 0.5})
+    with pytest.raises(ParameterError, match='not finite'):
+        simulate(case, torque_controller=lambda seen: np.array([np.nan, 0.0, 0.0, 0.0]))
+    record = simulate(case, torque_controller=lambda seen: np.full(4, 1e6))
+    acting = record.time >= 2.0 / case['publish_rate']     # from the second period on
+    np.testing.assert_array_equal(record.corners('torque_request')[acting],
+                                  case['motor_torque_max'])
+
+
 @pytest.mark.ros
 @pytest.mark.parametrize('suspension', ['external', 'passive'])
 def test_the_example_node_as_torque_controller_gives_the_in_process_run(suspension):
@@ -220,6 +230,30 @@ def test_the_example_node_as_torque_controller_gives_the_in_process_run(suspensi
     for name in TORQUE_METRICS[:-1]:
         assert result.metrics['metrics'][name] == pytest.approx(expected[name], rel=1e-9,
                                                                 abs=1e-9), name
+
+
+@pytest.mark.ros
+def test_suspension_and_torque_control_from_two_nodes_give_the_in_process_run():
+    # The example node answers the suspension, a second one (the example with
+    # its own overrides) the torques; the run starts once both publish.
+    pytest.importorskip('rclpy')
+    from pathlib import Path
+    from fullcar_sim.app.testing import Pipeline
+    from fullcar_sim.core.controllers import example_controller, torque_vectoring_controller
+    overrides = {**IN_WHEEL, **EXTERNAL_TORQUE, 'real_time_factor': 0.0, 'duration': 2.0,
+                 'suspension_control': 'external', 'controller_torque_law': 'none'}
+    with Pipeline(overrides, controller='suspension_controller') as pipeline:
+        pipeline.start(str(Path(__file__).resolve().parent / 'torque_controller.py'))
+        result = pipeline.wait(timeout=120)
+    params = result.params
+    core = samples_from_record(simulate(
+        params, controller=example_controller(params, str(params['controller_law'])),
+        torque_controller=torque_vectoring_controller(params)), params)
+    for field in ('yaw_rate', 'torque_request', 'actuator_force', 'heave'):
+        np.testing.assert_allclose(getattr(result.samples, field), getattr(core, field),
+                                   rtol=0, atol=1e-9, err_msg=field)
+    assert np.any(core.actuator_force != 0.0)
+    assert np.any(core.torque_request[:, 0] != core.torque_request[:, 1])
 
 
 @pytest.mark.ros

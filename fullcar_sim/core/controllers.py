@@ -86,8 +86,11 @@ def observation_from_row(stamp_ns: int, row: np.ndarray) -> Observation:
 Controller = Callable[[Observation], np.ndarray]
 
 
-def example_controller(params: Mapping[str, Value], law: str) -> Controller:
-    """The example controller's law ``law`` (one of :data:`EXAMPLE_LAWS`)."""
+def example_controller(params: Mapping[str, Value], law: str) -> Optional[Controller]:
+    """The example controller's law ``law`` (one of :data:`EXAMPLE_LAWS`), or None
+    (``none``: the node sends no forces)."""
+    if law == 'none':
+        return None
     if law == 'lqr':
         return lqr_controller(params)
     if law in EXAMPLE_LAWS:

@@ -246,9 +246,10 @@ SCHEMA: tuple[ParamSpec, ...] = (
        maximum=60.0, **_POSITIVE),
     _p('controller_law', 'skyhook', '', 'control',
        'The law of the example suspension_controller node, with the gains above: skyhook '
-       '(a semi-active damper emulated by the actuator), active_skyhook, or lqr (the lqr '
-       'weights, designed for the node\'s sample time and one period of delay)',
-       choices=('skyhook', 'active_skyhook', 'lqr'), read_only=True),
+       '(a semi-active damper emulated by the actuator), active_skyhook, lqr (the lqr '
+       'weights, designed for the node\'s sample time and one period of delay), or none '
+       '(the node sends no forces: another node does)',
+       choices=('skyhook', 'active_skyhook', 'lqr', 'none'), read_only=True),
     _p('controller_torque_law', 'none', '', 'control',
        'The example node\'s torque law (torque_control=external): torque_vectoring, the '
        'built-in law\'s PI at the node\'s sample time, on control/wheel_torque; none sends '

@@ -33,6 +33,7 @@ from sensor_msgs.msg import JointState
 from ..core.controllers import (Controller, Observation, example_controller,
                                 example_torque_controller)
 from ..core.model import CORNERS
+from ..core.schema import ParameterError
 from ..io.results import (ACTUATOR_TOPIC, DEMAND_TOPIC, HANDLING_TOPICS, MOTOR_TOPIC,
                           output_topic_names)
 from .messages import BODY_FRAME, OUTPUT_TOPICS, SUSPENSION_TOPIC, WHEEL_TORQUE_TOPIC
@@ -72,9 +73,10 @@ class SuspensionControllerNode(Node):
         # Each law the simulator takes from outside, with its publisher and reads.
         self.laws: list[tuple[Controller, Publisher]] = []
         read: tuple[str, ...] = ()
-        if self.params['suspension_control'] == 'external':
-            self.laws.append((example_controller(self.params, str(self.params['controller_law'])),
-                              self.create_publisher(JointState, SUSPENSION_TOPIC, CONTROL_QOS)))
+        force_law = example_controller(self.params, str(self.params['controller_law']))
+        if self.params['suspension_control'] == 'external' and force_law is not None:
+            self.laws.append((force_law, self.create_publisher(JointState, SUSPENSION_TOPIC,
+                                                               CONTROL_QOS)))
             read += SUSPENSION_READS
         torque_law = example_torque_controller(self.params)
         if self.params['torque_control'] == 'external' and torque_law is not None:
@@ -82,9 +84,10 @@ class SuspensionControllerNode(Node):
                                                                 CONTROL_QOS)))
             read += TORQUE_READS
         if not self.laws:
-            raise ValueError("the example controller has no law to answer: it needs "
-                             "suspension_control='external', or torque_control='external' "
-                             "with controller_torque_law='torque_vectoring'")
+            raise ParameterError(["the example controller has no law to answer: it needs "
+                                  "suspension_control='external' with a controller_law other "
+                                  "than 'none', or torque_control='external' with "
+                                  "controller_torque_law='torque_vectoring'"])
         # Only the topics its laws read: each one more is a message to take per sample.
         self.topics = tuple(t for t in output_topic_names(self.params) if t in read)
         for topic in self.topics:
