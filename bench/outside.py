@@ -1,6 +1,6 @@
 """Real-time stalls as an outside subscriber sees them, run after run (issue 26).
 
-``python bench/outside.py [RUNS] [--duration S] [--keep DIR]``: each run is a
+``python bench/outside.py [RUNS] [--duration S] [--as-is] [--keep DIR]``: each run is a
 fresh real-time pipeline on ISO 8608 class C, an independent subscriber of
 ``body/odom`` under ``SCHED_FIFO`` 10 (``bench/arrivals.py``) and a bare 10 ms
 sleeping loop over the whole run (``bench/floor.py``), the machine's floor in
@@ -11,7 +11,9 @@ the same minute.  It prints one line per run, judged as the issue judges it:
 - the simulator's worst stall is no longer than the floor's longest stop;
 - the subscriber's p99 is within 1 ms of the floor's.
 
-Each simulator stall names where its thread was while it was late.
+Each simulator stall names where its thread was while it was late.  The
+simulator holds ``cpu_latency_limit`` at 0 (idle cores poll) unless
+``--as-is``.  ``make bench`` runs five of them as its "from outside" row.
 """
 
 from __future__ import annotations
@@ -19,11 +21,11 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import Callable, Optional
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from run import pipeline_run  # noqa: E402  (bench/ is a directory of scripts)
-
+PERIOD_MS = 10.0
 MARGIN_MS = 5.0
 P99_GAP_MS = 1.0
 
@@ -42,37 +44,60 @@ def judge(row: dict, period_ms: float) -> dict:
                     'stall': stall <= floor_max, 'p99': gap <= P99_GAP_MS}}
 
 
-def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
-    parser.add_argument('runs', type=int, nargs='?', default=5)
-    parser.add_argument('--duration', type=float, default=60.0)
-    parser.add_argument('--keep', type=Path, help='keep each run\'s files in DIR/run_N')
-    args = parser.parse_args()
-    period_ms = 10.0
-    print('| run | subscriber p99 / max | floor p99 / longest stop | longest interval | '
-          'simulator stalls | p99 gap | verdict |')
-    print('|---|---|---|---|---|---|---|')
-    passed = 0
-    for number in range(1, args.runs + 1):
-        keep = None if args.keep is None else args.keep / f'run_{number}'
-        row = pipeline_run(args.duration, 1.0, 'events', independent=True, subscriber_fifo=10,
-                           cpu_latency_limit=0, profile='iso8608', keep=keep)
+def outside_runs(count: int, duration: float, pipeline_run: Callable[..., dict],
+                 as_is: bool = False, keep: Optional[Path] = None,
+                 report: Callable[[str], None] = lambda line: None) -> list[dict]:
+    """``count`` fresh real-time runs judged from outside, each with its table line,
+    which ``report`` gets as soon as its run is over.
+
+    ``pipeline_run`` is bench/run.py's (passed in: that script imports this
+    one).  With ``as_is`` the machine's CPU wake-up latency is left as it is
+    (``cpu_latency_limit`` -1) instead of held at 0.
+    """
+    rows = []
+    for number in range(1, count + 1):
+        row = pipeline_run(duration, 1.0, 'events', independent=True, subscriber_fifo=10,
+                           cpu_latency_limit=-1 if as_is else 0, profile='iso8608',
+                           keep=None if keep is None else keep / f'run_{number}')
         outside = row['independent']
-        figures = judge(row, period_ms)
+        figures = judge(row, PERIOD_MS)
         stalls = row.get('stalls', {})
         where = f"; in {stalls['where']}" if stalls.get('where') else ''
         stall_text = (f"{stalls['count']}, the worst {stalls['worst_ms']:.1f} ms at "
                       f"{stalls['sim_time_s']:.2f} s ({stalls['cause']}; ran "
                       f"{stalls['ran_ms']:.1f} ms{where})" if stalls.get('count') else '0')
-        met = all(figures['met'].values())
-        passed += met
         errors, floor = outside['arrival_period_error_ms'], outside['floor_sleep_ms']
         missed = [name for name, ok in figures['met'].items() if not ok]
-        print(f"| {number} | {errors['p99']:.2f} / {errors['max'] + period_ms:.1f} ms | "
-              f"{floor['p99']:.2f} / {figures['floor_longest_ms']:.1f} ms | "
-              f"{figures['longest_ms']:.1f} ms at {outside['longest_interval']['sim_time_s']:.2f}"
-              f" s | {stall_text} | {figures['p99_gap_ms']:.2f} ms | "
-              f"{'missed: ' + ', '.join(missed) if missed else 'met'} |", flush=True)
+        figures['line'] = (
+            f"| {number} | {errors['p99']:.2f} / {errors['max'] + PERIOD_MS:.1f} ms | "
+            f"{floor['p99']:.2f} / {figures['floor_longest_ms']:.1f} ms | "
+            f"{figures['longest_ms']:.1f} ms at {outside['longest_interval']['sim_time_s']:.2f}"
+            f" s | {stall_text} | {figures['p99_gap_ms']:.2f} ms | "
+            f"{'missed: ' + ', '.join(missed) if missed else 'met'} |")
+        figures['all_met'] = not missed
+        report(figures['line'])
+        rows.append(figures)
+    return rows
+
+
+TABLE_HEAD = ('| run | subscriber p99 / max | floor p99 / longest stop | longest interval | '
+              'simulator stalls | p99 gap | verdict |\n|---|---|---|---|---|---|---|')
+
+
+def main() -> int:
+    """Run and print the table; exit 1 unless every run met all three."""
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser.add_argument('runs', type=int, nargs='?', default=5)
+    parser.add_argument('--duration', type=float, default=60.0)
+    parser.add_argument('--as-is', action='store_true',
+                        help="leave the CPU wake-up latency as the machine has it")
+    parser.add_argument('--keep', type=Path, help='keep each run\'s files in DIR/run_N')
+    args = parser.parse_args()
+    from run import pipeline_run
+    print(TABLE_HEAD)
+    rows = outside_runs(args.runs, args.duration, pipeline_run, args.as_is, args.keep,
+                        lambda line: print(line, flush=True))
+    passed = sum(row['all_met'] for row in rows)
     print(f'\n{passed} of {args.runs} runs met all three', file=sys.stderr)
     return 0 if passed == args.runs else 1
 

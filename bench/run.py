@@ -37,6 +37,7 @@ from fullcar_sim.core.metrics import period_errors_ms
 from fullcar_sim.core.model import N_BASE_Q, N_HORIZONTAL, TORQUE_LAWS
 from fullcar_sim.core.reference import ContinuousModel, reference_states
 from fullcar_sim.core.schema import defaults
+from outside import TABLE_HEAD, outside_runs  # bench/ is the script directory
 
 HERE = Path(__file__).resolve().parent
 #: The core row of our integrator, the one the others are compared with; its
@@ -702,6 +703,10 @@ def print_table(results: dict) -> None:
                   f"{row['end_lag_ms']:.2f} ms")
     for name, floor in results['machine_floor'].items():
         print(f"   machine floor: period error of a bare 10 ms {name} loop (ms) {floor}")
+    print('4. From outside (issue 26), fresh real-time runs in a row:')
+    print('   ' + TABLE_HEAD.replace('\n', '\n   '))
+    for row in results['outside']:
+        print(f"   {row['line']}")
     for name, row in results['dask_sweep'].items():
         if isinstance(row, dict):
             print(f"8. sweep of {row['variants']}, {name}: "
@@ -843,6 +848,11 @@ def markdown(results: dict) -> str:
                          'access to /dev/cpu_dma_latency); the run is as the machine is | | |')
         if 'independent' in row:
             lines.extend(_independent_lines(label, row))
+    outside = results['outside']
+    lines.append(f"| 4 | from outside: fresh 60 s real-time runs in a row, each with an "
+                 f"independent subscriber under SCHED_FIFO 10 and the floor over the whole run "
+                 f"(bench/outside.py): runs that met all three criteria of issue 26 | "
+                 f"{sum(row['all_met'] for row in outside)} of {len(outside)} | all |")
     for name, how in (('sleep', '`time.sleep`'), ('spin', 'busy-wait')):
         lines.append(f"| 4 | machine floor: period error of a bare 10 ms {how} loop, p50 / p99 "
                      f"/ max | {_spread(results['machine_floor'][name])} | |")
@@ -941,6 +951,8 @@ def main() -> int:
                  cpu_latency_limit=0)),
              ('pipeline_realtime_single', lambda: pipeline_run(2.0 if quick else 60.0, 1.0,
                                                                'single_threaded')),
+             ('outside', lambda: outside_runs(1 if quick else 5, 2.0 if quick else 60.0,
+                                              pipeline_run)),
              ('motor_mount', lambda: motor_mount_speed(2.0 if quick else 20.0,
                                                        8 if quick else 200)),
              ('control_laws', lambda: control_law_speed(2.0 if quick else 20.0,

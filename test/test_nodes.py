@@ -296,3 +296,21 @@ def test_the_simulator_holds_the_cpu_latency_limit_for_its_life_or_says_why(make
         assert not node.cpu_latency.held
         assert CPU_LATENCY_FILE in node.cpu_latency.problem
     assert make('simulator').cpu_latency is None      # -1, the default, leaves it alone
+
+
+def test_a_ready_node_has_every_loaded_module_mapped_for_the_loggers_lookup(make):
+    # rclpy's logger looks each caller up with inspect.getmodule, which walks
+    # every module it has not mapped yet: once ready, a warning in the run
+    # finds its file in the map and walks nothing.
+    import importlib
+    import inspect
+    import sys
+    from fullcar_sim.nodes.ros_common import announce_ready
+    importlib.import_module('json.tool')      # loaded after any earlier walk
+    node = make('road_profile')
+    announce_ready(node)
+    unmapped = [name for name, module in sys.modules.copy().items()
+                if isinstance(getattr(module, '__file__', None), str)
+                and inspect._filesbymodname.get(name) != module.__file__]
+    assert unmapped == []
+    assert inspect.getabsfile(sys.modules['json.tool']) in inspect.modulesbyfile

@@ -7,6 +7,7 @@ here and in the credit rules of the nodes; ``doc/flow_control.md`` explains it.
 from __future__ import annotations
 
 import gc
+import inspect
 import os
 import signal
 import sys
@@ -187,6 +188,20 @@ def check_params_files(argv: Iterable[str]) -> None:
         raise ParameterError(problems)
 
 
+def announce_ready(node: Node) -> None:
+    """Log that ``node`` is ready, once everything it runs with is imported.
+
+    rclpy's logger finds each call's caller with :func:`inspect.getmodule`,
+    which, given a file it has not mapped, walks every module loaded since its
+    last walk: 80-150 ms with numpy, scipy and numba.  Walked here, before the
+    run, and not at the first warning in the middle of one: a real-time run's
+    20 ms late stepping, logged, made the next one 110-150 ms late (issue 26,
+    runs B and C).
+    """
+    inspect.getmodule(announce_ready.__code__, '<every module loaded so far>')
+    node.get_logger().info('ready')
+
+
 def run_node(factory: Callable[[], Node], args: Optional[list[str]] = None) -> int:
     """Create a node, spin it until it is done or stopped, and shut down cleanly.
 
@@ -223,6 +238,7 @@ def run_node(factory: Callable[[], Node], args: Optional[list[str]] = None) -> i
         # the end: frozen, the garbage collector no longer walks it, and its
         # full collections stop costing tens of ms in the middle of a run.
         gc.freeze()
+        announce_ready(node)
         # Short slices: the EventsExecutor does not return from an unbounded
         # spin_until_future_complete when the future completes, and a signal
         # is only acted on between slices.
