@@ -1,10 +1,10 @@
 """Real-time stalls as an outside subscriber sees them, run after run (issue 26).
 
-``python bench/outside.py [RUNS] [--duration S] [--as-is] [--keep DIR]``: each run is a
-fresh real-time pipeline on ISO 8608 class C, an independent subscriber of
-``body/odom`` under ``SCHED_FIFO`` 10 (``bench/arrivals.py``) and a bare 10 ms
-sleeping loop over the whole run (``bench/floor.py``), the machine's floor in
-the same minute.  It prints one line per run, judged as the issue judges it:
+``python bench/outside.py [RUNS] [--duration S] [--cpu-latency-limit US] [--keep DIR]``:
+each run is a fresh real-time pipeline on ISO 8608 class C, an independent
+subscriber of ``body/odom`` under ``SCHED_FIFO`` 10 (``bench/arrivals.py``) and
+a bare 10 ms sleeping loop over the whole run (``bench/floor.py``), the
+machine's floor in the same minute.  It prints one line per run, judged as the issue judges it:
 
 - the longest interval at the subscriber, when over 2 publish periods, is no
   longer than the floor's longest stop plus 5 ms;
@@ -12,8 +12,8 @@ the same minute.  It prints one line per run, judged as the issue judges it:
 - the subscriber's p99 is within 1 ms of the floor's.
 
 Each simulator stall names where its thread was while it was late.  The
-simulator holds ``cpu_latency_limit`` at 0 (idle cores poll) unless
-``--as-is``.  ``make bench`` runs five of them as its "from outside" row.
+machine is left as it is unless ``--cpu-latency-limit 0`` (idle cores poll).
+``make bench`` runs five of them as its "from outside" row.
 """
 
 from __future__ import annotations
@@ -45,19 +45,19 @@ def judge(row: dict, period_ms: float) -> dict:
 
 
 def outside_runs(count: int, duration: float, pipeline_run: Callable[..., dict],
-                 as_is: bool = False, keep: Optional[Path] = None,
+                 cpu_latency_limit: int = -1, keep: Optional[Path] = None,
                  report: Callable[[str], None] = lambda line: None) -> list[dict]:
     """``count`` fresh real-time runs judged from outside, each with its table line,
     which ``report`` gets as soon as its run is over.
 
     ``pipeline_run`` is bench/run.py's (passed in: that script imports this
-    one).  With ``as_is`` the machine's CPU wake-up latency is left as it is
-    (``cpu_latency_limit`` -1) instead of held at 0.
+    one).  ``cpu_latency_limit`` is the simulator's parameter: -1 leaves the
+    machine as it is, as issue 26 measured; 0 keeps idle cores polling.
     """
     rows = []
     for number in range(1, count + 1):
         row = pipeline_run(duration, 1.0, 'events', independent=True, subscriber_fifo=10,
-                           cpu_latency_limit=-1 if as_is else 0, profile='iso8608',
+                           cpu_latency_limit=cpu_latency_limit, profile='iso8608',
                            keep=None if keep is None else keep / f'run_{number}')
         outside = row['independent']
         figures = judge(row, PERIOD_MS)
@@ -89,14 +89,15 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('runs', type=int, nargs='?', default=5)
     parser.add_argument('--duration', type=float, default=60.0)
-    parser.add_argument('--as-is', action='store_true',
-                        help="leave the CPU wake-up latency as the machine has it")
+    parser.add_argument('--cpu-latency-limit', type=int, default=-1, metavar='US',
+                        help="the simulator's cpu_latency_limit (default -1: the machine as "
+                             "it is; 0: idle cores poll)")
     parser.add_argument('--keep', type=Path, help='keep each run\'s files in DIR/run_N')
     args = parser.parse_args()
     from run import pipeline_run
     print(TABLE_HEAD)
-    rows = outside_runs(args.runs, args.duration, pipeline_run, args.as_is, args.keep,
-                        lambda line: print(line, flush=True))
+    rows = outside_runs(args.runs, args.duration, pipeline_run, args.cpu_latency_limit,
+                        args.keep, lambda line: print(line, flush=True))
     passed = sum(row['all_met'] for row in rows)
     print(f'\n{passed} of {args.runs} runs met all three', file=sys.stderr)
     return 0 if passed == args.runs else 1

@@ -849,9 +849,10 @@ def markdown(results: dict) -> str:
         if 'independent' in row:
             lines.extend(_independent_lines(label, row))
     outside = results['outside']
-    lines.append(f"| 4 | from outside: fresh 60 s real-time runs in a row, each with an "
-                 f"independent subscriber under SCHED_FIFO 10 and the floor over the whole run "
-                 f"(bench/outside.py): runs that met all three criteria of issue 26 | "
+    lines.append(f"| 4 | from outside: fresh 60 s real-time runs in a row, the machine as it "
+                 f"is, each with an independent subscriber under SCHED_FIFO 10 and the floor "
+                 f"over the whole run (bench/outside.py): runs that met all three criteria of "
+                 f"issue 26 | "
                  f"{sum(row['all_met'] for row in outside)} of {len(outside)} | all |")
     for name, how in (('sleep', '`time.sleep`'), ('spin', 'busy-wait')):
         lines.append(f"| 4 | machine floor: period error of a bare 10 ms {how} loop, p50 / p99 "
