@@ -309,8 +309,10 @@ def test_a_ready_node_has_every_loaded_module_mapped_for_the_loggers_lookup(make
     importlib.import_module('json.tool')      # loaded after any earlier walk
     node = make('road_profile')
     announce_ready(node)
+    # Modules only, as inspect walks them: sys.modules may hold other objects
+    # (zipp puts a namespace there).
     unmapped = [name for name, module in sys.modules.copy().items()
-                if isinstance(getattr(module, '__file__', None), str)
+                if inspect.ismodule(module) and isinstance(getattr(module, '__file__', None), str)
                 and inspect._filesbymodname.get(name) != module.__file__]
     assert unmapped == []
     assert inspect.getabsfile(sys.modules['json.tool']) in inspect.modulesbyfile
