@@ -41,9 +41,13 @@ from .ros_common import (CONTROL_QOS, DATA_QOS, declare_schema, flush, from_time
                          parameter_guard, run_node, to_time, with_sim_time)
 
 
-#: The topics the suspension laws read, and those a torque law reads besides.
-SUSPENSION_READS = ('body/odom', 'body/imu', 'body/attitude', 'suspension/travel',
-                    'tire/deflection', MOTOR_TOPIC, ACTUATOR_TOPIC)
+#: The topics each suspension law reads (the skyhooks: the body's vertical
+#: velocity at each corner and, for the emulated damper, the suspension's rate;
+#: the lqr: its whole state), and those the torque law reads.
+SUSPENSION_READS = {'active_skyhook': ('body/odom', 'body/imu'),
+                    'skyhook': ('body/odom', 'body/imu', 'suspension/travel'),
+                    'lqr': ('body/odom', 'body/imu', 'body/attitude', 'suspension/travel',
+                            'tire/deflection', MOTOR_TOPIC, ACTUATOR_TOPIC)}
 TORQUE_READS = ('body/odom', HANDLING_TOPICS[0], DEMAND_TOPIC)
 
 
@@ -77,7 +81,7 @@ class SuspensionControllerNode(Node):
         if self.params['suspension_control'] == 'external' and force_law is not None:
             self.laws.append((force_law, self.create_publisher(JointState, SUSPENSION_TOPIC,
                                                                CONTROL_QOS)))
-            read += SUSPENSION_READS
+            read += SUSPENSION_READS[str(self.params['controller_law'])]
         torque_law = example_torque_controller(self.params)
         if self.params['torque_control'] == 'external' and torque_law is not None:
             self.laws.append((torque_law, self.create_publisher(JointState, WHEEL_TORQUE_TOPIC,
