@@ -1,10 +1,12 @@
 """A node whose teardown never ends, for the test of ``run_node``'s watchdog: it
 is done at once, writes its file in ``finish()``, then hangs in
-``destroy_node()``.
+``destroy_node()``; with ``gil``, in a C call that holds the GIL, as an
+extension's blocking call can.
 
-    python hanging_node.py FILE
+    python hanging_node.py FILE [gil]
 """
 
+import ctypes
 import sys
 import threading
 from pathlib import Path
@@ -28,6 +30,8 @@ class HangingNode(Node):
         Path(sys.argv[1]).write_text('finished')
 
     def destroy_node(self) -> None:
+        if sys.argv[2:] == ['gil']:
+            ctypes.PyDLL(None).pause()     # a PyDLL call keeps the GIL
         threading.Event().wait()
 
 

@@ -203,7 +203,7 @@ class TestNodes:
 
     @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
     def test_every_node_stops_within_two_seconds_and_writes_complete_files(self, tmp_path, sig):
-        from fullcar_sim.app.runner import start_nodes, write_params_file
+        from fullcar_sim.app.runner import log_tail, start_nodes, write_params_file
         params = resolve([], [], {'duration': 20.0, 'real_time_factor': 1.0,
                                   'ack_consumers': 1, 'output_dir': str(tmp_path)})
         children = start_nodes(write_params_file(tmp_path / 'params.yaml', params),
@@ -223,8 +223,10 @@ class TestNodes:
                 process.send_signal(sig)
             codes = {name: p.wait(timeout=10) for name, p in children.items()}
             elapsed = time.monotonic() - start
-        assert elapsed < 2.0, elapsed
-        assert set(codes.values()) == {0}
+        # A stuck teardown logs every thread's stack (faulthandler): show them.
+        tails = {name: log_tail(tmp_path / 'logs' / f'{name}.log', 40) for name in children}
+        assert elapsed < 2.0, (elapsed, codes, tails)
+        assert set(codes.values()) == {0}, (codes, tails)
         metrics = json.loads((tmp_path / 'metrics.json').read_text())
         assert metrics['complete'] is False and metrics['samples'] > 0
         assert not list(tmp_path.glob('.*.tmp'))
@@ -279,3 +281,18 @@ def test_a_teardown_that_hangs_ends_within_its_budget_with_the_files_written(tmp
     assert 'the DDS teardown did not finish' in completed.stderr
     # Python and rclpy take a few seconds to start; the hang costs only the budget.
     assert time.monotonic() - start < 30.0 + TEARDOWN_BUDGET
+
+
+@pytest.mark.ros
+def test_a_teardown_that_hangs_holding_the_gil_still_ends_and_says_where(tmp_path):
+    # The watchdog's Python thread cannot run then: faulthandler's native one
+    # logs every thread's stack and ends the process (status 1).
+    pytest.importorskip('rclpy')
+    from fullcar_sim.app.runner import node_environment
+    marker = tmp_path / 'finished'
+    completed = subprocess.run([sys.executable, str(Path(__file__).parent / 'hanging_node.py'),
+                                str(marker), 'gil'], capture_output=True, text=True,
+                               timeout=60, env=node_environment())
+    assert completed.returncode == 1, completed.stderr
+    assert marker.read_text() == 'finished'
+    assert 'Timeout' in completed.stderr and 'in destroy_node' in completed.stderr

@@ -6,6 +6,7 @@ here and in the credit rules of the nodes; ``doc/flow_control.md`` explains it.
 
 from __future__ import annotations
 
+import faulthandler
 import gc
 import inspect
 import os
@@ -32,6 +33,8 @@ from ..io.results import stamp_of
 
 #: Seconds a stopping node's DDS teardown may take once its files are written.
 TEARDOWN_BUDGET = 1.0
+#: Seconds after that budget at which a teardown still stuck is ended natively.
+HARD_EXIT_MARGIN = 1.0
 
 #: Road samples the road node may publish ahead of the simulator's clock.
 ROAD_WINDOW = 100
@@ -256,6 +259,9 @@ def run_node(factory: Callable[[], Node], args: Optional[list[str]] = None) -> i
         watchdog = threading.Timer(TEARDOWN_BUDGET, _exit_now, args=(status,))
         watchdog.daemon = True
         watchdog.start()
+        # A teardown that holds the GIL starves that timer's thread; faulthandler's
+        # is native: it logs where every thread was, and ends the process.
+        faulthandler.dump_traceback_later(TEARDOWN_BUDGET + HARD_EXIT_MARGIN, exit=True)
         if executor is not None:
             if node is not None:
                 executor.remove_node(node)
@@ -264,6 +270,7 @@ def run_node(factory: Callable[[], Node], args: Optional[list[str]] = None) -> i
             node.destroy_node()
         rclpy.try_shutdown()
         watchdog.cancel()
+        faulthandler.cancel_dump_traceback_later()
         for number, handler in previous.items():
             signal.signal(number, handler)
     return status
