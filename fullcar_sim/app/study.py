@@ -409,7 +409,7 @@ def run_study(output: Path, runner: Runner = in_process, base_files: Sequence[Pa
            'The ISO handling tests on a smooth road and on ISO 8608 class C (the road under '
            "the wheels at the car's own speed), in process; each change against standard on "
            'the same road. Figures: plots/handling/.', '',
-           '### What each remedy wins back of the handling penalty (iso8608_C)', '',
+           f'### What each remedy wins back of the handling penalty ({HANDLING_ROAD})', '',
            'The share of the rise (or fall) from standard to in_wheel in each metric that '
            'the remedy takes back; over 100 %: better than the standard car. The energy is '
            "the circle's drive, motor work less regeneration.", '']

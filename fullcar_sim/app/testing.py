@@ -25,11 +25,12 @@ import rclpy
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
+from ..core.commands import external_kinds
 from ..core.metrics import Samples
 from ..core.schema import Value, resolve
 from ..io.results import SAMPLE_FIELDS, read_metrics, samples_from_table
 from ..nodes.consumer import ConsumerNode
-from ..nodes.messages import SUSPENSION_TOPIC, WHEEL_TORQUE_TOPIC
+from ..nodes.messages import COMMAND_TOPICS
 from ..nodes.ros_common import CONTROL_QOS, make_executor
 from .launch_plan import pipeline_plan
 from .runner import (PipelineError, log_path, log_tail, start_nodes, stop_nodes,
@@ -154,9 +155,7 @@ class Pipeline:
         """The command topics the controller answers: those of the external laws."""
         if not self.controller:
             return ()
-        return tuple(topic for setting, topic in (('suspension_control', SUSPENSION_TOPIC),
-                                                  ('torque_control', WHEEL_TORQUE_TOPIC))
-                     if self.params[setting] == 'external')
+        return tuple(COMMAND_TOPICS[kind] for kind in external_kinds(self.params))
 
     @property
     def children(self) -> dict:

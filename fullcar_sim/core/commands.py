@@ -5,19 +5,46 @@ The one timing rule that the simulator node, the in-process controller of
 :func:`fullcar_sim.core.integrator.simulate` and the tests share: the command
 that answers output sample ``k`` (stamped ``t_k``) acts over ``[t_k+1, t_k+2)``,
 one publish period later, and is held until the next one; before the first
-command the force is zero (and the torques are the driver's split).  In physics steps, with ``E`` steps per output
-sample, command ``k`` acts from step ``(k + 1) E`` on.
+command the force is zero (and the torques are the driver's split).  In
+physics steps, with ``E`` steps per output sample, command ``k`` acts from step
+``(k + 1) E`` on.
 """
 
 from __future__ import annotations
 
 import math
 from collections import Counter
-from typing import Optional, Sequence
+from dataclasses import dataclass
+from typing import Mapping, Optional, Sequence
 
 import numpy as np
 
 from .model import CMD_FORCE, CMD_TORQUE, CORNERS, N_COMMAND
+from .schema import Value
+
+
+@dataclass(frozen=True)
+class CommandKind:
+    """What one kind of external controller commands: the parameter that makes
+    its law external, the one its commands are clipped to, and what acts before
+    its first command and once it has fallen silent."""
+
+    setting: str
+    limit: str
+    fallback: float
+
+
+#: The external controllers by what they command: the suspension's corner
+#: forces (none: no force) and the wheel torques (NaN: the driver's split).
+COMMAND_KINDS: dict[str, CommandKind] = {
+    'suspension': CommandKind('suspension_control', 'actuator_force_limit', 0.0),
+    'torque': CommandKind('torque_control', 'motor_torque_max', math.nan)}
+
+
+def external_kinds(params: Mapping[str, Value]) -> tuple[str, ...]:
+    """The kinds of :data:`COMMAND_KINDS` that ``params`` take from outside."""
+    return tuple(kind for kind, spec in COMMAND_KINDS.items()
+                 if params.get(spec.setting) == 'external')
 
 
 class CommandInput:

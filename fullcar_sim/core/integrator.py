@@ -10,7 +10,6 @@ the in-process core and the ROS pipeline produce identical samples.
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
 from typing import Callable, Mapping, Optional
 
@@ -18,7 +17,7 @@ import numpy as np
 from scipy.linalg import expm
 
 from . import kernel
-from .commands import CommandInput, kernel_commands
+from .commands import COMMAND_KINDS, CommandInput, kernel_commands
 from .controllers import Controller, observation_from_row
 from .handling import reference_angle
 from .manoeuvre import steering_angle, wheel_torques
@@ -365,19 +364,17 @@ def simulate(params: Mapping[str, Value], profile: Optional[RoadProfile] = None,
     """
     sim = Simulation(params)
     params = sim.params
-    # Each external controller, by what it commands: its call, its commands so
-    # far, and what acts before its first (no force; the driver's split).
-    links: dict[str, tuple[Controller, CommandInput, float]] = {}
-    for kind, given, setting, limit, before in (
-            ('force', controller, 'suspension_control', 'actuator_force_limit', 0.0),
-            ('torque', torque_controller, 'torque_control', 'motor_torque_max', math.nan)):
+    # Each external controller, by what it commands: its call and its commands.
+    links: dict[str, tuple[Controller, CommandInput]] = {}
+    for kind, given in (('suspension', controller), ('torque', torque_controller)):
         if given is None:
             continue
-        if params[setting] != 'external':
-            raise ParameterError([f"a {kind} controller needs {setting}='external' "
-                                  f"(it is {params[setting]!r})"])
+        spec = COMMAND_KINDS[kind]
+        if params[spec.setting] != 'external':
+            raise ParameterError([f"a {kind} controller needs {spec.setting}='external' "
+                                  f"(it is {params[spec.setting]!r})"])
         links[kind] = (given, CommandInput(sim.out_every, sim.physics_rate,
-                                           float(params[limit])), before)
+                                           float(params[spec.limit])))
     profile = profile or build_profile(params, road_length(params))
     intervals = int(round(float(params['duration']) * int(params['road_rate'])))
     wheelbase = sim.vehicle.wheelbase
@@ -395,12 +392,13 @@ def simulate(params: Mapping[str, Value], profile: Optional[RoadProfile] = None,
             road_next = corner_heights(profile, np.array([ahead]), wheelbase)
         else:
             road_next = road_samples(profile, params, done + 1, count, wheelbase)
-        scheduled = {kind: commands.schedule(sim.step_index, count * sim.road_ratio, before)
-                     for kind, (_, commands, before) in links.items()}
+        scheduled = {kind: commands.schedule(sim.step_index, count * sim.road_ratio,
+                                             COMMAND_KINDS[kind].fallback)
+                     for kind, (_, commands) in links.items()}
         parts.append(sim.advance(np.vstack((road_now, road_next)),
-                                 command=scheduled.get('force'),
+                                 command=scheduled.get('suspension'),
                                  wheel_torque=scheduled.get('torque')))
-        for call, commands, _ in links.values():
+        for call, commands in links.values():
             for stamp, row in zip(parts[-1].stamps_ns, parts[-1].rows):
                 reason = commands.offer(int(stamp), CORNERS,
                                         call(observation_from_row(int(stamp), row)),

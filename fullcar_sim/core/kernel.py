@@ -30,10 +30,10 @@ from .model import (CMD_FORCE, CMD_TORQUE, GRAVITY, LAW_ACTIVE_SKYHOOK, LAW_EXTE
                     P_FT0, P_GAIN, P_GND, P_HCG, P_IZ, P_J, P_K, P_KAPPA, P_KM, P_KT, P_KX, P_LANE,
                     P_LAW, P_MASS, P_MMAX, P_MOTOR, P_MROLL, P_MU, P_PMAX, P_PREVIEW, P_RADIUS,
                     P_ROLL, P_RW, P_SHAPE, P_SHAPE_X, P_SHARE, P_SIGMA, P_SKY, P_TAU, P_TLAW,
-                    P_TMAX, P_TV,
-                    P_UTARGET, P_VHOLD, P_VRAMP, P_X, P_Y, TORQUE_VECTORING, TRACTION_CONTROL,
-                    T_ALPHA, T_BRAKE, T_DRIVER, T_FX, T_FY, T_KAPPA, T_LOAD, T_MOTOR, T_REQUEST,
-                    T_TORQUE, WHEEL_Q, XH_ACT, XH_DRIVE, XH_SLIP, XH_SPIN, XH_YAW)
+                    P_TMAX, P_TV, P_UTARGET, P_VHOLD, P_VRAMP, P_X, P_Y, TORQUE_VECTORING,
+                    TRACTION_CONTROL, T_ALPHA, T_BRAKE, T_DRIVER, T_FX, T_FY, T_KAPPA, T_LOAD,
+                    T_MOTOR, T_REQUEST, T_TORQUE, WHEEL_Q, XH_ACT, XH_DRIVE, XH_SLIP, XH_SPIN,
+                    XH_YAW)
 
 #: Gains of the driver's speed hold, 1/s and 1/s^2: a critically damped loop
 #: of 1 rad/s on the speed error (doc/model.md, "The driver's speed hold").

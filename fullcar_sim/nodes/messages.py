@@ -36,6 +36,8 @@ MARKER_TOPIC = 'visualization/markers'
 SUSPENSION_TOPIC = 'control/suspension'
 #: An external torque controller's wheel torques, to the simulator.
 WHEEL_TORQUE_TOPIC = 'control/wheel_torque'
+#: Each kind of external controller's topic (:data:`~fullcar_sim.core.commands.COMMAND_KINDS`).
+COMMAND_TOPICS = {'suspension': SUSPENSION_TOPIC, 'torque': WHEEL_TORQUE_TOPIC}
 ACK_TOPIC = 'sim/ack'
 #: The road node's credit: the simulator's sim time, in the car's namespace (``/clock``
 #: is global, so two cars in one graph would mix theirs).

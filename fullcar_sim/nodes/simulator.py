@@ -23,7 +23,7 @@ from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState, TimeReference
 
-from ..core.commands import ControllerLink
+from ..core.commands import COMMAND_KINDS, ControllerLink, external_kinds
 from ..core.integrator import DivergenceError, Simulation, stamp_ns
 from ..core.metrics import LATE_PERIODS, StageTimes, Stall, ThreadTimes, period_errors_ms
 from ..core.model import CORNERS
@@ -32,8 +32,8 @@ from ..core.sampler import StallSampler
 from ..core.schema import Value
 from ..io.realtime import CpuLatencyHold
 from ..io.results import DEMAND_TOPIC, HANDLING_TOPICS, output_topic_names, write_timing
-from .messages import (ACK_TOPIC, COMMAND_TOPIC, CREDIT_TOPIC, OUTPUT_TOPICS, ROAD_TOPIC,
-                       SUSPENSION_TOPIC, WHEEL_TORQUE_TOPIC, output_messages)
+from .messages import (ACK_TOPIC, COMMAND_TOPIC, COMMAND_TOPICS, CREDIT_TOPIC, OUTPUT_TOPICS,
+                       ROAD_TOPIC, output_messages)
 from .ros_common import (ACK_QOS, CONTROL_QOS, DATA_QOS, LATEST_QOS, declare_schema, flush,
                          from_time, parameter_guard, run_node, to_time)
 
@@ -107,18 +107,16 @@ class SimulatorNode(Node):
         self.create_subscription(TimeReference, ACK_TOPIC, self._on_ack, ACK_QOS)
         self.create_subscription(JointState, COMMAND_TOPIC, self._on_command, 10)
         # The external controllers, by what they command: each a link with its
-        # own commands, lockstep and fallback (no force; the driver's split).
+        # own commands, lockstep and fallback.
         self.links: dict[str, ControllerLink] = {}
-        for kind, setting, topic, limit, fallback in (
-                ('suspension', 'suspension_control', SUSPENSION_TOPIC, 'actuator_force_limit',
-                 0.0),
-                ('torque', 'torque_control', WHEEL_TORQUE_TOPIC, 'motor_torque_max', math.nan)):
-            if params[setting] == 'external':
-                self.links[kind] = ControllerLink(
-                    self.sim.out_every, self.sim.physics_rate, float(params[limit]),
-                    bool(params['controller_in_loop']), float(params['controller_timeout']),
-                    fallback)
-                self.create_subscription(JointState, topic, self._on_link(kind), CONTROL_QOS)
+        for kind in external_kinds(params):
+            spec = COMMAND_KINDS[kind]
+            self.links[kind] = ControllerLink(
+                self.sim.out_every, self.sim.physics_rate, float(params[spec.limit]),
+                bool(params['controller_in_loop']), float(params['controller_timeout']),
+                spec.fallback)
+            self.create_subscription(JointState, COMMAND_TOPICS[kind], self._on_link(kind),
+                                     CONTROL_QOS)
         parameter_guard(self, apply=self._apply)
         self._tick = None
         self.create_timer(1.0, self._publish_diagnostics)
