@@ -25,7 +25,7 @@ import numpy as np
 import rclpy
 from nav_msgs.msg import Odometry
 
-from fullcar_sim.core.metrics import ThreadTimes
+from fullcar_sim.core.runtime.timing import ThreadTimes
 from fullcar_sim.nodes.ros_common import DATA_QOS, from_time, make_executor
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+from functools import partial
 
 # One BLAS thread in every row, as in the Dask workers: otherwise "in process,
 # 1 thread" would get a second core from OpenBLAS, busy or spinning.
@@ -27,17 +28,17 @@ from pathlib import Path
 from typing import Callable
 
 import numpy as np
+from outside import TABLE_HEAD, outside_runs  # bench/ is the script directory
 from scipy.integrate import solve_ivp
 
-from fullcar_sim.core._jit import COMPILED
+from fullcar_sim.core.config.schema import defaults
+from fullcar_sim.core.explore.batch import simulate_batch, sweep_metrics
+from fullcar_sim.core.runtime.timing import period_errors_ms
+from fullcar_sim.core.sim._jit import COMPILED
+from fullcar_sim.core.sim.integrator import simulate
+from fullcar_sim.core.sim.reference import ContinuousModel, reference_states
+from fullcar_sim.core.vehicle.model import N_BASE_Q, N_HORIZONTAL, TORQUE_LAWS
 from fullcar_sim.io.files import atomic_write_json
-from fullcar_sim.core.batch import simulate_batch, sweep_metrics
-from fullcar_sim.core.integrator import simulate
-from fullcar_sim.core.metrics import period_errors_ms
-from fullcar_sim.core.model import N_BASE_Q, N_HORIZONTAL, TORQUE_LAWS
-from fullcar_sim.core.reference import ContinuousModel, reference_states
-from fullcar_sim.core.schema import defaults
-from outside import TABLE_HEAD, outside_runs  # bench/ is the script directory
 
 HERE = Path(__file__).resolve().parent
 #: The core row of our integrator, the one the others are compared with; its
@@ -170,11 +171,11 @@ def motor_mount_speed(duration: float, size: int) -> dict:
     results = {}
     for mount in ('rigid', 'dynamic_damper'):
         single = case(duration=duration, motor_mass=30.0, motor_mount=mount)
-        seconds = best_time(lambda: simulate(single), repeats=7)
+        seconds = best_time(partial(simulate, single), repeats=7)
         variants = [case(duration=duration, manoeuvre='straight', motor_mass=30.0,
                          motor_mount=mount, seed=seed) for seed in range(size)]
         sweep_metrics(variants[:2])
-        batch = best_time(lambda: sweep_metrics(variants), repeats=1)
+        batch = best_time(partial(sweep_metrics, variants), repeats=1)
         results[mount] = {'real_time_factor': duration / seconds, 'variants': size,
                           'batch_car_seconds_per_second': size * duration / batch}
     return results
@@ -194,7 +195,7 @@ def control_law_speed(duration: float, size: int) -> dict:
     for law, single in cases.items():
         variants = [{**single, 'seed': seed} for seed in range(size)]
         sweep_metrics(variants[:2])
-        batch = best_time(lambda: sweep_metrics(variants), repeats=1)
+        batch = best_time(partial(sweep_metrics, variants), repeats=1)
         results[law] = {'real_time_factor': duration / singles[law], 'variants': size,
                         'batch_car_seconds_per_second': size * duration / batch}
     return results
@@ -236,7 +237,7 @@ def frequency_speed(duration: float) -> dict:
     """The frequency domain against the time domain, in one run (the in-wheel car
     on ISO C): the FRF of 500 frequencies and every output of one input, and the
     ISO 8608 road's RMS in the frequency domain against a ``duration`` s run."""
-    from fullcar_sim.core.frequency import frequency_response, iso8608_rms, log_frequencies
+    from fullcar_sim.core.analysis.frequency import frequency_response, iso8608_rms, log_frequencies
     params = case(duration=duration, manoeuvre='straight', motor_mass=30.0)
     frequency = log_frequencies(count=500)
     outputs = len(frequency_response(params, 'pitch', frequency[:2]))
@@ -267,8 +268,8 @@ def run():
 
 run()                                             # loads the FMU, compiles its kernel
 fmu = min(timed(run) for _ in range(3))
-from fullcar_sim.core.integrator import simulate  # the FMU's own copy of the core
-from fullcar_sim.core.schema import resolve
+from fullcar_sim.core.sim.integrator import simulate  # the FMU's own copy of the core
+from fullcar_sim.core.config.schema import resolve
 params = resolve([], [], job['params'])
 core = min(timed(lambda: simulate(params)) for _ in range(3))
 print(json.dumps({'fmu_seconds': fmu, 'simulate_seconds': core}))
@@ -280,6 +281,7 @@ def fmu_speed(duration: float) -> dict:
     of ISO C (30 kg motors) against ``simulate()`` of the same run, both in one
     process that loaded the FMU (a pythonfmu FMU is not loaded twice in one)."""
     from fmpy import extract
+
     from fullcar_sim.io.fmu import export_fmu
     params = {'duration': duration, 'profile': 'iso8608', 'motor_mass': 30.0}
     with tempfile.TemporaryDirectory() as temp:
@@ -304,9 +306,9 @@ def dask_sweep(count: int, duration: float, rounds: int = 3) -> dict:
     runs).  The CSVs must agree to the bit."""
     from fullcar_sim.app.cluster import InProcess, executor
     from fullcar_sim.app.sweep import grid_sweep
-    from fullcar_sim.core import _jit
-    from fullcar_sim.core.design import Grid
-    from fullcar_sim.core.schema import validate
+    from fullcar_sim.core.config.schema import validate
+    from fullcar_sim.core.explore.design import Grid
+    from fullcar_sim.core.sim import _jit
 
     grid = Grid(('spring_rate_front', 'damping_front'),
                 (tuple(np.linspace(20000.0, 50000.0, 100)),
@@ -346,7 +348,7 @@ def optimizer_speed(population: int, generations: int) -> dict:
     wall time and designs per second, on 2 roads (ISO C at 20 m/s, ISO D at 15
     m/s, 20 s each, one seed)."""
     from fullcar_sim.app.optimize import Search, parse_bounds, search
-    from fullcar_sim.core.schema import resolve
+    from fullcar_sim.core.config.schema import resolve
     from fullcar_sim.io.resources import config_file
 
     spec = Search(base=resolve([config_file('in_wheel_motor.yaml')]),
@@ -542,7 +544,7 @@ def independent_summary(directory: Path, rtf: float) -> dict:
     intended = np.diff(stamps) * 1e-9 / rtf
     floor = np.load(directory / 'floor.npz')['wakes']
     timing = np.load(directory / 'timing.npz')
-    start = dict(zip(timing['stamps_ns'].tolist(), timing['publish_start']))
+    start = dict(zip(timing['stamps_ns'].tolist(), timing['publish_start'], strict=True))
     begun = np.array([start.get(int(stamp), np.nan) for stamp in stamps])
     due = float(timing['sim_zero']) + stamps * 1e-9 / rtf
     parts = {'due to arrival': arrivals - due, 'due to publish start': begun - due,
@@ -553,7 +555,8 @@ def independent_summary(directory: Path, rtf: float) -> dict:
     per_sample = data['arrivals'].size
     threads = {str(name): {'on a core ms per sample': float(on_core) * 1e3 / per_sample,
                            'waiting for a core ms per sample': float(waiting) * 1e3 / per_sample}
-               for name, (on_core, waiting) in zip(data['thread_names'], data['thread_times'])
+               for name, (on_core, waiting) in zip(data['thread_names'], data['thread_times'],
+                                                   strict=True)
                if on_core > 0.01}
     longest = int(np.argmax(np.diff(arrivals) / intended))
     before, after = arrivals[longest], arrivals[longest + 1]
@@ -634,7 +637,7 @@ def scaling_rates(duration: float) -> dict:
     results = {}
     for rate in (500, 1000, 2000, 4000):
         params = case(duration=duration, physics_rate=rate, road_rate=250, publish_rate=50)
-        elapsed = best_time(lambda: simulate(params))
+        elapsed = best_time(partial(simulate, params))
         results[str(rate)] = {'ms_per_sim_second': 1e3 * elapsed / duration}
     base = results['1000']['ms_per_sim_second']
     for row in results.values():
@@ -649,7 +652,7 @@ def scaling_cars(duration: float, counts: list[int]) -> dict:
     for count in counts:
         errors = []
 
-        def one(index: int, directory: str) -> None:
+        def one(index: int, directory: str, errors: list = errors) -> None:
             try:
                 run_pipeline({**defaults(), **CORE_CASE, 'duration': duration,
                               'real_time_factor': 0.0}, Path(directory) / f'car{index}',
@@ -737,7 +740,8 @@ def print_table(results: dict) -> None:
 
 
 def _spread(errors: dict) -> str:
-    """``p50 / p99 / max ms`` of :func:`~fullcar_sim.core.metrics.period_errors_ms`'s result."""
+    """``p50 / p99 / max ms`` of
+    :func:`~fullcar_sim.core.runtime.timing.period_errors_ms`'s result."""
     p50, p99, worst = (errors.get(k, float('nan')) for k in ('p50', 'p99', 'max'))
     return f'{p50:.2f} / {p99:.2f} / {worst:.1f} ms'
 

@@ -48,9 +48,9 @@ _WORKER = '''
 import pickle, sys
 import numpy as np
 from fullcar_sim.core import integrator, model, schema
-from fullcar_sim.core.contract import samples_from_record
-from fullcar_sim.core.handling import handling_info
-from fullcar_sim.core.metrics import compute_metrics, handling_limit, step_info
+from fullcar_sim.core.analysis.contract import samples_from_record
+from fullcar_sim.core.analysis.handling import handling_info
+from fullcar_sim.core.analysis.metrics import compute_metrics, handling_limit, step_info
 root, out, runs, cars, extra = pickle.load(sys.stdin.buffer)
 results = {}
 for car in cars:
@@ -116,7 +116,7 @@ def main() -> int:
                         metavar='NAME:=VALUE')
     args = parser.parse_args()
     sys.path.insert(0, str(ROOT))
-    from fullcar_sim.core.schema import parse_override
+    from fullcar_sim.core.config.schema import parse_override
     extra = dict(parse_override(text) for text in args.overrides)
     with tempfile.TemporaryDirectory() as scratch:
         tree = Path(scratch) / 'tree'

@@ -7,12 +7,12 @@ A thin wrapper over :func:`fullcar_sim.app.launch_plan.launch_nodes`, the plan t
 `fullcar-sim run` uses too: which nodes start, and every node's parameters.
 """
 
-from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 from fullcar_sim.app.launch_plan import ARGUMENTS, launch_nodes
+from launch import LaunchDescription
 
 
 def _nodes(context):

@@ -7,8 +7,8 @@ import math
 
 import numpy as np
 
-from fullcar_sim.core.metrics import wk_gain
-from fullcar_sim.core.road import ISO8608_BAND, iso8608_psd
+from fullcar_sim.core.analysis.metrics import wk_gain
+from fullcar_sim.core.road.profiles import ISO8608_BAND, iso8608_psd
 
 
 def axle(p, name):

@@ -15,10 +15,10 @@ from rosbags.rosbag2 import Reader  # noqa: E402
 from rosbags.typesys import Stores, get_typestore  # noqa: E402
 
 from fullcar_sim.app.bag_analysis import compare_bags  # noqa: E402
-from fullcar_sim.io.bags import BagError, read_run  # noqa: E402
-from fullcar_sim.core.metrics import compute_metrics, step_info  # noqa: E402
 from fullcar_sim.app.runner import PipelineError, run_pipeline  # noqa: E402
-from fullcar_sim.core.schema import resolve  # noqa: E402
+from fullcar_sim.core.analysis.metrics import compute_metrics, step_info  # noqa: E402
+from fullcar_sim.core.config.schema import resolve  # noqa: E402
+from fullcar_sim.io.bags import BagError, read_run  # noqa: E402
 
 BIN = Path(sys.executable).parent
 RUN = {'duration': 1.5, 'real_time_factor': 0.0, 'profile': 'iso8608'}
@@ -193,8 +193,8 @@ PLAYER = Path(__file__).resolve().parent / 'bag_player.py'
 def replay(bag, run_dir, output, *player_args, idle_timeout=10.0):
     """The analysis node started alone, then the bag played into it, as a user would
     with `ros2 bag play`; returns the analysis node's metrics.json."""
-    from fullcar_sim.io.results import read_metrics
     from fullcar_sim.app.runner import node_environment
+    from fullcar_sim.io.results import read_metrics
     log = open(output.parent / f'{output.name}.log', 'wb')
     analysis = subprocess.Popen(
         [sys.executable, '-m', 'fullcar_sim.nodes.analysis', '--ros-args', '--params-file',

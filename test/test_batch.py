@@ -3,12 +3,12 @@
 import numpy as np
 import pytest
 
-from fullcar_sim.core import linear
-from fullcar_sim.core.batch import prepare, simulate_batch, sweep_metrics
-from fullcar_sim.core.contract import samples_from_record
-from fullcar_sim.core.integrator import Simulation, simulate
-from fullcar_sim.core.metrics import compute_metrics, step_info
-from fullcar_sim.core.schema import ParameterError, defaults
+from fullcar_sim.core.analysis.contract import samples_from_record
+from fullcar_sim.core.analysis.metrics import compute_metrics, step_info
+from fullcar_sim.core.config.schema import ParameterError, defaults
+from fullcar_sim.core.explore.batch import prepare, simulate_batch, sweep_metrics
+from fullcar_sim.core.sim import linear
+from fullcar_sim.core.sim.integrator import Simulation, simulate
 
 
 def params(**changes):
@@ -33,7 +33,7 @@ def test_the_linear_path_is_the_kernel_while_the_tires_stay_on_the_road():
     batch = prepare(variants)
     assert batch.linear_applies
     records = simulate_batch(variants)
-    for variant, record in zip(variants, records):
+    for variant, record in zip(variants, records, strict=True):
         assert_same_run(record, simulate(variant))
     assert not np.allclose(records[0].rows, records[2].rows)  # the seed was not shared
 
@@ -42,7 +42,7 @@ def test_lift_off_is_handed_to_the_kernel_interval_by_interval():
     variants = [params(profile='iso8608', road_class=c, motor_mass=m, duration=4.0)
                 for c in 'BCDE' for m in (0.0, 60.0)]
     lifted = []
-    for variant, record in zip(variants, simulate_batch(variants)):
+    for variant, record in zip(variants, simulate_batch(variants), strict=True):
         single = simulate(variant)
         assert_same_run(record, single)
         lifted.append(single.off_time.max() > 0.0)
@@ -75,7 +75,7 @@ def test_other_manoeuvres_are_run_by_the_kernel():
     variants = [params(profile='iso8608', manoeuvre='sine_steer', motor_mass=m)
                 for m in (0.0, 40.0)]
     assert not prepare(variants).linear_applies
-    for variant, record in zip(variants, simulate_batch(variants)):
+    for variant, record in zip(variants, simulate_batch(variants), strict=True):
         assert_same_run(record, simulate(variant))
 
 
@@ -83,7 +83,7 @@ def test_a_sweep_gives_each_variants_metrics():
     variants = [ON_ROAD, LIFT_OFF, params(profile='step', motor_mass=30.0),
                 params(profile='step', step_height=0.05)]
     for group in (variants[:2], variants[2:]):
-        for variant, metrics in zip(group, sweep_metrics(group)):
+        for variant, metrics in zip(group, sweep_metrics(group), strict=True):
             expected = compute_metrics(samples_from_record(simulate(variant), variant),
                                        step_info(variant))
             assert metrics.keys() == expected.keys()

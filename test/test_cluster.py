@@ -18,11 +18,10 @@ import pytest
 distributed = pytest.importorskip('distributed')
 
 from fullcar_sim.app.cli import main  # noqa: E402
-from fullcar_sim.app.cluster import (QUIET_WORKER, ClusterError, dask_environment,  # noqa: E402
-                                     executor)
+from fullcar_sim.app.cluster import QUIET_WORKER, ClusterError, dask_environment, executor  # noqa: E402
 from fullcar_sim.app.sweep import grid_sweep  # noqa: E402
-from fullcar_sim.core.design import Grid  # noqa: E402
-from fullcar_sim.core.schema import validate  # noqa: E402
+from fullcar_sim.core.config.schema import validate  # noqa: E402
+from fullcar_sim.core.explore.design import Grid  # noqa: E402
 
 DASK = Path(sys.executable).parent / 'dask'
 REPO = Path(__file__).resolve().parents[1]

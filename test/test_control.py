@@ -4,13 +4,13 @@ against an independent frequency-domain model."""
 
 import numpy as np
 import pytest
-
 from frequency_domain import random_road_rms
-from fullcar_sim.core.batch import sweep_metrics
-from fullcar_sim.core.contract import samples_from_record
-from fullcar_sim.core.integrator import Simulation, simulate
-from fullcar_sim.core.metrics import compute_metrics
-from fullcar_sim.core.schema import ParameterError, defaults, validate
+
+from fullcar_sim.core.analysis.contract import samples_from_record
+from fullcar_sim.core.analysis.metrics import compute_metrics
+from fullcar_sim.core.config.schema import ParameterError, defaults, validate
+from fullcar_sim.core.explore.batch import sweep_metrics
+from fullcar_sim.core.sim.integrator import Simulation, simulate
 
 ROUGH = {'profile': 'iso8608', 'road_class': 'D', 'duration': 5.0, 'motor_mass': 30.0}
 SEMI_ACTIVE = ('skyhook', 'groundhook')
@@ -25,7 +25,7 @@ def metrics_of(values):
 
 
 def same_outputs(a, b, skip=('actuator_force', 'damper_coefficient')):
-    from fullcar_sim.core.model import OUTPUT_FIELDS
+    from fullcar_sim.core.vehicle.model import OUTPUT_FIELDS
     keep = [i for i, name in enumerate(OUTPUT_FIELDS) if not name.startswith(skip)]
     scale = np.maximum(np.max(np.abs(a.rows[:, keep]), axis=0), 1e-9)
     return np.max(np.abs(a.rows[:, keep] - b.rows[:, keep]) / scale)
@@ -142,7 +142,7 @@ def test_a_sweep_of_a_gain_runs_the_law_in_the_kernel():
     base = {**defaults(), **ROUGH, 'suspension_control': 'skyhook'}
     gains = [0.0, 4000.0, 8000.0]
     swept = sweep_metrics([{**base, 'skyhook_damping': g} for g in gains])
-    for gain, metrics in zip(gains, swept):
+    for gain, metrics in zip(gains, swept, strict=True):
         alone = metrics_of(params(**{**base, 'skyhook_damping': gain}))
         for name, value in alone.items():
             assert metrics[name] == pytest.approx(value, rel=1e-9, abs=1e-12,
@@ -154,10 +154,11 @@ def test_a_sweep_of_a_gain_runs_the_law_in_the_kernel():
 @pytest.mark.ros
 def test_a_built_in_law_through_the_nodes_gives_the_core_samples(tmp_path):
     pytest.importorskip('rclpy')
+    from test_pipeline import assert_same_as_core
+
     from fullcar_sim.app.runner import run_pipeline
     from fullcar_sim.io.bags import read_run
     from fullcar_sim.io.results import read_samples
-    from test_pipeline import assert_same_as_core
     p = params(profile='iso8608', duration=2.0, real_time_factor=0.0, motor_mass=30.0,
                suspension_control='skyhook', actuator_time_constant=0.01)
     result = run_pipeline(p, tmp_path / 'run', record=tmp_path / 'bag', timeout=240)

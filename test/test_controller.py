@@ -6,13 +6,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fullcar_sim.core.commands import CommandInput, ControllerLink, schedule
-from fullcar_sim.core.controllers import (design_state, example_controller, lqr_controller,
-                                          observation_from_row, skyhook_controller)
-from fullcar_sim.core.integrator import simulate
-from fullcar_sim.core.lqr import delayed_lqr_gain, lqr_gain
-from fullcar_sim.core.model import COL, vehicle_from_params
-from fullcar_sim.core.schema import ParameterError, defaults, validate
+from fullcar_sim.core.config.schema import ParameterError, defaults, validate
+from fullcar_sim.core.sim.commands import CommandInput, ControllerLink, schedule
+from fullcar_sim.core.sim.controllers import (
+    design_state,
+    example_controller,
+    lqr_controller,
+    observation_from_row,
+    skyhook_controller,
+)
+from fullcar_sim.core.sim.integrator import simulate
+from fullcar_sim.core.vehicle.lqr import delayed_lqr_gain, lqr_gain
+from fullcar_sim.core.vehicle.model import COL, vehicle_from_params
 from fullcar_sim.io.results import SAMPLE_FIELDS
 
 CORNERS = ('front_left', 'front_right', 'rear_left', 'rear_right')
@@ -130,9 +135,10 @@ def test_the_example_lqr_acts_within_the_limit_and_unknown_laws_are_named():
 @pytest.mark.ros
 def test_a_controller_process_in_lockstep_gives_the_in_process_samples(tmp_path):
     pytest.importorskip('rclpy')
+    from test_pipeline import assert_same_as_core, cpu_load
+
     from fullcar_sim.app.runner import run_pipeline
     from fullcar_sim.io.results import read_samples
-    from test_pipeline import assert_same_as_core, cpu_load
     params = validate({**defaults(), **EXTERNAL, 'real_time_factor': 0.0})
     controller = str(Path(__file__).resolve().parent / 'slow_controller.py')
     with cpu_load():
@@ -157,8 +163,9 @@ def wait_for_line(path, text, timeout=60.0):
 @pytest.mark.ros
 def test_a_killed_controller_holds_the_lockstep_until_a_new_one_answers():
     pytest.importorskip('rclpy')
-    from fullcar_sim.app.testing import Pipeline
     from test_pipeline import assert_same_as_core
+
+    from fullcar_sim.app.testing import Pipeline
     overrides = {**EXTERNAL, 'real_time_factor': 0.0, 'duration': 4.0}
     with Pipeline(overrides, controller='suspension_controller') as pipeline:
         assert pipeline.collector.wait_for_samples(100, timeout=120), pipeline.log_tails()
@@ -196,8 +203,9 @@ def test_without_lockstep_a_killed_controller_leaves_the_actuators_at_no_force()
 @pytest.mark.ros
 def test_the_example_lqr_node_in_lockstep_gives_the_in_process_lqr():
     pytest.importorskip('rclpy')
-    from fullcar_sim.app.testing import Pipeline
     from test_pipeline import assert_same_as_core
+
+    from fullcar_sim.app.testing import Pipeline
     overrides = {**LQR_CAR, 'real_time_factor': 0.0, 'duration': 1.0, 'controller_law': 'lqr'}
     with Pipeline(overrides, controller='suspension_controller') as pipeline:
         result = pipeline.wait(timeout=120)

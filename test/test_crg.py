@@ -7,11 +7,12 @@ import pytest
 pycrg = pytest.importorskip('pycrg')
 
 from fullcar_sim.app.cli import main  # noqa: E402
-from fullcar_sim.core.contract import samples_from_record  # noqa: E402
-from fullcar_sim.core.integrator import road_length, simulate  # noqa: E402
-from fullcar_sim.core.metrics import compute_metrics  # noqa: E402
-from fullcar_sim.core.road import TabulatedRoad, build_profile, corner_heights  # noqa: E402
-from fullcar_sim.core.schema import ParameterError, resolve  # noqa: E402
+from fullcar_sim.core.analysis.contract import samples_from_record  # noqa: E402
+from fullcar_sim.core.analysis.metrics import compute_metrics  # noqa: E402
+from fullcar_sim.core.config.schema import ParameterError, resolve  # noqa: E402
+from fullcar_sim.core.road.build import build_profile  # noqa: E402
+from fullcar_sim.core.road.profiles import TabulatedRoad, corner_heights  # noqa: E402
+from fullcar_sim.core.sim.integrator import road_length, simulate  # noqa: E402
 
 ISO = {'profile': 'iso8608', 'duration': 4.0, 'road_class': 'D', 'seed': 3}
 
@@ -120,9 +121,10 @@ def test_a_road_too_short_or_a_wheel_off_the_surface_is_refused_before_the_run(l
 @pytest.mark.ros
 def test_the_road_node_publishes_a_crg_road_as_the_core_reads_it(library_file, tmp_path):
     pytest.importorskip('rclpy')
+    from test_pipeline import assert_same_as_core
+
     from fullcar_sim.app.runner import run_pipeline
     from fullcar_sim.io.results import read_samples
-    from test_pipeline import assert_same_as_core
     params = resolve([], [], {'profile': 'crg', 'profile_file': str(library_file),
                               'duration': 1.5, 'real_time_factor': 0.0})
     result = run_pipeline(params, tmp_path, timeout=240)

@@ -14,11 +14,15 @@ pytest.importorskip('pythonfmu')
 fmpy = pytest.importorskip('fmpy')
 
 from fullcar_sim.app.cli import main  # noqa: E402
-from fullcar_sim.core.cosim import COSIM_PARAMETERS, INPUT_PORTS, OUTPUT_PORTS  # noqa: E402
-from fullcar_sim.core.integrator import road_length, road_samples, simulate  # noqa: E402
-from fullcar_sim.core.model import COL, vehicle_from_params  # noqa: E402
-from fullcar_sim.core.road import build_profile  # noqa: E402
-from fullcar_sim.core.schema import ParameterError, check_run_time_change, resolve  # noqa: E402
+from fullcar_sim.core.config.schema import (  # noqa: E402
+    ParameterError,
+    check_run_time_change,
+    resolve,
+)
+from fullcar_sim.core.road.build import build_profile  # noqa: E402
+from fullcar_sim.core.sim.cosim import COSIM_PARAMETERS, INPUT_PORTS, OUTPUT_PORTS  # noqa: E402
+from fullcar_sim.core.sim.integrator import road_length, road_samples, simulate  # noqa: E402
+from fullcar_sim.core.vehicle.model import COL, vehicle_from_params  # noqa: E402
 
 CAR = ['motor_mass:=30.0', 'profile:=step', 'duration:=2.0']
 STEP = 0.01

@@ -6,21 +6,20 @@ long random-road runs."""
 import json
 import math
 
+import frequency_domain
 import numpy as np
 import pytest
 
 from fullcar_sim.app.cli import main
-from fullcar_sim.core.batch import sweep_metrics
-from fullcar_sim.core.frequency import frequency_response, iso8608_rms
-from fullcar_sim.core.integrator import simulate
-from fullcar_sim.core.metrics import METRIC_UNITS, wk_gain
-from fullcar_sim.core.model import vehicle_from_params
-from fullcar_sim.core.modes import modes
-from fullcar_sim.core.schema import ParameterError, resolve
-from fullcar_sim.core.statespace import state_space
+from fullcar_sim.core.analysis.frequency import frequency_response, iso8608_rms
+from fullcar_sim.core.analysis.metrics import METRIC_UNITS, wk_gain
+from fullcar_sim.core.config.schema import ParameterError, resolve
+from fullcar_sim.core.explore.batch import sweep_metrics
+from fullcar_sim.core.sim.integrator import simulate
+from fullcar_sim.core.vehicle.model import vehicle_from_params
+from fullcar_sim.core.vehicle.modes import modes
+from fullcar_sim.core.vehicle.statespace import state_space
 from fullcar_sim.io.resources import config_file
-
-import frequency_domain
 
 CARS = {'standard': {}, 'in_wheel': {'motor_mass': 30.0},
         'in_wheel_damped': {'motor_mass': 30.0, 'motor_mount': 'dynamic_damper'},
@@ -93,7 +92,7 @@ def test_the_frf_equals_that_of_the_matrices_written_out_from_the_parameters(nam
                        np.abs(found['body_accel']) * wk_gain(frequency), rtol=1e-12)
 
 
-# The LQR's design takes a road height as one that will go (core/lqr.py): it
+# The LQR's design takes a road height as one that will go (core/vehicle/lqr.py): it
 # holds a small force against a height that stays, and the body rises less.
 @pytest.mark.parametrize('name', WRITTEN_OUT)
 def test_a_static_heave_of_the_road_lifts_the_body_by_as_much(name):
@@ -137,7 +136,7 @@ def test_the_state_space_hands_python_control_the_poles_of_the_modes():
                         outputs=list(model.outputs), states=list(model.states))
     poles = np.array(control.poles(system))
     upper = poles[poles.imag >= -1e-9]
-    found = sorted(zip(np.abs(upper) / (2 * np.pi), -upper.real / np.abs(upper)))
+    found = sorted(zip(np.abs(upper) / (2 * np.pi), -upper.real / np.abs(upper), strict=True))
     expected = sorted((m.frequency, m.damping_ratio) for m in modes(params))
     assert np.allclose(found, expected, rtol=1e-9)
     assert system.noutputs == len(model.outputs) and system.ninputs == 12

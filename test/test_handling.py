@@ -1,4 +1,4 @@
-"""Handling metrics (core/handling.py) and the model's lateral dynamics, each held
+"""Handling metrics (core/analysis/handling.py) and the model's lateral dynamics, each held
 against a calculation of its own: synthetic responses whose metrics are known in
 closed form, and a linear single-track (bicycle) model written here."""
 
@@ -8,15 +8,21 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from fullcar_sim.core.contract import samples_from_record
-from fullcar_sim.core.handling import (CIRCLE_METRICS, HANDLING_UNITS, LANE_CHANGE_METRICS,
-                                       SINE_WITH_DWELL_METRICS, STEP_STEER_METRICS,
-                                       handling_info, step_steer_metrics)
-from fullcar_sim.core.integrator import simulate
-from fullcar_sim.core.manoeuvre import steering_angle
-from fullcar_sim.core.metrics import compute_metrics
-from fullcar_sim.core.model import vehicle_from_params
-from fullcar_sim.core.schema import defaults
+from fullcar_sim.core.analysis.contract import samples_from_record
+from fullcar_sim.core.analysis.handling import (
+    CIRCLE_METRICS,
+    HANDLING_UNITS,
+    LANE_CHANGE_METRICS,
+    SINE_WITH_DWELL_METRICS,
+    STEP_STEER_METRICS,
+    handling_info,
+    step_steer_metrics,
+)
+from fullcar_sim.core.analysis.metrics import compute_metrics
+from fullcar_sim.core.config.schema import defaults
+from fullcar_sim.core.driver.manoeuvre import steering_angle
+from fullcar_sim.core.sim.integrator import simulate
+from fullcar_sim.core.vehicle.model import vehicle_from_params
 
 #: A flat road, no drag, no rolling resistance and a low CG: the conditions in
 #: which the bicycle model is the full model's small-signal limit.
@@ -118,7 +124,7 @@ def test_handling_metrics_do_not_apply_to_a_ride_run_and_reach_the_metrics():
 
 
 def test_the_sine_with_dwell_is_fmvss_126s_shape():
-    from fullcar_sim.core.manoeuvre import SWD_DURATION, sine_with_dwell
+    from fullcar_sim.core.driver.manoeuvre import SWD_DURATION, sine_with_dwell
     period = 1.0 / 0.7
     at = np.array([-0.1, 0.25 * period, 0.5 * period, 0.75 * period, 0.75 * period + 0.25,
                    0.75 * period + 0.5, SWD_DURATION, SWD_DURATION + 1.0])
@@ -127,8 +133,8 @@ def test_the_sine_with_dwell_is_fmvss_126s_shape():
 
 
 def test_the_sine_with_dwell_metrics_of_a_known_response_are_its_closed_form():
-    from fullcar_sim.core.handling import sine_with_dwell_metrics
-    from fullcar_sim.core.manoeuvre import SWD_DURATION, sine_with_dwell
+    from fullcar_sim.core.analysis.handling import sine_with_dwell_metrics
+    from fullcar_sim.core.driver.manoeuvre import SWD_DURATION, sine_with_dwell
     start, peak, decay = 1.0, 0.4, 0.6
     time = np.linspace(0.0, 6.0, 60001)
     steer = 0.02 * sine_with_dwell(time - start)
@@ -149,8 +155,8 @@ def test_the_sine_with_dwell_metrics_of_a_known_response_are_its_closed_form():
 def test_the_reference_angle_a_is_the_bicycle_models_in_the_same_slowly_increasing_steer():
     """FMVSS 126's A: the steering-wheel angle at 0.3 g.  The bicycle model, driven by
     the same ramp, lags it the same way; only the tires' Magic Formula is not linear."""
-    from fullcar_sim.core.handling import reference_angle
-    from fullcar_sim.core.integrator import with_reference_angle
+    from fullcar_sim.core.driver.manoeuvre import reference_angle
+    from fullcar_sim.core.sim.integrator import with_reference_angle
     case = {**defaults(), **LINEAR, 'manoeuvre': 'sine_with_dwell', 'speed': 80.0 / 3.6}
     ours = with_reference_angle(case)['swd_reference_angle']
     ramp = {**case, 'manoeuvre': 'slowly_increasing_steer'}
@@ -175,14 +181,14 @@ def test_a_sine_with_dwell_run_finds_its_a_and_gives_every_metric():
         assert math.isfinite(metrics[name]), name
     assert math.isnan(metrics['yaw_rate_gain'])
     # The steering wheel reached 5 A: the run's own steer, against the A it found.
-    from fullcar_sim.core.integrator import with_reference_angle
+    from fullcar_sim.core.sim.integrator import with_reference_angle
     reference = with_reference_angle(case)['swd_reference_angle']
     wheel = np.degrees(np.max(np.abs(record['steer_angle']))) * case['steering_ratio']
     assert wheel == pytest.approx(5.0 * reference, rel=1e-6)
 
 
 def test_a_batch_of_sine_with_dwell_cars_gives_each_its_own_a():
-    from fullcar_sim.core.batch import sweep_metrics
+    from fullcar_sim.core.explore.batch import sweep_metrics
     base = {**defaults(), **LINEAR, 'manoeuvre': 'sine_with_dwell', 'speed': 80.0 / 3.6,
             'duration': 5.0}
     variants = [base, {**base, 'motor_mass': 40.0, 'cornering_stiffness_max': 50000.0}]
@@ -204,7 +210,7 @@ def magic_formula_lateral(load, slip, mu, c1, c2, shape):
 
 
 def test_the_lateral_force_loss_is_the_tire_laws_concavity_in_load():
-    from fullcar_sim.core.handling import lateral_force_loss
+    from fullcar_sim.core.analysis.handling import lateral_force_loss
     tire = (1.0, 70000.0, 7000.0, 1.3)
     slip = np.full((1000, 4), 0.03)
     steady = np.full((1000, 4), 3500.0)
@@ -240,7 +246,7 @@ def test_on_a_rough_road_the_motors_mass_costs_side_force():
 
 @pytest.mark.parametrize('speed', [20.0, 35.0])
 def test_the_steer_sweep_response_is_the_bicycle_models(speed):
-    from fullcar_sim.core.handling import STEER_SWEEP_METRICS, yaw_rate_response
+    from fullcar_sim.core.analysis.handling import STEER_SWEEP_METRICS, yaw_rate_response
     case = {**defaults(), **LINEAR, 'manoeuvre': 'steer_sweep', 'steer_amplitude': 0.003,
             'steer_start': 0.5, 'speed': speed, 'duration': 60.5, 'publish_rate': 100}
     record = simulate(case)
@@ -269,7 +275,8 @@ def test_the_steer_sweep_response_is_the_bicycle_models(speed):
 
 def test_a_sweeps_results_carry_its_gain_and_phase_curves(tmp_path):
     import csv
-    from fullcar_sim.core.handling import yaw_rate_response
+
+    from fullcar_sim.core.analysis.handling import yaw_rate_response
     from fullcar_sim.io.results import write_results
     case = {**defaults(), **LINEAR, 'manoeuvre': 'steer_sweep', 'duration': 55.0,
             'steer_start': 1.0, 'publish_rate': 50}
@@ -297,7 +304,7 @@ def table_of(record):
 
 
 def test_a_sweep_the_outputs_cannot_resolve_is_refused_with_the_allowed_range():
-    from fullcar_sim.core.schema import ParameterError, validate
+    from fullcar_sim.core.config.schema import ParameterError, validate
     with pytest.raises(ParameterError, match=r'Nyquist .*publish_rate=5 .*allowed: '
                                              r'publish_rate > 8 Hz'):
         validate({'manoeuvre': 'steer_sweep', 'publish_rate': 5, 'duration': 60.0})
@@ -355,7 +362,7 @@ def test_a_car_driven_straight_through_the_course_hits_the_cones_its_outline_cov
     # Straight along y = offset, the 1.7 m body spans offset +- 0.85 m: at 1 m it
     # covers lane A's and lane C's left edges (1.06 m, 1.40 m), three cones
     # each; at -1 m both lanes' right edges (-1.06 m).
-    from fullcar_sim.core.course import body_outline, cones_hit, course_of
+    from fullcar_sim.core.driver.course import body_outline, cones_hit, course_of
     params = defaults()
     x = np.linspace(0.0, 140.0, 2801)
     count = cones_hit(course_of(params), body_outline(params), x, np.full_like(x, offset),
@@ -367,7 +374,7 @@ def test_a_car_driven_straight_through_the_course_hits_the_cones_its_outline_cov
 
 
 def test_the_obstacle_avoidance_course_is_iso_3888_2s():
-    from fullcar_sim.core.course import lane_change_course
+    from fullcar_sim.core.driver.course import lane_change_course
     lanes = lane_change_course('iso3888_2', WIDTH).lanes
     a_width = 1.1 * WIDTH + 0.25
     assert [x for lane in lanes for x in (lane.start, lane.end)] == pytest.approx(
@@ -381,7 +388,7 @@ def test_the_obstacle_avoidance_course_is_iso_3888_2s():
 def beyond_the_limit(case, names):
     """Run ``case``, which loses its path; check that it says so and that every
     metric of ``names`` still has a value.  Returns the record and the metrics."""
-    from fullcar_sim.core.metrics import handling_limit
+    from fullcar_sim.core.analysis.metrics import handling_limit
     record = simulate(case)
     samples = samples_from_record(record, case)
     limit = handling_limit(samples, handling_info(case))
@@ -454,14 +461,14 @@ def test_a_circle_beyond_the_limit_ends_with_the_limit_and_every_metric():
     ({'vehicle_width': 1.0}, r'vehicle_width=1.0 is not wider than track_width=1.082'),
 ])
 def test_a_manoeuvre_the_driver_cannot_drive_is_refused_before_the_run(changes, message):
-    from fullcar_sim.core.schema import ParameterError, validate
+    from fullcar_sim.core.config.schema import ParameterError, validate
     with pytest.raises(ParameterError, match=message):
         validate(changes)
 
 
 def test_a_steering_input_replaces_the_path_follower():
-    from fullcar_sim.core.integrator import Simulation, road_length, road_samples
-    from fullcar_sim.core.road import build_profile
+    from fullcar_sim.core.road.build import build_profile
+    from fullcar_sim.core.sim.integrator import Simulation, road_length, road_samples
     case = {**defaults(), 'profile': 'step', 'step_height': 0.0,
             'manoeuvre': 'double_lane_change', 'duration': 4.0}
     sim = Simulation(case)
@@ -477,7 +484,7 @@ def test_a_steering_input_replaces_the_path_follower():
 def test_each_full_course_at_rising_speeds_gives_every_metric_or_its_limit(course):
     # The faster the car, the farther pure pursuit strays from the line, until
     # the tires give out and the path is lost: never a NaN, never a hang.
-    from fullcar_sim.core.metrics import handling_limit
+    from fullcar_sim.core.analysis.metrics import handling_limit
     deviations = []
     for speed in (10.0, 15.0, 20.0, 25.0, 30.0):
         case = {**defaults(), 'manoeuvre': 'double_lane_change', 'lane_change_course': course,
@@ -516,7 +523,7 @@ def test_on_a_200_s_rough_road_the_side_force_loss_is_the_load_variations_second
     first = (force[2] - force[0]) / (2.0 * step)
     second = (force[2] - 2.0 * force[1] + force[0]) / step ** 2
     predicted = -np.sum(first * delta + 0.5 * second * delta ** 2) / np.sum(force[1])
-    from fullcar_sim.core.handling import lateral_force_loss
+    from fullcar_sim.core.analysis.handling import lateral_force_loss
     measured = lateral_force_loss(loads, slips, tire)
     assert measured == pytest.approx(predicted, rel=0.1)
     assert metrics['lateral_force_loss'] > 0.0

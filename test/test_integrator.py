@@ -3,12 +3,17 @@
 import numpy as np
 import pytest
 
-from fullcar_sim.core.integrator import (Simulation, interpolate_road, road_length, road_samples,
-                                    simulate)
-from fullcar_sim.core.model import N_BASE_Q, N_HORIZONTAL
-from fullcar_sim.core.reference import reference_states
-from fullcar_sim.core.road import build_profile
-from fullcar_sim.core.schema import ParameterError, defaults
+from fullcar_sim.core.config.schema import ParameterError, defaults
+from fullcar_sim.core.road.build import build_profile
+from fullcar_sim.core.sim.integrator import (
+    Simulation,
+    interpolate_road,
+    road_length,
+    road_samples,
+    simulate,
+)
+from fullcar_sim.core.sim.reference import reference_states
+from fullcar_sim.core.vehicle.model import N_BASE_Q, N_HORIZONTAL
 
 
 def params(**changes):
@@ -105,7 +110,7 @@ def test_the_kernels_matrices_are_contiguous():
 
 
 def test_a_warm_up_leaves_the_simulation_as_it_was():
-    from fullcar_sim.core.schema import validate
+    from fullcar_sim.core.config.schema import validate
     params = validate({'profile': 'iso8608', 'duration': 1.0})
     road = np.cumsum(np.full((41, 4), 1e-4), axis=0)
     fresh, warmed = Simulation(params), Simulation(params)

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from fullcar_sim.app.launch_plan import ARGUMENTS, launch_nodes, pipeline_plan
-from fullcar_sim.core.schema import ParameterError, defaults
+from fullcar_sim.core.config.schema import ParameterError, defaults
 
 LAUNCH_FILE = Path(__file__).resolve().parent.parent / 'launch' / 'fullcar.launch.py'
 
@@ -67,8 +67,9 @@ def test_the_launch_file_declares_every_argument_and_wraps_the_plan():
 def test_the_launch_file_runs_where_launch_is_installed():
     pytest.importorskip('launch')
     pytest.importorskip('launch_ros')
-    from launch import LaunchContext
     from launch.launch_description_sources import PythonLaunchDescriptionSource
+
+    from launch import LaunchContext
     description = PythonLaunchDescriptionSource(str(LAUNCH_FILE)).get_launch_description(
         LaunchContext())
     declared = {a.name for a in description.get_launch_arguments()}

@@ -1,7 +1,10 @@
 """The package's layers: core (pure), io, nodes, app; imports point down only.
 
+Inside the core, its subpackages are layers too, in the order of
+:data:`CORE_LAYERS`: each may import those before it, never one after it.
 Every import is read from the source, those inside functions included, so a
-late import cannot hide an arrow against the layers.
+late import cannot hide an arrow against the layers.  The import graph of
+the package and of ``bench/`` has no circle, module by module.
 """
 
 import ast
@@ -9,53 +12,134 @@ from pathlib import Path
 
 import pytest
 
-PACKAGE = Path(__file__).resolve().parent.parent / 'fullcar_sim'
+ROOT = Path(__file__).resolve().parent.parent
+PACKAGE = ROOT / 'fullcar_sim'
 #: Each layer and the layers below it that it may import.
 LAYERS = {'core': (), 'io': ('core',), 'nodes': ('core', 'io'),
           'app': ('core', 'io', 'nodes')}
+#: The core's subpackages, lowest first (doc/architecture.md says why this order).
+CORE_LAYERS = ('config', 'runtime', 'road', 'driver', 'vehicle', 'sim', 'analysis', 'explore')
 #: What a layer must not import from outside the package.
 FORBIDDEN = {'core': ('rclpy',), 'io': ('rclpy',)}
 
 
-def imports(path):
-    """``(line, fullcar_sim layer or None, top-level module)`` of every import in ``path``."""
-    layer = path.parent.name
+def module_name(path):
+    """The dotted module name of ``path`` (``bench.run`` for ``bench/run.py``)."""
+    parts = path.relative_to(ROOT).with_suffix('').parts
+    return '.'.join(parts[:-1] if parts[-1] == '__init__' else parts)
+
+
+def imported(path):
+    """``(line, absolute module)`` of every import in ``path``; ``from X import y``
+    gives ``X.y`` too, since ``y`` may be a module."""
+    package = module_name(path).split('.')
+    if path.name != '__init__.py':
+        package = package[:-1]
     for node in ast.walk(ast.parse(path.read_text())):
         if isinstance(node, ast.Import):
             for alias in node.names:
-                top = alias.name.split('.')[0]
-                inner = alias.name.split('.')[1] if top == 'fullcar_sim' and '.' in alias.name \
-                    else None
-                yield node.lineno, inner, top
+                yield node.lineno, alias.name
         elif isinstance(node, ast.ImportFrom):
-            if node.level == 0:
-                parts = (node.module or '').split('.')
-                yield node.lineno, parts[1] if parts[0] == 'fullcar_sim' and len(parts) > 1 \
-                    else None, parts[0]
-            elif node.level == 1:
-                yield node.lineno, layer, 'fullcar_sim'
-            else:
-                yield node.lineno, (node.module or '').split('.')[0], 'fullcar_sim'
+            base = package[:len(package) - node.level + 1] if node.level else []
+            module = '.'.join(base + ([node.module] if node.module else []))
+            yield node.lineno, module
+            for alias in node.names:
+                yield node.lineno, f'{module}.{alias.name}'
 
 
-SOURCES = sorted(p for layer in LAYERS for p in (PACKAGE / layer).glob('*.py'))
+def layer_of(module):
+    """``(layer, core subpackage or None)`` of a ``fullcar_sim`` module, else None."""
+    parts = module.split('.')
+    if parts[0] != 'fullcar_sim' or len(parts) < 2 or parts[1] not in LAYERS:
+        return None
+    inner = parts[2] if parts[1] == 'core' and len(parts) > 2 and parts[2] in CORE_LAYERS \
+        else None
+    return parts[1], inner
 
 
-@pytest.mark.parametrize('path', SOURCES, ids=lambda p: f'{p.parent.name}/{p.name}')
+SOURCES = sorted(PACKAGE.rglob('*.py'))
+
+
+@pytest.mark.parametrize('path', SOURCES, ids=lambda p: str(p.relative_to(PACKAGE)))
 def test_imports_point_down_the_layers(path):
-    layer = path.parent.name
-    allowed = (layer, *LAYERS[layer])
-    wrong = [f'line {line}: {layer} imports {target}'
-             for line, target, top in imports(path)
-             if top == 'fullcar_sim' and target is not None and target not in allowed]
-    wrong += [f'line {line}: {layer} imports {top}'
-              for line, _, top in imports(path) if top in FORBIDDEN.get(layer, ())]
+    here = layer_of(module_name(path))
+    if here is None:
+        pytest.skip('the package root')
+    layer, inner = here
+    wrong = []
+    for line, module in imported(path):
+        there = layer_of(module)
+        if module.split('.')[0] in FORBIDDEN.get(layer, ()):
+            wrong.append(f'line {line}: {layer} imports {module}')
+        if there is None:
+            continue
+        if there[0] not in (layer, *LAYERS[layer]):
+            wrong.append(f'line {line}: {layer} imports {module}')
+        elif layer == there[0] == 'core' and None not in (inner, there[1]) \
+                and CORE_LAYERS.index(there[1]) > CORE_LAYERS.index(inner):
+            wrong.append(f'line {line}: core.{inner} imports {module}, a later core layer')
     assert wrong == []
 
 
-def test_the_check_sees_a_late_import_against_the_layers(tmp_path):
-    bad = tmp_path / 'io' / 'bad.py'
-    bad.parent.mkdir()
-    bad.write_text('def f():\n    from ..app.study import plot_cases\n    import rclpy\n')
-    found = [(target, top) for _, target, top in imports(bad)]
-    assert ('app', 'fullcar_sim') in found and (None, 'rclpy') in found
+def test_every_core_module_is_in_a_core_layer():
+    loose = [str(p.relative_to(PACKAGE)) for p in (PACKAGE / 'core').rglob('*.py')
+             if p.parent.name not in CORE_LAYERS and p.parent.name != 'core'
+             or p.parent.name == 'core' and p.name != '__init__.py']
+    assert loose == []
+
+
+def import_graph(paths):
+    """Module -> the package's modules it imports."""
+    names = {module_name(p): p for p in paths}
+    return {name: {m for _, m in imported(path) if m in names and m != name}
+            for name, path in names.items()}
+
+
+def circles(graph):
+    """Every strongly connected group of more than one module (Tarjan's algorithm)."""
+    index, low, stack, on_stack, found = {}, {}, [], set(), []
+
+    def visit(node):
+        index[node] = low[node] = len(index)
+        stack.append(node)
+        on_stack.add(node)
+        for nxt in graph[node]:
+            if nxt not in index:
+                visit(nxt)
+                low[node] = min(low[node], low[nxt])
+            elif nxt in on_stack:
+                low[node] = min(low[node], index[nxt])
+        if low[node] == index[node]:
+            group = []
+            while True:
+                member = stack.pop()
+                on_stack.discard(member)
+                group.append(member)
+                if member == node:
+                    break
+            if len(group) > 1:
+                found.append(sorted(group))
+
+    for node in graph:
+        if node not in index:
+            visit(node)
+    return found
+
+
+def test_the_import_graph_has_no_circle():
+    modules = [p for p in SOURCES if p.name != '__init__.py'] + sorted((ROOT / 'bench').glob('*.py'))
+    assert circles(import_graph(modules)) == []
+
+
+def test_the_circle_check_finds_a_circle():
+    assert circles({'a': {'b'}, 'b': {'c'}, 'c': {'a'}, 'd': {'a'}}) == [['a', 'b', 'c']]
+
+
+def test_the_check_sees_a_late_import_against_the_layers(tmp_path, monkeypatch):
+    bad = tmp_path / 'fullcar_sim' / 'core' / 'road' / 'bad.py'
+    bad.parent.mkdir(parents=True)
+    bad.write_text('def f():\n    from ...app.study import plot_cases\n'
+                   '    from ..sim.kernel import step\n    import rclpy\n')
+    monkeypatch.setattr(__import__(__name__), 'ROOT', tmp_path)
+    found = {m for _, m in imported(bad)}
+    assert {'fullcar_sim.app.study', 'fullcar_sim.core.sim.kernel', 'rclpy'} <= found

@@ -6,15 +6,15 @@ import math
 import numpy as np
 import pytest
 
-from fullcar_sim.core.contract import samples_from_record
-from fullcar_sim.core.design import Bound, check_bounds
-from fullcar_sim.core.frequency import iso8608_rms
-from fullcar_sim.core.integrator import Simulation, simulate
-from fullcar_sim.core.lqr import lqr_gain
-from fullcar_sim.core.metrics import compute_metrics
-from fullcar_sim.core.model import vehicle_from_params
-from fullcar_sim.core.schema import ParameterError, resolve
-from fullcar_sim.core.statespace import state_space
+from fullcar_sim.core.analysis.contract import samples_from_record
+from fullcar_sim.core.analysis.frequency import iso8608_rms
+from fullcar_sim.core.analysis.metrics import compute_metrics
+from fullcar_sim.core.config.schema import ParameterError, resolve
+from fullcar_sim.core.explore.design import Bound, check_bounds
+from fullcar_sim.core.sim.integrator import Simulation, simulate
+from fullcar_sim.core.vehicle.lqr import lqr_gain
+from fullcar_sim.core.vehicle.model import vehicle_from_params
+from fullcar_sim.core.vehicle.statespace import state_space
 from fullcar_sim.io.resources import config_file
 
 LQR = {'motor_mass': 30.0, 'suspension_control': 'lqr', 'profile': 'iso8608'}
@@ -123,7 +123,8 @@ def test_the_study_case_wins_back_the_road_holding_at_no_loss_of_comfort():
 
 def test_a_design_is_solved_once_and_a_changed_one_again():
     from scipy.linalg import solve_continuous_are
-    from fullcar_sim.core.lqr import cost_matrices
+
+    from fullcar_sim.core.vehicle.lqr import cost_matrices
     params = resolve([], [], LQR)
     vehicle = vehicle_from_params(params)
     first, again = lqr_gain(vehicle), lqr_gain(vehicle)

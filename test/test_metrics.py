@@ -5,9 +5,14 @@ import math
 import numpy as np
 import pytest
 
-from fullcar_sim.core.metrics import (METRIC_UNITS, Samples, compute_metrics, step_response,
-                                 wk_filter, wk_gain)
-
+from fullcar_sim.core.analysis.metrics import (
+    METRIC_UNITS,
+    Samples,
+    compute_metrics,
+    step_response,
+    wk_filter,
+    wk_gain,
+)
 
 #: ISO 2631-1:1997 Table 3: Wk (band limitation included) at the one-third-octave
 #: centre frequencies (Hz), given there to three digits (x 1000).
@@ -114,7 +119,7 @@ def test_step_response_settling_and_overshoot():
 def test_stage_times_give_percentiles_and_count_garbage_collections():
     import gc
 
-    from fullcar_sim.core.metrics import StageTimes
+    from fullcar_sim.core.runtime.timing import StageTimes
     stages = StageTimes(window=1000)
     for k in range(1, 101):
         stages.add(step=k * 1e-3, publish=2e-3)
@@ -130,7 +135,7 @@ def test_stage_times_give_percentiles_and_count_garbage_collections():
 def test_thread_times_tell_running_from_sleeping():
     import time
 
-    from fullcar_sim.core.metrics import ThreadTimes
+    from fullcar_sim.core.runtime.timing import ThreadTimes
     times = ThreadTimes()
     if math.isnan(times.read()[0]):
         pytest.skip(f'no {ThreadTimes.PATH} on this kernel')
@@ -150,7 +155,7 @@ def test_thread_times_tell_running_from_sleeping():
 
 
 def test_a_stall_says_its_cause_and_where_the_thread_was():
-    from fullcar_sim.core.metrics import STALL_CAUSES, Stall
+    from fullcar_sim.core.runtime.timing import STALL_CAUSES, Stall
     stall = Stall(late=0.0798, sim_time=13.58, cause='held_acks', ran=0.0005, waited=0.001,
                   slept=0.0869)
     text = stall.text()

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from fullcar_sim.core.integrator import Simulation, simulate
-from fullcar_sim.core.model import GRAVITY, N_BASE_Q, vehicle_from_params
-from fullcar_sim.core.schema import defaults
+from fullcar_sim.core.config.schema import defaults
+from fullcar_sim.core.sim.integrator import Simulation, simulate
+from fullcar_sim.core.vehicle.model import GRAVITY, N_BASE_Q, vehicle_from_params
 
 
 def params(**changes):

@@ -5,17 +5,18 @@ import math
 
 import numpy as np
 import pytest
+from frequency_domain import matrices, random_road_rms
 from scipy import linalg
 
-from fullcar_sim.core.batch import sweep_metrics
 from fullcar_sim.app.cli import main as cli_main
-from fullcar_sim.core.contract import samples_from_record
-from fullcar_sim.core.integrator import Simulation, simulate
-from fullcar_sim.core.metrics import MOTOR_METRICS, compute_metrics
-from fullcar_sim.core.model import CORNERS, den_hartog_mount
-from fullcar_sim.core.modes import modes
-from fullcar_sim.core.schema import SPECS, ParameterError, defaults, validate
-from frequency_domain import matrices, random_road_rms
+from fullcar_sim.core.analysis.contract import samples_from_record
+from fullcar_sim.core.analysis.metrics import MOTOR_METRICS, compute_metrics
+from fullcar_sim.core.config.corners import CORNERS
+from fullcar_sim.core.config.schema import SPECS, ParameterError, defaults, validate
+from fullcar_sim.core.explore.batch import sweep_metrics
+from fullcar_sim.core.sim.integrator import Simulation, simulate
+from fullcar_sim.core.vehicle.model import den_hartog_mount
+from fullcar_sim.core.vehicle.modes import modes
 
 DAMPED = {'motor_mass': 30.0, 'motor_mount': 'dynamic_damper'}
 
@@ -90,7 +91,7 @@ def test_mount_tuning_prints_a_parameter_file_that_runs(tmp_path, capsys):
     assert cli_main(['mount-tuning', '-p', 'motor_mass:=40.0']) == 0
     path = tmp_path / 'tuned.yaml'
     path.write_text(capsys.readouterr().out)
-    from fullcar_sim.core.schema import resolve
+    from fullcar_sim.core.config.schema import resolve
     tuned = resolve([path])
     assert tuned['motor_mount'] == 'dynamic_damper' and tuned['motor_mass'] == 40.0
     expected = den_hartog_mount(params(motor_mass=40.0))
@@ -202,7 +203,7 @@ def test_a_sweep_of_motor_mass_from_zero_mixes_layouts():
     base = {**defaults(), **DAMPED, 'profile': 'iso8608', 'duration': 5.0}
     masses = [0.0, 30.0, 0.0, 45.0]
     swept = sweep_metrics([{**base, 'motor_mass': m} for m in masses])
-    for mass, metrics in zip(masses, swept):
+    for mass, metrics in zip(masses, swept, strict=True):
         alone = metrics_of(params(**{**base, 'motor_mass': mass}))
         for name, value in alone.items():
             assert metrics[name] == pytest.approx(value, rel=1e-7, abs=1e-12, nan_ok=True), name
@@ -254,7 +255,7 @@ def test_the_mount_may_change_its_damping_during_a_run_but_nothing_else():
 
 
 def test_the_corner_names_of_motor_travel_follow_the_axles():
-    from fullcar_sim.core.model import vehicle_from_params
+    from fullcar_sim.core.vehicle.model import vehicle_from_params
     rear = vehicle_from_params(params(**DAMPED, motor_axles='rear'))
     assert [CORNERS[i] for i in rear.layout.motors] == ['rear_left', 'rear_right']
     assert rear.layout.n_xv == 18

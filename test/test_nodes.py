@@ -10,9 +10,9 @@ pytestmark = pytest.mark.ros
 rclpy = pytest.importorskip('rclpy')
 from rclpy.parameter import Parameter  # noqa: E402
 
-from fullcar_sim.core.contract import samples_from_record  # noqa: E402
-from fullcar_sim.core.integrator import simulate  # noqa: E402
-from fullcar_sim.core.schema import SCHEMA, ParameterError, resolve  # noqa: E402
+from fullcar_sim.core.analysis.contract import samples_from_record  # noqa: E402
+from fullcar_sim.core.config.schema import SCHEMA, ParameterError, resolve  # noqa: E402
+from fullcar_sim.core.sim.integrator import simulate  # noqa: E402
 
 
 @pytest.fixture
@@ -122,8 +122,8 @@ def test_in_process_pipeline_equals_the_core():
 def test_a_circle_through_the_pipeline_gives_the_cores_metrics_and_its_limit():
     # The handling metrics read the car's pose and velocity back from body/odom.
     from fullcar_sim.app.testing import run
-    from fullcar_sim.core.handling import CIRCLE_METRICS, handling_info
-    from fullcar_sim.core.metrics import compute_metrics, handling_limit
+    from fullcar_sim.core.analysis.handling import CIRCLE_METRICS, handling_info
+    from fullcar_sim.core.analysis.metrics import compute_metrics, handling_limit
     overrides = {'duration': 10.0, 'real_time_factor': 0.0, 'manoeuvre': 'steady_state_circle',
                  'circle_radius': 12.0, 'speed': 3.0, 'speed_end': 14.0}
     result = run(overrides, processes=False)
@@ -139,7 +139,7 @@ def test_a_circle_through_the_pipeline_gives_the_cores_metrics_and_its_limit():
 
 
 def test_a_free_speed_run_publishes_its_wheels_and_tires_and_a_ride_run_does_not():
-    from fullcar_sim.core.model import CORNERS
+    from fullcar_sim.core.config.corners import CORNERS
     from fullcar_sim.io.results import HANDLING_TOPICS, output_topic_names
     from fullcar_sim.nodes.messages import output_messages
     params = resolve([], [], {'manoeuvre': 'step_steer', 'steer_start': 0.1,
@@ -173,7 +173,8 @@ def test_a_free_speed_run_publishes_its_wheels_and_tires_and_a_ride_run_does_not
 
 def test_a_driver_command_replaces_the_built_in_driver_speed_hold_included(make):
     from sensor_msgs.msg import JointState
-    from fullcar_sim.core.model import CORNERS
+
+    from fullcar_sim.core.config.corners import CORNERS
     node = make('simulator', manoeuvre='double_lane_change', speed_control='hold')
     assert node.sim.params['speed_control'] == 'hold'
     command = JointState(name=list(CORNERS), position=[0.01, 0.01, 0.0, 0.0],
@@ -185,8 +186,8 @@ def test_a_driver_command_replaces_the_built_in_driver_speed_hold_included(make)
 
 
 def test_a_divergence_inside_a_long_call_still_publishes_what_came_before(make):
-    from fullcar_sim.core.integrator import DivergenceError
-    from fullcar_sim.core.model import CORNERS
+    from fullcar_sim.core.config.corners import CORNERS
+    from fullcar_sim.core.sim.integrator import DivergenceError
     from fullcar_sim.nodes.simulator import DIVERGED
     node = make('simulator', real_time_factor=0.0, duration=1.0)
     sim = node.sim
@@ -249,7 +250,7 @@ def test_the_recorder_stores_every_publisher_it_discovers_before_the_bag_closes(
 
 
 def test_a_late_road_sample_is_named_as_the_cause_of_a_real_time_stall(make, tmp_path):
-    from fullcar_sim.core.model import CORNERS
+    from fullcar_sim.core.config.corners import CORNERS
     timing = tmp_path / 'timing.npz'
     node = make('simulator', real_time_factor=1.0, duration=1.0, timing_file=str(timing))
 
@@ -305,6 +306,7 @@ def test_a_ready_node_has_every_loaded_module_mapped_for_the_loggers_lookup(make
     import importlib
     import inspect
     import sys
+
     from fullcar_sim.nodes.ros_common import announce_ready
     importlib.import_module('json.tool')      # loaded after any earlier walk
     node = make('road_profile')

@@ -15,10 +15,10 @@ pytest.importorskip('pymoo')
 
 from fullcar_sim.app.cli import main  # noqa: E402
 from fullcar_sim.app.optimize import Search, knee, parse_bounds, search  # noqa: E402
-from fullcar_sim.core.contract import samples_from_record  # noqa: E402
-from fullcar_sim.core.integrator import simulate  # noqa: E402
-from fullcar_sim.core.metrics import compute_metrics  # noqa: E402
-from fullcar_sim.core.schema import ParameterError, resolve  # noqa: E402
+from fullcar_sim.core.analysis.contract import samples_from_record  # noqa: E402
+from fullcar_sim.core.analysis.metrics import compute_metrics  # noqa: E402
+from fullcar_sim.core.config.schema import ParameterError, resolve  # noqa: E402
+from fullcar_sim.core.sim.integrator import simulate  # noqa: E402
 from fullcar_sim.io.resources import config_file  # noqa: E402
 
 IN_WHEEL = [str(config_file('in_wheel_motor.yaml'))]
@@ -247,8 +247,8 @@ def test_ctrl_c_leaves_the_files_of_the_last_finished_generation(tmp_path, worke
 @pytest.mark.ros
 def test_a_pick_rerun_by_fullcar_sim_run_gives_its_stored_metrics(front, tmp_path):
     pytest.importorskip('rclpy')
+    from fullcar_sim.core.config.schema import override_text
     from fullcar_sim.io.results import read_metrics
-    from fullcar_sim.core.schema import override_text
     entry = entries(front)[knee_index(front)]
     run = entry['scenarios'][1]
     overrides = [override_text(k, v) for k, v in

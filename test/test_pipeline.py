@@ -13,12 +13,12 @@ import pytest
 pytestmark = pytest.mark.ros
 pytest.importorskip('rclpy')
 
-from fullcar_sim.core.contract import samples_from_record  # noqa: E402
-from fullcar_sim.core.integrator import simulate  # noqa: E402
-from fullcar_sim.io.results import read_samples  # noqa: E402
 from fullcar_sim.app.runner import PipelineError, run_pipeline  # noqa: E402
-from fullcar_sim.core.schema import resolve  # noqa: E402
 from fullcar_sim.app.testing import run  # noqa: E402
+from fullcar_sim.core.analysis.contract import samples_from_record  # noqa: E402
+from fullcar_sim.core.config.schema import resolve  # noqa: E402
+from fullcar_sim.core.sim.integrator import simulate  # noqa: E402
+from fullcar_sim.io.results import read_samples  # noqa: E402
 
 BIN = Path(sys.executable).parent
 
@@ -119,7 +119,7 @@ def test_two_cars_in_namespaces_run_side_by_side_in_one_graph(tmp_path):
     for thread in threads:
         thread.join()
     assert not errors, errors
-    for namespace, (params, samples) in results.items():
+    for params, samples in results.values():
         assert_same_as_core(samples, params)
     assert not np.allclose(results['/car1'][1].tire_load, results['/car2'][1].tire_load)
 

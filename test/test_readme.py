@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from fullcar_sim.app.cli import build_parser, grid_from_tokens, main
-from fullcar_sim.core.schema import markdown_table
+from fullcar_sim.core.config.schema import markdown_table
 
 REPO = Path(__file__).resolve().parent.parent
 README = (REPO / 'README.md').read_text()

@@ -14,9 +14,16 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from fullcar_sim.core.integrator import DivergenceError, Simulation, simulate
-from fullcar_sim.core.contract import samples_from_record
-from fullcar_sim.core.schema import SCHEMA, SPECS, ParameterError, defaults, resolve, validate
+from fullcar_sim.core.analysis.contract import samples_from_record
+from fullcar_sim.core.config.schema import (
+    SCHEMA,
+    SPECS,
+    ParameterError,
+    defaults,
+    resolve,
+    validate,
+)
+from fullcar_sim.core.sim.integrator import DivergenceError, Simulation, simulate
 
 BIN = Path(sys.executable).parent
 NUMERIC = [s for s in SCHEMA if s.kind in (float, int)]
@@ -48,7 +55,8 @@ def test_every_refusal_names_the_parameter_the_value_and_the_range(spec, value):
         assert isinstance(value, spec.kind) and not isinstance(value, bool)
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=60, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(spec=st.sampled_from(NUMERIC), value=bad_numbers)
 def test_bad_values_in_a_yaml_file_are_refused_by_name(tmp_path, spec, value):
     if not refused(spec, value):

@@ -4,10 +4,18 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from fullcar_sim.core.integrator import road_samples
-from fullcar_sim.core.road import (ISO8608_GD0, BumpRoad, SineRoad, StepRoad, build_profile,
-                              corner_heights, random_road, read_profile_csv)
-from fullcar_sim.core.schema import defaults
+from fullcar_sim.core.config.schema import defaults
+from fullcar_sim.core.road.build import build_profile
+from fullcar_sim.core.road.profiles import (
+    ISO8608_GD0,
+    BumpRoad,
+    SineRoad,
+    StepRoad,
+    corner_heights,
+    random_road,
+    read_profile_csv,
+)
+from fullcar_sim.core.sim.integrator import road_samples
 
 
 def test_step_bump_sine_shapes():

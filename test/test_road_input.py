@@ -4,8 +4,8 @@ import math
 
 import numpy as np
 
-from fullcar_sim.core.model import CORNERS
-from fullcar_sim.core.road_input import RoadInput
+from fullcar_sim.core.config.corners import CORNERS
+from fullcar_sim.core.road.road_input import RoadInput
 
 NAMES = list(CORNERS)
 

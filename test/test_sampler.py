@@ -3,8 +3,8 @@
 import threading
 import time
 
-from fullcar_sim.core.metrics import Stall
-from fullcar_sim.core.sampler import StallSampler
+from fullcar_sim.core.runtime.sampler import StallSampler
+from fullcar_sim.core.runtime.timing import Stall
 
 
 def busy_for(seconds, until=lambda: False):

@@ -5,9 +5,18 @@ import math
 import pytest
 import yaml
 
+from fullcar_sim.core.config.schema import (
+    SCHEMA,
+    SPECS,
+    ParameterError,
+    defaults,
+    load_yaml,
+    markdown_table,
+    parse_override,
+    resolve,
+    validate,
+)
 from fullcar_sim.io.resources import config_file
-from fullcar_sim.core.schema import (SCHEMA, SPECS, ParameterError, defaults, load_yaml,
-                                markdown_table, parse_override, resolve, validate)
 
 
 def test_defaults_are_valid_and_equal_the_default_yaml():

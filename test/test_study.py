@@ -6,12 +6,11 @@ import pytest
 
 pytest.importorskip('pymoo')
 
-from fullcar_sim.app.study import (ANSWER_METRICS, CASES, RETUNED, in_process,  # noqa: E402
-                                   run_study)
-from fullcar_sim.core.contract import samples_from_record  # noqa: E402
-from fullcar_sim.core.integrator import simulate  # noqa: E402
-from fullcar_sim.core.metrics import compute_metrics  # noqa: E402
-from fullcar_sim.core.schema import resolve  # noqa: E402
+from fullcar_sim.app.study import ANSWER_METRICS, CASES, RETUNED, in_process, run_study  # noqa: E402
+from fullcar_sim.core.analysis.contract import samples_from_record  # noqa: E402
+from fullcar_sim.core.analysis.metrics import compute_metrics  # noqa: E402
+from fullcar_sim.core.config.schema import resolve  # noqa: E402
+from fullcar_sim.core.sim.integrator import simulate  # noqa: E402
 from fullcar_sim.io.resources import config_file  # noqa: E402
 
 
@@ -51,7 +50,7 @@ def test_the_answer_table_gives_the_penalty_each_remedy_wins_back(study):
     iso = {case: runs['iso8608'] for case, runs in summary.items()}
     for case, line in rows.items():
         cells = [c.strip() for c in line.strip('|').split('|')][1:]
-        for cell, name in zip(cells, ANSWER_METRICS):
+        for cell, name in zip(cells, ANSWER_METRICS, strict=True):
             won = 100.0 * (iso['in_wheel'][name] - iso[case][name]) / (
                 iso['in_wheel'][name] - iso['standard'][name])
             assert cell == f'{won:.0f} %'
@@ -61,7 +60,7 @@ def test_the_answer_table_gives_the_penalty_each_remedy_wins_back(study):
 
 def test_the_speed_sweep_drives_each_case_at_every_speed_on_one_road():
     from fullcar_sim.app.study import SPEED_CASES, speed_sweep
-    from fullcar_sim.core.metrics import step_info
+    from fullcar_sim.core.analysis.metrics import step_info
     speeds = (5.0, 35.0)
     tables = speed_sweep(speeds=speeds)
     assert list(tables) == list(SPEED_CASES)
@@ -86,7 +85,7 @@ def test_the_speed_sweep_drives_each_case_at_every_speed_on_one_road():
 
 
 def test_the_study_sets_each_linear_cases_frequency_domain_rms_beside_its_run(study):
-    from fullcar_sim.core.frequency import iso8608_rms
+    from fullcar_sim.core.analysis.frequency import iso8608_rms
     output, summary = study
     spectral = json.loads((output / 'frequency_domain.json').read_text())
     assert set(spectral) == set(CASES) - {'in_wheel_skyhook'}   # semi-active: not linear
@@ -105,9 +104,8 @@ def test_the_study_sets_each_linear_cases_frequency_domain_rms_beside_its_run(st
 
 
 def test_the_handling_part_runs_every_car_through_every_test_on_both_roads(study):
-    from fullcar_sim.app.handling_study import (HANDLING_ROADS, HANDLING_TESTS,
-                                                TABLE_METRICS)
-    from fullcar_sim.core.handling import handling_info
+    from fullcar_sim.app.handling_study import HANDLING_ROADS, HANDLING_TESTS, TABLE_METRICS
+    from fullcar_sim.core.analysis.handling import handling_info
     output, _ = study
     handling = json.loads((output / 'handling.json').read_text())
     assert list(handling) == list(CASES)
@@ -138,7 +136,7 @@ def test_the_handling_penalty_won_back_is_read_off_the_handling_runs(study):
     section = text[text.index('### What each remedy wins back of the handling penalty'):]
     row = next(line for line in section.splitlines() if line.startswith('| in_wheel_tv |'))
     cells = [c.strip() for c in row.strip('|').split('|')][1:]
-    for cell, (test, name) in zip(cells, PENALTY_METRICS):
+    for cell, (test, name) in zip(cells, PENALTY_METRICS, strict=True):
         value = {case: handling[case]['iso8608_C'][test]['metrics'][name]
                  for case in ('standard', 'in_wheel', 'in_wheel_tv')}
         penalty = value['in_wheel'] - value['standard']

@@ -10,14 +10,14 @@ import pytest
 
 from fullcar_sim.app.cli import grid_from_tokens, main
 from fullcar_sim.app.sweep import chunk_size, grid_sweep
-from fullcar_sim.core.batch import SHARED, sweep_metrics
-from fullcar_sim.core.contract import samples_from_record
-from fullcar_sim.core.design import Grid, same_road
-from fullcar_sim.core.integrator import road_length, simulate
-from fullcar_sim.core.metrics import compute_metrics, step_info
-from fullcar_sim.core.model import vehicle_from_params
-from fullcar_sim.core.road import build_profile
-from fullcar_sim.core.schema import ParameterError, validate
+from fullcar_sim.core.analysis.contract import samples_from_record
+from fullcar_sim.core.analysis.metrics import compute_metrics, step_info
+from fullcar_sim.core.config.schema import ParameterError, validate
+from fullcar_sim.core.explore.batch import SHARED, sweep_metrics
+from fullcar_sim.core.explore.design import Grid, same_road
+from fullcar_sim.core.road.build import build_profile
+from fullcar_sim.core.sim.integrator import road_length, simulate
+from fullcar_sim.core.vehicle.model import vehicle_from_params
 
 ISO = {'profile': 'iso8608', 'duration': 2.0, 'road_rate': 200}
 
@@ -78,8 +78,8 @@ def test_a_two_parameter_sweep_writes_every_variant_and_its_heat_maps(tmp_path):
     alone = sweep_metrics([validate({**ISO, 'motor_mass': m, 'damping_front': d})
                            for m, d in grid.rows(0, grid.size)])
     assert [tuple(map(float, r[:2])) for r in rows] == grid.rows(0, grid.size)
-    for row, metrics in zip(rows, alone):
-        found = dict(zip(header, row))
+    for row, metrics in zip(rows, alone, strict=True):
+        found = dict(zip(header, row, strict=True))
         assert float(found['rms_body_accel_wk']) == pytest.approx(
             metrics['rms_body_accel_wk'], rel=1e-12)
     assert (tmp_path / 'heatmap_rms_body_accel_wk.png').stat().st_size > 10000
@@ -155,7 +155,7 @@ def test_a_step_road_gives_the_step_metrics_and_null_motor_travel_without_motors
     grid = Grid(('damping_front',), ((2000.0, 4000.0),))
     grid_sweep(validate({'duration': 3.0}), grid, tmp_path / 'sweep.csv')
     header, rows = read_csv(tmp_path / 'sweep.csv')
-    found = dict(zip(header, rows[0]))
+    found = dict(zip(header, rows[0], strict=True))
     assert 'settling_time' in header
     assert math.isnan(float(found['rms_motor_travel_front']))
     assert all(math.isfinite(float(found[m])) for m in ('rms_body_accel_wk', 'overshoot'))
@@ -209,9 +209,9 @@ def test_a_name_a_batch_must_share_can_be_swept_and_its_rows_equal_single_runs(n
     header, rows = read_csv(tmp_path / 'sweep.csv')
     assert [tuple(r[:2]) for r in rows] == [tuple(map(str, r)) for r in grid.rows(0, grid.size)]
     road = same_road(base, grid)
-    for row, (value, spring) in zip(rows, grid.rows(0, grid.size)):
+    for row, (value, spring) in zip(rows, grid.rows(0, grid.size), strict=True):
         expected = alone({**road, name: value, 'spring_rate_front': spring})
-        found = dict(zip(header, row))
+        found = dict(zip(header, row, strict=True))
         for metric in ('rms_body_accel_wk', 'rms_dyn_tire_load_front', 'rms_pitch'):
             assert float(found[metric]) == pytest.approx(expected[metric], rel=1e-7), metric
     wk = [float(r[header.index('rms_body_accel_wk')]) for r in rows]
@@ -260,7 +260,7 @@ def test_chunks_hold_one_value_of_the_shared_names_so_their_groups_run_side_by_s
 ])
 def test_a_sweep_over_the_drivers_settings_gives_each_variant_its_own_drive(name, values,
                                                                              needs, tmp_path):
-    from fullcar_sim.core.design import single_metrics
+    from fullcar_sim.core.explore.design import single_metrics
     base = validate({'speed': 15.0, 'speed_control': 'hold', **needs})
     grid = Grid((name,), (values,))
     grid_sweep(base, grid, tmp_path / 'sweep.csv')

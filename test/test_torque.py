@@ -5,12 +5,12 @@ its own from the published samples, or against the single-track model."""
 import numpy as np
 import pytest
 
-from fullcar_sim.core.contract import samples_from_record
-from fullcar_sim.core.handling import handling_info
-from fullcar_sim.core.integrator import simulate
-from fullcar_sim.core.metrics import compute_metrics
-from fullcar_sim.core.model import vehicle_from_params
-from fullcar_sim.core.schema import ParameterError, defaults, validate
+from fullcar_sim.core.analysis.contract import samples_from_record
+from fullcar_sim.core.analysis.handling import handling_info
+from fullcar_sim.core.analysis.metrics import compute_metrics
+from fullcar_sim.core.config.schema import ParameterError, defaults, validate
+from fullcar_sim.core.sim.integrator import simulate
+from fullcar_sim.core.vehicle.model import vehicle_from_params
 
 #: The in-wheel car on a flat road.
 IN_WHEEL = {'motor_mass': 30.0, 'profile': 'step', 'step_height': 0.0}
@@ -153,7 +153,7 @@ EXTERNAL_TORQUE = dict(manoeuvre='double_lane_change', speed_control='hold', spe
 def test_an_external_torque_vectoring_law_steers_the_yaw_like_the_built_in_one():
     # The built-in law at the node's sample time, one period late: close to the
     # built-in law in the kernel, far from no law at all.
-    from fullcar_sim.core.controllers import torque_vectoring_controller
+    from fullcar_sim.core.sim.controllers import torque_vectoring_controller
     case = validate({**defaults(), **IN_WHEEL, **EXTERNAL_TORQUE})
     outside = simulate(case, torque_controller=torque_vectoring_controller(case))
     inside = simulate({**case, 'torque_control': 'torque_vectoring'})
@@ -167,7 +167,7 @@ def test_an_external_torque_vectoring_law_steers_the_yaw_like_the_built_in_one()
 
 
 def test_an_external_torque_controller_needs_its_law_and_in_wheel_motors():
-    from fullcar_sim.core.controllers import torque_vectoring_controller
+    from fullcar_sim.core.sim.controllers import torque_vectoring_controller
     case = validate({**defaults(), **IN_WHEEL, **EXTERNAL_TORQUE, 'torque_control': 'none'})
     with pytest.raises(ParameterError, match="torque controller needs torque_control='external'"):
         simulate(case, torque_controller=torque_vectoring_controller(case))
@@ -179,8 +179,8 @@ def test_an_external_torque_controller_needs_its_law_and_in_wheel_motors():
 
 
 def test_a_silent_torque_controller_falls_back_to_the_drivers_split():
-    from fullcar_sim.core.commands import ControllerLink
-    from fullcar_sim.core.model import CORNERS
+    from fullcar_sim.core.config.corners import CORNERS
+    from fullcar_sim.core.sim.commands import ControllerLink
     link = ControllerLink(10, 1000, 1000.0, lockstep=False, timeout=0.5, fallback=np.nan)
     assert np.all(np.isnan(link.forces(0, 10, wall=0.0)))        # none yet: the driver's
     link.published(0, wall=0.0)
@@ -206,8 +206,8 @@ def test_the_example_node_as_torque_controller_gives_the_in_process_run(suspensi
     # the torques alone (the plan leaves the suspension as the run has it).
     pytest.importorskip('rclpy')
     from fullcar_sim.app.testing import Pipeline
-    from fullcar_sim.core.controllers import example_controller, torque_vectoring_controller
-    from fullcar_sim.core.handling import TORQUE_METRICS, handling_info
+    from fullcar_sim.core.analysis.handling import TORQUE_METRICS, handling_info
+    from fullcar_sim.core.sim.controllers import example_controller, torque_vectoring_controller
     overrides = {**IN_WHEEL, **EXTERNAL_TORQUE, 'real_time_factor': 0.0, 'duration': 2.0,
                  'controller_torque_law': 'torque_vectoring', 'suspension_control': suspension}
     with Pipeline(overrides, controller='suspension_controller') as pipeline:
@@ -238,8 +238,9 @@ def test_suspension_and_torque_control_from_two_nodes_give_the_in_process_run():
     # its own overrides) the torques; the run starts once both publish.
     pytest.importorskip('rclpy')
     from pathlib import Path
+
     from fullcar_sim.app.testing import Pipeline
-    from fullcar_sim.core.controllers import example_controller, torque_vectoring_controller
+    from fullcar_sim.core.sim.controllers import example_controller, torque_vectoring_controller
     overrides = {**IN_WHEEL, **EXTERNAL_TORQUE, 'real_time_factor': 0.0, 'duration': 2.0,
                  'suspension_control': 'external', 'controller_torque_law': 'none'}
     with Pipeline(overrides, controller='suspension_controller') as pipeline:

@@ -10,8 +10,8 @@ import threading
 import numpy as np
 import pytest
 
-from fullcar_sim.core.scene import primitives, scene
-from fullcar_sim.core.schema import defaults, validate
+from fullcar_sim.core.analysis.scene import primitives, scene
+from fullcar_sim.core.config.schema import defaults, validate
 
 DAMPED = {'motor_mass': 30.0, 'motor_mount': 'dynamic_damper'}
 
@@ -118,7 +118,7 @@ def test_foxglove_serves_the_runs_pitch_live(tmp_path):
     assert outcome['result']['complete']
     with np.load(tmp_path / 'run' / 'samples.npz') as data:
         pitch = dict(zip(data['stamps_ns'].tolist(),
-                         data['values'][:, list(data['fields']).index('pitch')]))
+                         data['values'][:, list(data['fields']).index('pitch')], strict=True))
     assert len(received) > 100
     for log_time, message in received:
         assert log_time == message['stamp_ns']
@@ -129,6 +129,7 @@ def test_foxglove_serves_the_runs_pitch_live(tmp_path):
 def test_the_visualizer_draws_at_its_rate_and_the_run_loses_nothing():
     pytest.importorskip('rclpy')
     import time
+
     from fullcar_sim.app.testing import Pipeline
     overrides = {**DAMPED, 'duration': 2.0, 'real_time_factor': 1.0, 'profile': 'iso8608',
                  'visualization_rate': 10.0}
@@ -148,8 +149,9 @@ def test_the_visualizer_draws_at_its_rate_and_the_run_loses_nothing():
 
 
 def test_the_rviz_config_shows_the_markers_in_odom_and_follows_the_car():
-    import yaml
     from pathlib import Path
+
+    import yaml
     config = yaml.safe_load((Path(__file__).resolve().parent.parent / 'config'
                              / 'fullcar.rviz').read_text())['Visualization Manager']
     assert config['Global Options']['Fixed Frame'] == 'odom'

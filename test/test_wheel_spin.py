@@ -8,9 +8,9 @@ import math
 import numpy as np
 import pytest
 
-from fullcar_sim.core.integrator import simulate, stable_rate
-from fullcar_sim.core.model import AIR_DENSITY, GRAVITY, vehicle_from_params
-from fullcar_sim.core.schema import ParameterError, defaults
+from fullcar_sim.core.config.schema import ParameterError, defaults
+from fullcar_sim.core.sim.integrator import simulate, stable_rate
+from fullcar_sim.core.vehicle.model import AIR_DENSITY, GRAVITY, vehicle_from_params
 
 FLAT = {'profile': 'step', 'step_height': 0.0}
 #: A free-speed run without steering: the step steer of zero amplitude.
@@ -117,7 +117,7 @@ def test_the_wheels_power_goes_into_kinetic_energy_slip_drag_and_rolling_resista
     the wheels' spin) and what slip, drag and rolling resistance take out.  The
     vertical model's share (the pitch and roll that load transfer gives) is a
     few joules here, against hundreds of kilojoules."""
-    from fullcar_sim.core.manoeuvre import steering_angle
+    from fullcar_sim.core.driver.manoeuvre import steering_angle
     case = params(**FLAT, manoeuvre='step_steer', steer_amplitude=0.04, steer_start=0.5,
                   drive_torque=250.0, speed=15.0, duration=4.0, publish_rate=1000)
     record = simulate(case)

@@ -9,7 +9,8 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
 from fullcar_sim.app.cli import main
-from fullcar_sim.core.model import CORNERS, GRAVITY
+from fullcar_sim.core.config.corners import CORNERS
+from fullcar_sim.core.vehicle.model import GRAVITY
 
 STORE = get_typestore(Stores.ROS2_JAZZY)
 T = STORE.types

@@ -9,8 +9,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Optional, Sequence
 
-from ..core.handling import handling_info
-from ..core.metrics import compute_metrics, step_info
+from ..core.analysis.handling import handling_info
+from ..core.analysis.metrics import compute_metrics, step_info
 from ..io.bags import read_run
 from ..io.files import atomic_write_text
 from ..io.results import write_results

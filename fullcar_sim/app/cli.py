@@ -1,7 +1,7 @@
 """``fullcar-sim``: the command line without ROS launch files.
 
 Subcommands are thin adapters over plain functions (:mod:`fullcar_sim.app.study`,
-:mod:`fullcar_sim.core.batch`, :mod:`fullcar_sim.core.schema`).  Errors in the user's
+:mod:`fullcar_sim.core.explore.batch`, :mod:`fullcar_sim.core.config.schema`).  Errors in the user's
 input print one clear line and exit with status 2; nothing is left
 half-written.
 """
@@ -16,13 +16,13 @@ from typing import TYPE_CHECKING, Optional, Sequence
 
 import numpy as np
 
-from ..core.frequency import INPUTS
-from ..core.schema import SPECS, ParameterError, markdown_table, parse_override
+from ..core.analysis.frequency import INPUTS
+from ..core.config.schema import SPECS, ParameterError, markdown_table, parse_override
 from ..io.bags import BagError
 from .cluster import ClusterError
 
 if TYPE_CHECKING:
-    from ..core.design import Grid
+    from ..core.explore.design import Grid
 
 
 def _add_params(parser: argparse.ArgumentParser) -> None:
@@ -46,9 +46,9 @@ def _study(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from ..core.config.schema import resolve
     from ..io.files import ProgressBar
     from .runner import PipelineError, run_pipeline
-    from ..core.schema import resolve
     extra = {} if args.duration is None else {'duration': args.duration}
     if args.foxglove is not None:
         extra.update(foxglove_port=args.foxglove, foxglove_host=args.foxglove_host)
@@ -122,8 +122,8 @@ def grid_from_tokens(tokens: Sequence[str]) -> 'Grid':
     value of the parameter before it (which takes numbers) is taken for a
     misspelt name and answered with the closest names.
     """
-    from ..core.design import Grid
-    from ..core.schema import unknown_name
+    from ..core.config.schema import unknown_name
+    from ..core.explore.design import Grid
     names: list[str] = []
     groups: list[list[str]] = []
     for token in tokens:
@@ -135,7 +135,7 @@ def grid_from_tokens(tokens: Sequence[str]) -> 'Grid':
             groups.append([])
         else:
             groups[-1].append(token)
-    empty = [n for n, g in zip(names, groups) if not g]
+    empty = [n for n, g in zip(names, groups, strict=True) if not g]
     if empty:
         raise ParameterError([f'{n} has no values: give them after its name, e.g. '
                               f'{n} 1.0 2.0, or START:STOP:COUNT' for n in empty])
@@ -154,8 +154,8 @@ def _add_cluster(parser: argparse.ArgumentParser) -> None:
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from ..core.design import check_grid, same_road
-    from ..core.schema import resolve
+    from ..core.config.schema import resolve
+    from ..core.explore.design import check_grid, same_road
     from ..io.files import ProgressBar
     from .cluster import executor
     from .scenarios import road_title
@@ -187,11 +187,18 @@ def _sweep(args: argparse.Namespace) -> int:
 
 
 def _optimize(args: argparse.Namespace) -> int:
-    from ..core.schema import resolve
+    from ..core.config.schema import resolve
     from ..io.files import ProgressBar
     from .cluster import executor
-    from .optimize import (Search, parse_bounds, parse_constraints, parse_objectives,
-                           parse_scenario, pick_names, search)
+    from .optimize import (
+        Search,
+        parse_bounds,
+        parse_constraints,
+        parse_objectives,
+        parse_scenario,
+        pick_names,
+        search,
+    )
     spec = Search(
         base=resolve(args.params_file, args.overrides), bounds=parse_bounds(args.bounds),
         objectives=parse_objectives(args.minimize, args.maximize),
@@ -214,7 +221,7 @@ def _optimize(args: argparse.Namespace) -> int:
 
 
 def _export_fmu(args: argparse.Namespace) -> int:
-    from ..core.schema import resolve
+    from ..core.config.schema import resolve
     from ..io.fmu import export_fmu
     path = export_fmu(resolve(args.params_file, args.overrides), args.output, args.road_input)
     print(f'wrote {path} (FMI 2.0 co-simulation; simulate it with fmpy: '
@@ -223,10 +230,10 @@ def _export_fmu(args: argparse.Namespace) -> int:
 
 
 def _road_export(args: argparse.Namespace) -> int:
-    from ..core.crg import road_grid, write_crg
-    from ..core.integrator import road_length
-    from ..core.road import build_profile
-    from ..core.schema import resolve
+    from ..core.config.schema import resolve
+    from ..core.road.build import build_profile
+    from ..core.road.crg import road_grid, write_crg
+    from ..core.sim.integrator import road_length
     params = resolve(args.params_file, args.overrides)
     # The road a run builds (an ISO realisation depends on its length), written
     # one metre past it, as the car's own ISO road is built.
@@ -259,15 +266,15 @@ def _params(args: argparse.Namespace) -> int:
 
 
 def _modes(args: argparse.Namespace) -> int:
-    from ..core.modes import modes, modes_table
-    from ..core.schema import resolve
+    from ..core.config.schema import resolve
+    from ..core.vehicle.modes import modes, modes_table
     print(modes_table(modes(resolve(args.params_file, args.overrides)), shown=args.shares))
     return 0
 
 
 def _frf(args: argparse.Namespace) -> int:
-    from ..core.frequency import log_frequencies
-    from ..core.schema import resolve
+    from ..core.analysis.frequency import log_frequencies
+    from ..core.config.schema import resolve
     from .frf import parse_cases, write_frf
     files = parse_cases(args.case)
     cases = ({name: resolve([*args.params_file, path], args.overrides)
@@ -285,8 +292,8 @@ def _frf(args: argparse.Namespace) -> int:
 
 
 def _mount_tuning(args: argparse.Namespace) -> int:
-    from ..core.model import den_hartog_mount
-    from ..core.schema import resolve
+    from ..core.config.schema import resolve
+    from ..core.vehicle.model import den_hartog_mount
     params = resolve(args.params_file, args.overrides)
     if float(params['motor_mass']) <= 0.0:
         raise ParameterError([f"motor_mass={params['motor_mass']!r}: there is no motor to "

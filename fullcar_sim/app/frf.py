@@ -1,10 +1,10 @@
 """``fullcar-sim frf``: frequency responses from the road, and the ISO 8608 road's RMS.
 
 For each case (a car's parameters) and each road input of
-:data:`fullcar_sim.core.frequency.INPUTS`, the responses of :data:`OUTPUTS`
+:data:`fullcar_sim.core.analysis.frequency.INPUTS`, the responses of :data:`OUTPUTS`
 per metre of road height go to a tidy CSV and to Bode plots with the cases
 overlaid and each case's modes marked; the RMS values on the car's ISO 8608
-road (:func:`fullcar_sim.core.frequency.iso8608_rms`) go to a JSON by the
+road (:func:`fullcar_sim.core.analysis.frequency.iso8608_rms`) go to a JSON by the
 metric names of ``metrics.json``.  A corner-wise output is given by axle: its
 left corner (for the ``corner`` input, the excited one).
 """
@@ -18,10 +18,10 @@ from typing import Mapping, Optional, Sequence
 
 import numpy as np
 
-from ..core.frequency import frequency_response, iso8608_rms
-from ..core.modes import modes
-from ..core.schema import Value
-from ..core.statespace import check_linear
+from ..core.analysis.frequency import frequency_response, iso8608_rms
+from ..core.config.schema import Value
+from ..core.vehicle.modes import modes
+from ..core.vehicle.statespace import check_linear
 from ..io.files import atomic_write_json, atomic_write_text, save_figure
 
 #: The outputs reported, each with its unit per metre of road height; the
@@ -75,7 +75,8 @@ def frf_csv(responses: Mapping[str, Mapping[str, Mapping[str, np.ndarray]]],
             for name, values in outputs.items():
                 phase = np.degrees(np.unwrap(np.angle(values)))
                 writer.writerows([case, kind, name, OUTPUTS[name], f'{f:.6g}', f'{abs(v):.8g}',
-                                  f'{p:.4f}'] for f, v, p in zip(frequency, values, phase))
+                                  f'{p:.4f}']
+                                 for f, v, p in zip(frequency, values, phase, strict=True))
     return stream.getvalue()
 
 
@@ -96,7 +97,7 @@ def plot_bode(responses: Mapping[str, Mapping[str, np.ndarray]], frequency: np.n
     for k, name in enumerate(shown):
         magnitude = axes[2 * (k // columns), k % columns]
         phase = axes[2 * (k // columns) + 1, k % columns]
-        for colour, (case, outputs) in zip(colours, responses.items()):
+        for colour, (case, outputs) in zip(colours, responses.items(), strict=True):
             if name not in outputs:
                 continue
             magnitude.loglog(frequency, np.abs(outputs[name]), color=colour, label=case)

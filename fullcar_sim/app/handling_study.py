@@ -20,14 +20,19 @@ from typing import Mapping, Optional, Sequence
 
 import numpy as np
 
-from ..core.contract import samples_from_record
-from ..core.course import course_of
-from ..core.handling import (HANDLING_INPUTS, SETTLE_TIME, handling_info, path_held,
-                             steady_mean)
-from ..core.integrator import simulate
-from ..core.manoeuvre import SWD_DURATION, SWD_FREQUENCY
-from ..core.metrics import METRIC_UNITS, Samples, compute_metrics, handling_limit
-from ..core.schema import Value, resolve
+from ..core.analysis.contract import samples_from_record
+from ..core.analysis.handling import (
+    HANDLING_INPUTS,
+    SETTLE_TIME,
+    handling_info,
+    path_held,
+    steady_mean,
+)
+from ..core.analysis.metrics import METRIC_UNITS, Samples, compute_metrics, handling_limit
+from ..core.config.schema import Value, resolve
+from ..core.driver.course import course_of
+from ..core.driver.manoeuvre import SWD_DURATION, SWD_FREQUENCY
+from ..core.sim.integrator import simulate
 from ..io.files import ProgressBar, save_figure
 from .cases import CASE_STYLES, CASES, case_params, format_value, percent_change
 
@@ -204,7 +209,7 @@ def plot_handling(runs: Runs, directory: Path) -> list[Path]:
     for name, draw in (('understeer_curve', _understeer), ('step_steer_yaw_rate', _step),
                        ('sine_with_dwell', _sine_with_dwell), ('lane_change', _lane_change)):
         figure, axes = plt.subplots(1, len(roads), figsize=(12, 4.5), sharey=True)
-        for axis, road in zip(np.atleast_1d(axes), roads):
+        for axis, road in zip(np.atleast_1d(axes), roads, strict=True):
             for case in (c for c in FIGURE_CASES if c in runs):
                 draw(axis, case, *runs[case][road][_TEST_OF[name]])
             axis.set_title(f'{_TITLES[name]}: {road}')

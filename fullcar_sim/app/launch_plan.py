@@ -11,8 +11,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Mapping, Optional
 
-from ..core.commands import external_kinds
-from ..core.schema import Value, parse_override, resolve, validate
+from ..core.config.schema import Value, parse_override, resolve, validate
+from ..core.sim.commands import external_kinds
 from ..io.resources import config_file
 
 #: The pipeline's nodes, in start order.

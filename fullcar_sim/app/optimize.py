@@ -1,7 +1,7 @@
 """``fullcar-sim optimize``: the best trade-offs between comfort and road holding.
 
 NSGA-II from pymoo searches the free parameters' box (see
-:func:`fullcar_sim.core.design.check_bounds`).  pymoo, not optuna, because its
+:func:`fullcar_sim.core.explore.design.check_bounds`).  pymoo, not optuna, because its
 problems are evaluated a whole population at a time, which is what the batch
 core wants (one batch call per scenario and chunk, vectorised over the designs
 and the road seeds), it takes inequality constraints as they are, and a seed
@@ -29,13 +29,18 @@ from typing import Any, Mapping, Optional, Sequence
 
 import numpy as np
 
-from ..core.design import Bound, check_bounds, evaluate
-from ..core.integrator import Progress
-from ..core.metrics import METRIC_UNITS
-from ..core.schema import (ParameterError, Value, defaults, override_text, parse_override,
-                           validate)
-from ..io.files import (atomic_write_json, atomic_write_text, deferred_interrupt,
-                        save_figure)
+from ..core.analysis.metrics import METRIC_UNITS
+from ..core.config.schema import (
+    ParameterError,
+    Value,
+    defaults,
+    override_text,
+    parse_override,
+    validate,
+)
+from ..core.explore.design import Bound, check_bounds, evaluate
+from ..core.sim.integrator import Progress
+from ..io.files import atomic_write_json, atomic_write_text, deferred_interrupt, save_figure
 from .cluster import Executor, InProcess
 from .runner import write_params_file
 from .scenarios import SCENARIOS, road_title
@@ -134,7 +139,7 @@ def parse_bounds(tokens: Sequence[str]) -> list[Bound]:
         raise ParameterError([f'free parameters come as NAME LOW:HIGH pairs; {tokens[-1]!r} '
                               'has no bounds'])
     bounds = []
-    for name, text in zip(tokens[::2], tokens[1::2]):
+    for name, text in zip(tokens[::2], tokens[1::2], strict=True):
         low, sep, high = text.partition(':')
         try:
             bounds.append(Bound(name, float(low), float(high)))
@@ -229,7 +234,7 @@ class Evaluator:
         """The metrics (designs, runs) of the designs ``x`` (designs, free names)."""
         names = (*self.search.names, 'seed')
         columns: list[dict[str, np.ndarray]] = []
-        for params, seeds in zip(self.scenarios, self.seeds):
+        for params, seeds in zip(self.scenarios, self.seeds, strict=True):
             rows = [(*map(float, design), seed) for design in x for seed in seeds]
             tasks = [(params, names, rows[i:i + CHUNK_RUNS])
                      for i in range(0, len(rows), CHUNK_RUNS)]
@@ -284,7 +289,7 @@ def design_entries(search: Search, evaluator: Evaluator, runs: Runs,
     entries = []
     for i in chosen:
         entry: dict[str, Any] = {
-            'params': {n: float(v) for n, v in zip(search.names, runs.x[i])},
+            'params': {n: float(v) for n, v in zip(search.names, runs.x[i], strict=True)},
             'objectives': {o.label: float(np.mean(o.of(runs.metrics)[i]))
                            for o in search.objectives},
             'metrics': {m: float(np.mean(v[i])) for m, v in runs.metrics.items()},
@@ -438,7 +443,8 @@ def read_front(directory: Path) -> tuple[list[dict[str, Any]], dict[str, Any]]:
         entries = json.loads(path.read_text())
         baselines = json.loads((Path(directory) / 'baselines.json').read_text())
     except (OSError, ValueError) as error:
-        raise ParameterError([f'{directory}: not the output of fullcar-sim optimize ({error})'])
+        raise ParameterError([f'{directory}: not the output of fullcar-sim optimize '
+                              f'({error})']) from error
     if not entries:
         raise ParameterError([f'{path}: the front is empty (no design met every constraint)'])
     return entries, baselines
@@ -487,7 +493,7 @@ def plot_fronts(output: Path, fronts: Mapping[str, Path]) -> Path:
     return path
 
 
-def search(spec: Search, output: Path, runner: Executor = InProcess(),
+def search(spec: Search, output: Path, runner: Optional[Executor] = None,
            progress: Optional[Progress] = None) -> list[dict[str, Any]]:
     """Run NSGA-II and write its files into ``output`` (see the module); return the
     final front's entries.  The same ``search_seed`` gives the same files."""
@@ -499,7 +505,7 @@ def search(spec: Search, output: Path, runner: Executor = InProcess(),
     spec = dataclasses.replace(spec, base=validate(spec.base))
     spec.check()
     output = Path(output)
-    evaluator = Evaluator(spec, runner)
+    evaluator = Evaluator(spec, runner or InProcess())
     baselines = baseline_metrics(spec, evaluator)
     names = spec.names
     runs = Runs(np.empty((0, len(names))), {})

@@ -22,10 +22,11 @@ from typing import Callable, Mapping, Optional, Sequence
 
 import yaml
 
-from ..core.schema import Value
+from ..core.config.schema import Value
 from ..io.files import atomic_write_text
 from ..io.results import read_metrics
 from .launch_plan import PACKAGE_NODES, PIPELINE, pipeline_plan
+
 #: How long the nodes get to stop after a request, before they are killed (s).
 STOP_TIMEOUT = 5.0
 _PROGRESS = re.compile(r'progress (\d+)%')

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from typing import Mapping
 
-from ..core.schema import Value
+from ..core.config.schema import Value
 
 #: Scenario overrides on top of the case's configuration.
 SCENARIOS: dict[str, dict[str, Value]] = {

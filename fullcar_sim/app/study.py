@@ -15,23 +15,32 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Callable, Mapping, Optional, Sequence
 
-from ..core.batch import sweep_metrics
-from ..core.contract import samples_from_record
-from ..core.design import Grid, evaluate, same_road
-from ..core.frequency import frequency_response, iso8608_rms, log_frequencies
-from ..core.integrator import simulate
-from ..core.handling import handling_info
-from ..core.metrics import METRIC_UNITS, Samples, compute_metrics, step_info
-from ..core.model import den_hartog_mount
-from ..core.modes import modes
-from ..core.schema import SPECS, Value, resolve, validate
-from ..core.statespace import LINEAR_LAWS
+from ..core.analysis.contract import samples_from_record
+from ..core.analysis.frequency import frequency_response, iso8608_rms, log_frequencies
+from ..core.analysis.handling import handling_info
+from ..core.analysis.metrics import METRIC_UNITS, Samples, compute_metrics, step_info
+from ..core.config.schema import SPECS, Value, resolve, validate
+from ..core.explore.batch import sweep_metrics
+from ..core.explore.design import Grid, evaluate, same_road
+from ..core.sim.integrator import simulate
+from ..core.vehicle.model import den_hartog_mount
+from ..core.vehicle.modes import modes
+from ..core.vehicle.statespace import LINEAR_LAWS
 from ..io.files import ProgressBar, atomic_write_json, atomic_write_text, save_figure
 from .cases import CASE_STYLES, CASES, RETUNED, case_params, format_value, percent_change
 from .frf import by_axle, plot_bode
-from .handling_study import (HANDLING_ROAD, HANDLING_ROADS, HANDLING_TESTS, PENALTY_METRICS,
-                             handling_runs, handling_summary, handling_table, plot_handling,
-                             won_back, won_back_table)
+from .handling_study import (
+    HANDLING_ROAD,
+    HANDLING_ROADS,
+    HANDLING_TESTS,
+    PENALTY_METRICS,
+    handling_runs,
+    handling_summary,
+    handling_table,
+    plot_handling,
+    won_back,
+    won_back_table,
+)
 from .scenarios import SCENARIOS, road_title
 
 #: The remedies table's columns: comfort, road holding, and what it costs.
@@ -83,7 +92,7 @@ def retune(output: Path, base_files: Sequence[Path] = (), overrides: Sequence[st
     :data:`RETUNE_BOUNDS`) for comfort and road holding on the study's random
     road, and return the parameter file of the design with the best road
     holding: the passive answer to the motor's unsprung mass."""
-    from ..core.design import Bound
+    from ..core.explore.design import Bound
     from .optimize import Search, search
     base = case_params('in_wheel', base_files, overrides)
     spec = Search(base=base, bounds=[Bound(*b) for b in RETUNE_BOUNDS],
@@ -260,7 +269,7 @@ def motor_mass_sweep(base: Mapping[str, Value], masses: Sequence[float] = SWEEP_
                      ) -> dict[str, dict[str, list]]:
     """Metrics of the ISO 8608 scenario against ``motor_mass``, one batch run, for
     two mounts: ``rigid``, and ``dynamic_damper`` retuned by Den Hartog's rule at
-    each mass (:func:`fullcar_sim.core.model.den_hartog_mount`), as an engineer would."""
+    each mass (:func:`fullcar_sim.core.vehicle.model.den_hartog_mount`), as an engineer would."""
     scenario = validate({**base, **SCENARIOS['iso8608']})
     variants = {
         'rigid': [{**scenario, 'motor_mass': m, 'motor_mount': 'rigid'} for m in masses],
@@ -297,7 +306,7 @@ def frequency_domain(output: Path, base_files: Sequence[Path] = (),
                      ) -> dict[str, dict[str, Optional[float]]]:
     """The transmissibility figure of the cases whose law is linear (the road's
     pitch input: one track, the rear delayed) and their RMS on the ISO 8608
-    scenario in the frequency domain (:func:`fullcar_sim.core.frequency.iso8608_rms`)."""
+    scenario in the frequency domain (:func:`fullcar_sim.core.analysis.frequency.iso8608_rms`)."""
     cases = {case: validate({**case_params(case, base_files, overrides, retuned),
                              **SCENARIOS['iso8608']}) for case in CASES}
     linear = {case: params for case, params in cases.items()
@@ -316,7 +325,7 @@ def speed_sweep(base_files: Sequence[Path] = (), overrides: Sequence[str] = (),
     """Metrics of :data:`SPEED_CASES` on the ISO 8608 scenario against ``speed``.
 
     Every speed drives the same road, built for the longest distance
-    (:func:`fullcar_sim.core.design.same_road`): the comparison is of speeds, not
+    (:func:`fullcar_sim.core.explore.design.same_road`): the comparison is of speeds, not
     of road realisations.
     """
     grid = Grid(('speed',), (tuple(speeds),))

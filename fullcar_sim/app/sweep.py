@@ -1,10 +1,10 @@
 """``fullcar-sim sweep``: the metrics of every variant of a grid, as a tidy CSV.
 
 The grid's variants are made, run and written chunk by chunk
-(:meth:`fullcar_sim.core.design.Grid.rows`), so a sweep of any size runs in
+(:meth:`fullcar_sim.core.explore.design.Grid.rows`), so a sweep of any size runs in
 bounded memory, in process or on Dask (:mod:`fullcar_sim.app.cluster`).  A
 chunk is one task; its variants go into one batch call per group of what a
-batch must share (:func:`fullcar_sim.core.design.batch_key`: speed, duration,
+batch must share (:func:`fullcar_sim.core.explore.design.batch_key`: speed, duration,
 the rates, the manoeuvre, ...).  The chunks do not depend on the number of
 workers, so neither do the results, to the last bit, and the rows keep the
 grid's order.
@@ -14,7 +14,7 @@ share, a chunk is cut so as not to straddle two of its values
 (:func:`chunk_size`), and the groups run side by side on Dask's workers:
 name such a parameter first for the largest chunks.  A sweep over speed or
 duration on an ISO 8608 road drives every variant on the same road, built
-for the longest distance (:func:`fullcar_sim.core.design.same_road`).
+for the longest distance (:func:`fullcar_sim.core.explore.design.same_road`).
 
 The CSV is streamed to a temporary file and appears only when the sweep is
 complete.  One parameter also gives a plot of the headline metrics against
@@ -30,11 +30,11 @@ from typing import Mapping, Optional
 
 import numpy as np
 
-from ..core.batch import SHARED
-from ..core.design import Grid, check_grid, evaluate, same_road
-from ..core.integrator import Progress
-from ..core.metrics import METRIC_UNITS
-from ..core.schema import SPECS, Value, validate
+from ..core.analysis.metrics import METRIC_UNITS
+from ..core.config.schema import SPECS, Value, validate
+from ..core.explore.batch import SHARED
+from ..core.explore.design import Grid, check_grid, evaluate, same_road
+from ..core.sim.integrator import Progress
 from ..io.files import atomic_stream, save_figure
 from .cluster import Executor, InProcess
 
@@ -66,7 +66,7 @@ def chunk_size(grid: Grid) -> int:
 
 
 def grid_sweep(base: Mapping[str, Value], grid: Grid, csv_path: Path,
-               runner: Executor = InProcess(), chunk: Optional[int] = None,
+               runner: Optional[Executor] = None, chunk: Optional[int] = None,
                progress: Optional[Progress] = None) -> Optional[dict[str, np.ndarray]]:
     """Run every variant of ``grid`` on ``base`` and write one CSV row each.
 
@@ -85,11 +85,12 @@ def grid_sweep(base: Mapping[str, Value], grid: Grid, csv_path: Path,
     with atomic_stream(csv_path, 'w') as stream:
         writer = csv.writer(stream, lineterminator='\n')
         writer.writerow([*grid.names, *METRIC_UNITS])
-        for metrics in runner.map(evaluate, tasks):
+        for metrics in (runner or InProcess()).map(evaluate, tasks):
             count = len(next(iter(metrics.values())))
             rows = grid.rows(done, done + count)
             columns = [metrics[m].tolist() for m in METRIC_UNITS]
-            writer.writerows([*row, *values] for row, values in zip(rows, zip(*columns)))
+            writer.writerows([*row, *values]
+                             for row, values in zip(rows, zip(*columns, strict=True), strict=True))
             if kept is not None:
                 where = np.unravel_index(np.arange(done, done + count), grid.shape)
                 for name, array in kept.items():
@@ -108,7 +109,7 @@ def plot_line(grid: Grid, kept: Mapping[str, np.ndarray], path: Path, title: str
 
     name, = grid.names
     figure, axes = plt.subplots(2, 3, figsize=(12, 6.5), sharex=True)
-    for axis, metric in zip(axes.flat, HEADLINE):
+    for axis, metric in zip(axes.flat, HEADLINE, strict=True):
         axis.plot(grid.values[0], kept[metric], 'o-')
         unit = METRIC_UNITS[metric]
         axis.set_title(metric + (f' ({unit})' if unit else ''), fontsize='medium')

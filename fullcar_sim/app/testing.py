@@ -25,16 +25,15 @@ import rclpy
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from ..core.commands import external_kinds
-from ..core.metrics import Samples
-from ..core.schema import Value, resolve
+from ..core.analysis.metrics import Samples
+from ..core.config.schema import Value, resolve
+from ..core.sim.commands import external_kinds
 from ..io.results import SAMPLE_FIELDS, read_metrics, samples_from_table
 from ..nodes.consumer import ConsumerNode
 from ..nodes.messages import COMMAND_TOPICS
 from ..nodes.ros_common import CONTROL_QOS, make_executor
 from .launch_plan import pipeline_plan
-from .runner import (PipelineError, log_path, log_tail, start_nodes, stop_nodes,
-                     write_params_file)
+from .runner import PipelineError, log_path, log_tail, start_nodes, stop_nodes, write_params_file
 
 
 @dataclass

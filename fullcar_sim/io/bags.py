@@ -18,10 +18,16 @@ from typing import Any, Iterable, Optional, Sequence
 import numpy as np
 import yaml
 
-from ..core.metrics import Samples
-from ..core.schema import Value, load_yaml, parse_override, validate
-from .results import (OUTPUT_TOPIC_NAMES, SAMPLE_FIELDS, output_topic_names, sample_values,
-                      samples_from_table, stamp_of)
+from ..core.analysis.metrics import Samples
+from ..core.config.schema import Value, load_yaml, parse_override, validate
+from .results import (
+    OUTPUT_TOPIC_NAMES,
+    SAMPLE_FIELDS,
+    output_topic_names,
+    sample_values,
+    samples_from_table,
+    stamp_of,
+)
 
 #: rosbag2 metadata version written (Jazzy's).
 BAG_VERSION = 9
@@ -37,8 +43,14 @@ def offered_qos(profiles: Iterable[Any]) -> list[Any]:
     Jazzy's rosbag2 stores them.  Durations are ``(sec, nsec)`` of their
     nanoseconds, so the infinite ones read ``9223372036, 854775807``.
     """
-    from rosbags.rosbag2.metadata import (Qos, QosDurability, QosHistory, QosLiveliness,
-                                          QosReliability, QosTime)
+    from rosbags.rosbag2.metadata import (
+        Qos,
+        QosDurability,
+        QosHistory,
+        QosLiveliness,
+        QosReliability,
+        QosTime,
+    )
 
     def time(duration: Any) -> Any:
         return QosTime(*divmod(int(duration.nanoseconds), 1_000_000_000))

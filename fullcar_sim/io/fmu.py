@@ -27,8 +27,8 @@ from pathlib import Path
 from typing import Mapping
 from xml.etree import ElementTree
 
-from ..core.cosim import COSIM_PARAMETERS, INPUT_PORTS, OUTPUT_PORTS, check_cosim
-from ..core.schema import ParameterError, Value, validate
+from ..core.config.schema import ParameterError, Value, validate
+from ..core.sim.cosim import COSIM_PARAMETERS, INPUT_PORTS, OUTPUT_PORTS, check_cosim
 from .files import atomic_write_bytes
 
 #: FMI unit name (the schema's unit) -> its SI base-unit exponents (and factor).
@@ -114,7 +114,7 @@ def export_fmu(params: Mapping[str, Value], output: Path, road_input: bool = Fal
         from pythonfmu import FmuBuilder
     except ImportError as error:
         raise ParameterError([f'export-fmu needs pythonfmu ({error}): pip install '
-                              "'fullcar_sim[fmu]'"])
+                              "'fullcar_sim[fmu]'"]) from error
     params = validate(params)
     check_cosim(params)
     start = {spec.name: params[spec.name] for spec in COSIM_PARAMETERS}

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Any, Mapping, Sequence
 
-from ..core.scene import Primitive
+from ..core.analysis.scene import Primitive
 
 #: The scene's channel, and its frame.
 SCENE_TOPIC = '/visualization/scene'
@@ -40,17 +40,27 @@ class FoxgloveView:
                                   **values}, log_time=int(stamp_ns))
 
     def log_scene(self, stamp_ns: int, shapes: Sequence[Primitive]) -> None:
-        """The car's shapes (:func:`fullcar_sim.core.scene.primitives`) as one scene entity."""
-        from foxglove.messages import (Color, CubePrimitive, CylinderPrimitive, Pose,
-                                       Quaternion, SceneEntity, SceneUpdate, Timestamp,
-                                       Vector3)
+        """The car's shapes (:func:`fullcar_sim.core.analysis.scene.primitives`) as one
+        scene entity."""
+        from foxglove.messages import (
+            Color,
+            CubePrimitive,
+            CylinderPrimitive,
+            Pose,
+            Quaternion,
+            SceneEntity,
+            SceneUpdate,
+            Timestamp,
+            Vector3,
+        )
         cubes, cylinders = [], []
         for shape in shapes:
             x, y, z, w = (float(v) for v in shape.orientation)
-            pose = Pose(position=Vector3(**dict(zip('xyz', (float(v) for v in shape.centre)))),
+            centre = dict(zip('xyz', (float(v) for v in shape.centre), strict=True))
+            pose = Pose(position=Vector3(**centre),
                         orientation=Quaternion(x=x, y=y, z=z, w=w))
-            size = Vector3(**dict(zip('xyz', (float(v) for v in shape.size))))
-            color = Color(**dict(zip('rgba', (float(v) for v in shape.color))))
+            size = Vector3(**dict(zip('xyz', (float(v) for v in shape.size), strict=True)))
+            color = Color(**dict(zip('rgba', (float(v) for v in shape.color), strict=True)))
             kind = CubePrimitive if shape.kind == 'cube' else CylinderPrimitive
             (cubes if shape.kind == 'cube' else cylinders).append(
                 kind(pose=pose, size=size, color=color))

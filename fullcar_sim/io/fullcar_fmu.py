@@ -3,7 +3,7 @@
 pythonfmu's wrapper loads this file from the FMU's resources, beside a copy of
 :mod:`fullcar_sim.core` and ``parameters.json`` (the start values the FMU was
 exported with).  It is a thin adapter of
-:class:`fullcar_sim.core.cosim.CoSimulation`: parameters, inputs and outputs are
+:class:`fullcar_sim.core.sim.cosim.CoSimulation`: parameters, inputs and outputs are
 its ports and the schema's parameters.  Every refusal is logged with the
 schema's message and changes nothing; pythonfmu turns an exception in a
 setter into a fatal error, so a refused value is returned by the next call
@@ -20,10 +20,16 @@ import numpy as np
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Status
 
-from fullcar_sim.core.cosim import (COSIM_PARAMETERS, INPUT_PORTS, OUTPUT_PORTS, CoSimulation,
-                                    check_values, tunable)
-from fullcar_sim.core.integrator import DivergenceError
-from fullcar_sim.core.schema import ParameterError
+from ..core.config.schema import ParameterError
+from ..core.sim.cosim import (
+    COSIM_PARAMETERS,
+    INPUT_PORTS,
+    OUTPUT_PORTS,
+    CoSimulation,
+    check_values,
+    tunable,
+)
+from ..core.sim.integrator import DivergenceError
 
 #: The file of start values in the FMU's resources.
 PARAMETERS_FILE = 'parameters.json'

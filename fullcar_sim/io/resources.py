@@ -17,8 +17,7 @@ def share_directories() -> list[Path]:
     """
     candidates = []
     try:
-        from ament_index_python.packages import (PackageNotFoundError,
-                                                 get_package_share_directory)
+        from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
         try:
             candidates.append(Path(get_package_share_directory(PACKAGE)))
         except (PackageNotFoundError, OSError):  # OSError: no AMENT_PREFIX_PATH

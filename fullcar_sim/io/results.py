@@ -15,11 +15,12 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from ..core.contract import lateral_accel, vertical_accel, yaw_of
-from ..core.handling import handling_info, yaw_rate_response
-from ..core.metrics import METRIC_UNITS, Samples, handling_limit
-from ..core.model import CORNERS, vehicle_from_params
-from ..core.schema import Value, speed_is_free
+from ..core.analysis.contract import lateral_accel, vertical_accel, yaw_of
+from ..core.analysis.handling import handling_info, yaw_rate_response
+from ..core.analysis.metrics import METRIC_UNITS, Samples, handling_limit
+from ..core.config.corners import CORNERS
+from ..core.config.schema import Value, speed_is_free
+from ..core.vehicle.model import vehicle_from_params
 from .files import PathLike, atomic_write_bytes, atomic_write_csv, atomic_write_json
 
 #: The simulator's output topics (relative names), in the order of their types in
@@ -84,7 +85,7 @@ def sample_values(messages: Mapping[str, Any]) -> list[float]:
     torque = messages.get(HANDLING_TOPICS[3])
     deflection = messages['tire/deflection']
     motor = messages.get(MOTOR_TOPIC)
-    mounts = dict(zip(motor.name, motor.position)) if motor is not None else {}
+    mounts = dict(zip(motor.name, motor.position, strict=True)) if motor is not None else {}
     actuator = messages.get(ACTUATOR_TOPIC)
     travel = messages['suspension/travel']
     return ([odom.pose.pose.position.z, odom.twist.twist.linear.z, float(accel), attitude.x,
@@ -139,7 +140,7 @@ def write_results(directory: Path, metrics: Mapping[str, float], stamps_ns: np.n
 
     ``metrics.json`` also says where a run on a path reached its limit
     (``limit``: ``"path lost at ay = ..."``, null where the path was held or the
-    run follows none; :func:`~fullcar_sim.core.handling.path_limit`).  A steer
+    run follows none; :func:`~fullcar_sim.core.analysis.handling.path_limit`).  A steer
     sweep's yaw-rate gain and phase curves go to ``yaw_rate_response.csv``.
     """
     directory = Path(directory)
@@ -168,7 +169,7 @@ def write_yaw_rate_response(path: PathLike, samples: Samples,
     phase = np.degrees(np.unwrap(np.angle(gain)))
     atomic_write_csv(path, ('frequency_hz', 'yaw_rate_gain_per_s', 'yaw_rate_phase_deg'),
                      [(repr(float(f)), repr(float(abs(g))), repr(float(p)))
-                      for f, g, p in zip(frequency, gain, phase)])
+                      for f, g, p in zip(frequency, gain, phase, strict=True)])
 
 
 def write_timing(path: PathLike, stamps_ns: Sequence[int], publish_start: Sequence[float],

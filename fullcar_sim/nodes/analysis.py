@@ -18,8 +18,8 @@ from typing import Any, Optional
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
 
-from ..core.handling import handling_info
-from ..core.metrics import compute_metrics, step_info
+from ..core.analysis.handling import handling_info
+from ..core.analysis.metrics import compute_metrics, step_info
 from ..io.results import samples_from_table, write_results
 from .consumer import ConsumerNode
 from .ros_common import flush, run_node, to_time

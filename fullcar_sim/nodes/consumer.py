@@ -11,18 +11,24 @@ from __future__ import annotations
 
 from typing import Any, Optional
 
+import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.task import Future
 from sensor_msgs.msg import JointState, TimeReference
 
-import numpy as np
-
-from ..core.schema import ParameterError
+from ..core.config.schema import ParameterError
 from ..io.results import SAMPLE_FIELDS, output_topic_names, sample_values
 from .messages import ACK_TOPIC, OUTPUT_TOPICS, ROAD_TOPIC
-from .ros_common import (ACK_QOS, DATA_QOS, declare_schema, from_time, parameter_guard, to_time,
-                         with_sim_time)
+from .ros_common import (
+    ACK_QOS,
+    DATA_QOS,
+    declare_schema,
+    from_time,
+    parameter_guard,
+    to_time,
+    with_sim_time,
+)
 
 #: Most samples a consumer keeps (10^6: 2.8 h at 100 Hz, 144 MB).
 MAX_SAMPLES = 1_000_000

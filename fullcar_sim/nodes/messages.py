@@ -15,11 +15,24 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import Imu, JointState
 from visualization_msgs.msg import Marker, MarkerArray
 
-from ..core.contract import quaternion, specific_force
-from ..core.model import (COL, CORNERS, O_ACT, O_AXY, O_COEF, O_LOAD, O_MFORCE, O_MTRAVEL,
-                          O_MTRAVEL_RATE,
-                          O_ROAD_RATE, O_SFORCE, O_TDEFL, O_TRAVEL, O_TRAVEL_RATE)
-from ..core.scene import Primitive
+from ..core.analysis.contract import quaternion, specific_force
+from ..core.analysis.scene import Primitive
+from ..core.config.corners import CORNERS
+from ..core.vehicle.model import (
+    COL,
+    O_ACT,
+    O_AXY,
+    O_COEF,
+    O_LOAD,
+    O_MFORCE,
+    O_MTRAVEL,
+    O_MTRAVEL_RATE,
+    O_ROAD_RATE,
+    O_SFORCE,
+    O_TDEFL,
+    O_TRAVEL,
+    O_TRAVEL_RATE,
+)
 from ..io.results import ACTUATOR_TOPIC, DEMAND_TOPIC, MOTOR_TOPIC, OUTPUT_TOPIC_NAMES
 from .ros_common import to_time
 
@@ -27,7 +40,7 @@ from .ros_common import to_time
 OUTPUT_TOPICS: dict[str, type] = dict(zip(
     OUTPUT_TOPIC_NAMES, (Odometry, Imu, Vector3Stamped, JointState, JointState, JointState,
                          JointState, JointState, JointState, JointState, JointState,
-                         JointState)))
+                         JointState), strict=True))
 _WHEEL_RATE = COL['wheel_rate_front_left']
 ROAD_TOPIC = 'road/heights'
 COMMAND_TOPIC = 'control/command'
@@ -36,7 +49,7 @@ MARKER_TOPIC = 'visualization/markers'
 SUSPENSION_TOPIC = 'control/suspension'
 #: An external torque controller's wheel torques, to the simulator.
 WHEEL_TORQUE_TOPIC = 'control/wheel_torque'
-#: Each kind of external controller's topic (:data:`~fullcar_sim.core.commands.COMMAND_KINDS`).
+#: Each kind of external controller's topic (:data:`~fullcar_sim.core.sim.commands.COMMAND_KINDS`).
 COMMAND_TOPICS = {'suspension': SUSPENSION_TOPIC, 'torque': WHEEL_TORQUE_TOPIC}
 ACK_TOPIC = 'sim/ack'
 #: The road node's credit: the simulator's sim time, in the car's namespace (``/clock``
@@ -74,7 +87,7 @@ def output_messages(stamp_ns: int, row: np.ndarray, motors: Sequence[int] = (),
     """The output messages of one output sample (a kernel output row).
 
     ``motors`` are the corners whose motor hangs on a mount (the vehicle's
-    :attr:`~fullcar_sim.core.model.Layout.motors`); with any, ``motor/travel`` is one
+    :attr:`~fullcar_sim.core.vehicle.model.Layout.motors`); with any, ``motor/travel`` is one
     of the messages, with those corners alone.  With ``controlled`` (a control
     law) ``suspension/actuator`` is one too, and with ``handling`` (a free
     speed) ``wheel/state``, ``tire/force``, ``tire/slip`` and ``wheel/torque``; with
@@ -166,7 +179,7 @@ def _corners(row: np.ndarray, kind: str) -> np.ndarray:
 def scene_markers(stamp_ns: int, shapes: Sequence[Primitive],
                   namespace: str = 'car') -> MarkerArray:
     """``visualization/markers`` (frame ``odom``) of the car's shapes
-    (:func:`fullcar_sim.core.scene.primitives`)."""
+    (:func:`fullcar_sim.core.analysis.scene.primitives`)."""
     stamp = to_time(stamp_ns)
     kinds = {'cube': Marker.CUBE, 'cylinder': Marker.CYLINDER}
     markers = []

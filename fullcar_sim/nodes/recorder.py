@@ -27,14 +27,15 @@ from typing import Any, Optional
 
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.clock import Clock as WallClock, ClockType
+from rclpy.clock import Clock as WallClock
+from rclpy.clock import ClockType
 from rclpy.serialization import serialize_message
-from rosgraph_msgs.msg import Clock
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from ..core.schema import ParameterError
+from ..core.config.schema import ParameterError
 from ..io.bags import BAG_VERSION, PARAMS_KEY, offered_qos
 from ..io.results import output_topic_names
 from .consumer import ConsumerNode

@@ -17,13 +17,21 @@ from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from ..core.integrator import road_length, road_samples
-from ..core.model import vehicle_from_params
-from ..core.road import build_profile
-from ..core.schema import ParameterError
+from ..core.config.schema import ParameterError
+from ..core.road.build import build_profile
+from ..core.sim.integrator import road_length, road_samples
+from ..core.vehicle.model import vehicle_from_params
 from .messages import CREDIT_TOPIC, ROAD_TOPIC, road_message
-from .ros_common import (DATA_QOS, LATEST_QOS, ROAD_WINDOW, declare_schema, from_time,
-                         parameter_guard, run_node, with_sim_time)
+from .ros_common import (
+    DATA_QOS,
+    LATEST_QOS,
+    ROAD_WINDOW,
+    declare_schema,
+    from_time,
+    parameter_guard,
+    run_node,
+    with_sim_time,
+)
 
 
 class RoadProfileNode(Node):

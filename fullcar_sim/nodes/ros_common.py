@@ -18,17 +18,31 @@ from typing import Any, Callable, Iterable, Optional
 
 import rclpy
 from builtin_interfaces.msg import Time
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                ParameterType, SetParametersResult)
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    ParameterType,
+    SetParametersResult,
+)
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.signals import SignalHandlerOptions
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 
-from ..core.schema import (SCHEMA, SPECS, ParameterError, ParamSpec, Value, check_run_time_change,
-                           load_yaml, unknown_name, validate)
+from ..core.config.schema import (
+    SCHEMA,
+    SPECS,
+    ParameterError,
+    ParamSpec,
+    Value,
+    check_run_time_change,
+    load_yaml,
+    unknown_name,
+    validate,
+)
 from ..io.results import stamp_of
 
 #: Seconds a stopping node's DDS teardown may take once its files are written.
@@ -126,7 +140,7 @@ def parameter_guard(node: Node,
 
     ``apply`` gets the changes to schema parameters and raises
     :class:`ParameterError` to refuse them; by default it only checks them
-    (:func:`~fullcar_sim.core.schema.check_run_time_change`).  The reason goes back
+    (:func:`~fullcar_sim.core.config.schema.check_run_time_change`).  The reason goes back
     to ``ros2 param set``, and a refusal changes nothing.
     """
     def on_set(parameters: Iterable[Parameter]) -> SetParametersResult:

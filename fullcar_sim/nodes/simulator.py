@@ -23,19 +23,36 @@ from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState, TimeReference
 
-from ..core.commands import COMMAND_KINDS, ControllerLink, external_kinds
-from ..core.integrator import DivergenceError, Simulation, stamp_ns
-from ..core.metrics import LATE_PERIODS, StageTimes, Stall, ThreadTimes, period_errors_ms
-from ..core.model import CORNERS
-from ..core.road_input import RoadInput
-from ..core.sampler import StallSampler
-from ..core.schema import Value
+from ..core.config.corners import CORNERS
+from ..core.config.schema import Value
+from ..core.road.road_input import RoadInput
+from ..core.runtime.sampler import StallSampler
+from ..core.runtime.timing import LATE_PERIODS, StageTimes, Stall, ThreadTimes, period_errors_ms
+from ..core.sim.commands import COMMAND_KINDS, ControllerLink, external_kinds
+from ..core.sim.integrator import DivergenceError, Simulation, stamp_ns
 from ..io.realtime import CpuLatencyHold
 from ..io.results import DEMAND_TOPIC, HANDLING_TOPICS, output_topic_names, write_timing
-from .messages import (ACK_TOPIC, COMMAND_TOPIC, COMMAND_TOPICS, CREDIT_TOPIC, OUTPUT_TOPICS,
-                       ROAD_TOPIC, output_messages)
-from .ros_common import (ACK_QOS, CONTROL_QOS, DATA_QOS, LATEST_QOS, declare_schema, flush,
-                         from_time, parameter_guard, run_node, to_time)
+from .messages import (
+    ACK_TOPIC,
+    COMMAND_TOPIC,
+    COMMAND_TOPICS,
+    CREDIT_TOPIC,
+    OUTPUT_TOPICS,
+    ROAD_TOPIC,
+    output_messages,
+)
+from .ros_common import (
+    ACK_QOS,
+    CONTROL_QOS,
+    DATA_QOS,
+    LATEST_QOS,
+    declare_schema,
+    flush,
+    from_time,
+    parameter_guard,
+    run_node,
+    to_time,
+)
 
 #: Exit status of a run stopped by divergence.
 DIVERGED = 3
@@ -138,8 +155,8 @@ class SimulatorNode(Node):
         self._pump()
 
     def _on_command(self, message: JointState) -> None:
-        named = dict(zip(message.name, message.position))
-        torques = dict(zip(message.name, message.effort))
+        named = dict(zip(message.name, message.position, strict=True))
+        torques = dict(zip(message.name, message.effort, strict=True))
         values = [named.get(c, 0.0) for c in CORNERS[:2]] + [torques.get(c, 0.0)
                                                               for c in CORNERS]
         if not all(math.isfinite(v) for v in values):
@@ -277,7 +294,7 @@ class SimulatorNode(Node):
             self.done.set_result(DIVERGED)
             return
         stepped = time.monotonic()
-        for stamp, row in zip(record.stamps_ns, record.rows):
+        for stamp, row in zip(record.stamps_ns, record.rows, strict=True):
             built = time.monotonic()
             messages = output_messages(int(stamp), row, self.motors, self.controlled,
                                        self.handling, self.demand)
@@ -360,7 +377,8 @@ class SimulatorNode(Node):
                   'road_samples_rejected': self.road.rejected,
                   **{f'road_rejected_{k.replace(" ", "_")}': v
                      for k, v in self.road.rejections.items()},
-                  **{f'time_off_ground_{c}': t for c, t in zip(CORNERS, self.sim.off_time)}}
+                  **{f'time_off_ground_{c}': t
+                     for c, t in zip(CORNERS, self.sim.off_time, strict=True)}}
         message = 'finished' if self.sim.step_index >= self.final_step else 'running'
         warn = bool(self.road.rejected)
         for kind, link in self.links.items():

@@ -8,14 +8,14 @@ deflection and rate (``tire/deflection``), the motor mounts' (``motor/travel``)
 and the actuators' forces (``suspension/actuator``).  For each complete sample
 it sends the four corner forces on ``control/suspension``, stamped with the
 sample's stamp; the simulator applies them one publish period later
-(:mod:`fullcar_sim.core.commands`).  The logic is
-:func:`fullcar_sim.core.controllers.example_controller` of ``controller_law``,
+(:mod:`fullcar_sim.core.sim.commands`).  The logic is
+:func:`fullcar_sim.core.sim.controllers.example_controller` of ``controller_law``,
 the same that ``simulate(params, controller=...)`` runs in process.  With
 ``torque_control: external`` and a ``controller_torque_law`` it sends the four
 wheel torques on ``control/wheel_torque``, from the yaw rate and speed
 (``body/odom``), the steering angle and wheel speeds (``wheel/state``) and the
 driver's split (``driver/demand``):
-:func:`fullcar_sim.core.controllers.example_torque_controller`, as
+:func:`fullcar_sim.core.sim.controllers.example_torque_controller`, as
 ``simulate(params, torque_controller=...)`` runs it.  It answers only the
 laws the parameters make external, and reads only the topics those laws read.
 """
@@ -30,16 +30,33 @@ from rclpy.publisher import Publisher
 from rclpy.task import Future
 from sensor_msgs.msg import JointState
 
-from ..core.controllers import (Controller, Observation, example_controller,
-                                example_torque_controller)
-from ..core.model import CORNERS
-from ..core.schema import ParameterError
-from ..io.results import (ACTUATOR_TOPIC, DEMAND_TOPIC, HANDLING_TOPICS, MOTOR_TOPIC,
-                          output_topic_names)
+from ..core.config.corners import CORNERS
+from ..core.config.schema import ParameterError
+from ..core.sim.controllers import (
+    Controller,
+    Observation,
+    example_controller,
+    example_torque_controller,
+)
+from ..io.results import (
+    ACTUATOR_TOPIC,
+    DEMAND_TOPIC,
+    HANDLING_TOPICS,
+    MOTOR_TOPIC,
+    output_topic_names,
+)
 from .messages import BODY_FRAME, OUTPUT_TOPICS, SUSPENSION_TOPIC, WHEEL_TORQUE_TOPIC
-from .ros_common import (CONTROL_QOS, DATA_QOS, declare_schema, flush, from_time,
-                         parameter_guard, run_node, to_time, with_sim_time)
-
+from .ros_common import (
+    CONTROL_QOS,
+    DATA_QOS,
+    declare_schema,
+    flush,
+    from_time,
+    parameter_guard,
+    run_node,
+    to_time,
+    with_sim_time,
+)
 
 #: The topics each suspension law reads (the skyhooks: the body's vertical
 #: velocity at each corner and, for the emulated damper, the suspension's rate;
@@ -60,7 +77,7 @@ def _by_corner(message: Optional[Any], field: str) -> np.ndarray:
     """A JointState's ``field`` in corner order; 0 for a corner it does not name."""
     if message is None:
         return np.zeros(4)
-    values = dict(zip(message.name, getattr(message, field)))
+    values = dict(zip(message.name, getattr(message, field), strict=True))
     return np.array([float(values.get(corner, 0.0)) for corner in CORNERS])
 
 

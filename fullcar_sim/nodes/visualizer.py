@@ -19,9 +19,10 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 from visualization_msgs.msg import MarkerArray
 
-from ..core.model import CORNERS, vehicle_from_params
-from ..core.scene import primitives, scene
-from ..core.schema import check_run_time_change
+from ..core.analysis.scene import primitives, scene
+from ..core.config.corners import CORNERS
+from ..core.config.schema import check_run_time_change
+from ..core.vehicle.model import vehicle_from_params
 from ..io.results import output_topic_names, stamp_of
 from .messages import BODY_FRAME, MARKER_TOPIC, ODOM_FRAME, OUTPUT_TOPICS, scene_markers
 from .ros_common import declare_schema, parameter_guard, run_node, to_time, with_sim_time
@@ -45,7 +46,7 @@ def series(topic: str, message: Any) -> dict[str, float]:
         return {'specific_force_x': a.x, 'specific_force_y': a.y, 'specific_force_z': a.z}
     return {f'{kind}_{name}': value for kind, values in (
         ('position', message.position), ('velocity', message.velocity),
-        ('effort', message.effort)) for name, value in zip(message.name, values)}
+        ('effort', message.effort)) for name, value in zip(message.name, values, strict=True)}
 
 
 class VisualizerNode(Node):
@@ -134,7 +135,7 @@ class VisualizerNode(Node):
         travel = self.latest['suspension/travel'][1].position
         deflection = self.latest['tire/deflection'][1].position
         motor = self.latest.get('motor/travel')
-        mounts = dict(zip(motor[1].name, motor[1].position)) if motor else {}
+        mounts = dict(zip(motor[1].name, motor[1].position, strict=True)) if motor else {}
         position = odom.pose.pose.position
         now = scene(self.params, (position.x, position.y), attitude.x, attitude.y,
                     attitude.z, position.z, travel, deflection,

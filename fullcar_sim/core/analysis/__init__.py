@@ -1,0 +1,1 @@
+"""Analysis of runs: ride and handling metrics, the topic contract, frequency responses."""

@@ -1,0 +1,1 @@
+"""The driver: the lane-change and circle courses, the open-loop steering and torques."""

@@ -1,0 +1,1 @@
+"""Many runs at once: batches of cars, sweeps and design spaces for optimisation."""

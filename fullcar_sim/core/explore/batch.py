@@ -1,0 +1,256 @@
+"""Many parameter variants in one call: the sweeps of a study.
+
+Variants share the run's timing, manoeuvre and speed, and may differ in any
+vehicle or road parameter.  On a straight run at constant speed they are run
+by :mod:`fullcar_sim.core.sim.linear`, at the road rate and as the kernel would run
+them; with any other manoeuvre, by the kernel on all cores.
+:func:`simulate_batch` returns every output; :func:`sweep_metrics` keeps only
+the metrics, so that its memory stays small however many variants it runs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+from typing import Mapping, Optional, Sequence
+
+import numpy as np
+
+from ..analysis.contract import METRIC_COLUMNS, samples_from_rows
+from ..analysis.handling import handling_info
+from ..analysis.metrics import compute_metrics, step_info
+from ..config.schema import SCHEMA, ParameterError, Value, validate
+from ..road.build import build_profile
+from ..road.profiles import RoadProfile
+from ..sim import kernel, linear
+from ..sim.commands import kernel_commands
+from ..sim.integrator import (
+    Discretization,
+    Progress,
+    Record,
+    Simulation,
+    check_stability,
+    discretize,
+    interpolate_road,
+    road_length,
+    road_samples,
+    stamp_ns,
+    with_reference_angle,
+)
+from ..vehicle.model import COL, N_OUT, XH_ACT, Vehicle, vehicle_from_params
+
+#: Parameters every variant of a batch must share.
+SHARED = ('physics_rate', 'road_rate', 'publish_rate', 'duration', 'manoeuvre',
+          'road_speed_source', 'drive_torque', 'driven_axles', 'steer_amplitude',
+          'steer_start', 'steer_frequency', 'speed', 'suspension_control', 'speed_control',
+          'steering_ratio', 'swd_amplitude')
+#: What a vehicle's discretisation and packed parameters (the driver's among
+#: them) depend on: variants equal in these share them.
+_VEHICLE_KEY = tuple(s.name for s in SCHEMA
+                     if s.group in ('vehicle', 'control', 'tire', 'manoeuvre')) + (
+    'physics_rate', 'road_rate', 'speed', 'duration')
+#: What a road depends on, and the wheelbase that places the rear wheels on it.
+_ROAD_KEY = tuple(s.name for s in SCHEMA if s.group == 'road') + (
+    'duration', 'cg_to_front_axle', 'cg_to_rear_axle')
+#: Variants advanced together by :func:`sweep_metrics`.
+CHUNK = 64
+
+
+@dataclass
+class Batch:
+    """Validated variants, with each distinct vehicle and road prepared once.
+
+    Variant ``i`` has the vehicle ``vehicle_of[i]`` and the road samples
+    ``roads[road_of[i]]`` (one row per road interval boundary, 4 corners).
+    """
+
+    params: list[dict[str, Value]]
+    vehicles: list[Vehicle]
+    discretizations: list[Discretization]
+    vehicle_of: np.ndarray
+    roads: np.ndarray
+    road_of: np.ndarray
+
+    @property
+    def first(self) -> dict[str, Value]:
+        """The first variant's parameters, which hold every shared value."""
+        return self.params[0]
+
+    @property
+    def linear_applies(self) -> bool:
+        """Whether :mod:`fullcar_sim.core.sim.linear` may run these variants."""
+        return linear.applies(self.first)
+
+    @cached_property
+    def instants(self) -> np.ndarray:
+        """Physics step of each output row."""
+        ratio = int(self.first['physics_rate']) // int(self.first['road_rate'])
+        every = int(self.first['physics_rate']) // int(self.first['publish_rate'])
+        return linear.output_instants(self.roads.shape[1] - 1, ratio, every)
+
+    @cached_property
+    def stamps_ns(self) -> np.ndarray:
+        """Sim time of each output row (ns)."""
+        rate = int(self.first['physics_rate'])
+        return np.array([stamp_ns(int(i), rate) for i in self.instants], dtype=np.int64)
+
+    @property
+    def time(self) -> np.ndarray:
+        """Time of each output row (s)."""
+        return self.stamps_ns * 1e-9
+
+    def groups(self) -> list[np.ndarray]:
+        """The variants by state layout (a sweep of the motor mass from 0 has
+        two) and by steering input (a sine with dwell's amplitude is its own
+        car's A): the kernels advance one layout and one input at a time."""
+        keys = [(self.vehicles[v].layout, p['swd_reference_angle'])
+                for v, p in zip(self.vehicle_of, self.params, strict=True)]
+        return [np.array([i for i, other in enumerate(keys) if other == key])
+                for key in dict.fromkeys(keys)]
+
+
+def prepare(variants: Sequence[Mapping[str, Value]],
+            profiles: Optional[Sequence[RoadProfile]] = None) -> Batch:
+    """Validate ``variants`` and prepare each distinct vehicle and road once.
+
+    ``profiles`` replaces the roads the parameters describe, one per variant.
+    """
+    if not variants:
+        raise ParameterError(['a batch needs at least one variant'])
+    # Each car's own A for a sine with dwell (FMVSS 126 defines it per vehicle).
+    params = [with_reference_angle(validate(v)) for v in variants]
+    first = params[0]
+    for other in params[1:]:
+        differing = [n for n in SHARED if other[n] != first[n]]
+        if differing:
+            raise ParameterError([f'batch variants must share {n} (first variant: '
+                                  f'{first[n]!r}, another: {other[n]!r})'
+                                  for n in differing])
+    if first['road_speed_source'] != 'constant':
+        raise ParameterError(["a batch needs road_speed_source='constant'"])
+    vehicle_index: dict[tuple, int] = {}
+    vehicles, discretizations, vehicle_of = [], [], []
+    for p in params:
+        key = tuple(p[n] for n in _VEHICLE_KEY)
+        if key not in vehicle_index:
+            check_stability(p)
+            vehicle_index[key] = len(vehicles)
+            vehicles.append(vehicle_from_params(p))
+            discretizations.append(discretize(vehicles[-1], int(p['physics_rate'])))
+        vehicle_of.append(vehicle_index[key])
+    intervals = int(round(float(first['duration']) * int(first['road_rate'])))
+    road_index: dict[tuple, int] = {}
+    roads, road_of = [], []
+    for i, p in enumerate(params):
+        key = (i,) if profiles is not None else tuple(p[n] for n in _ROAD_KEY)
+        if key not in road_index:
+            profile = profiles[i] if profiles is not None else build_profile(p, road_length(p))
+            road_index[key] = len(roads)
+            roads.append(road_samples(profile, p, 0, intervals + 1,
+                                      vehicles[vehicle_of[i]].wheelbase))
+        road_of.append(road_index[key])
+    return Batch(params, vehicles, discretizations, np.array(vehicle_of),
+                 np.stack(roads), np.array(road_of))
+
+
+def _kernel_rows(batch: Batch, which: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Every output row (len(which), n, N_OUT) and off-road time of the variants
+    ``which`` (of one layout), run by the nonlinear kernel."""
+    first = Simulation(batch.params[which[0]])
+    ratio = first.road_ratio
+    roads = np.stack([interpolate_road(batch.roads[batch.road_of[i]], ratio) for i in which])
+    steer, torque = first.inputs(roads.shape[1] - 1)
+    chosen = [batch.discretizations[batch.vehicle_of[i]] for i in which]
+
+    def stack(name: str) -> np.ndarray:
+        return np.ascontiguousarray(np.stack([getattr(d, name) for d in chosen]))
+
+    count = len(which)
+    xv = np.zeros((count, first.xv.size))
+    xh = np.tile(first.xh, (count, 1))
+    xh[:, XH_ACT:] = [batch.vehicles[batch.vehicle_of[i]].initial_lag for i in which]
+    off = np.zeros((count, 4))
+    out = np.empty((count, batch.instants.size, N_OUT))
+    kernel.integrate_batch(xv, xh, off, roads, steer, torque, kernel_commands(len(torque)),
+                           stack('phi'), stack('g_road0'),
+                           stack('g_road1'), stack('g_force0'), stack('g_force1'),
+                           stack('a_body'), stack('b_body'), stack('packed'),
+                           first.discretization.step, first.out_every, out)
+    return out, off
+
+
+def _linear_rows(batch: Batch, which: np.ndarray, columns: np.ndarray,
+                 maps: dict[int, linear.IntervalMaps], out: Optional[np.ndarray] = None
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`fullcar_sim.core.sim.linear.run_linear` for the variants ``which``; ``maps``
+    caches each vehicle's interval maps, ``out`` is a buffer for the rows."""
+    first = batch.first
+    ratio = int(first['physics_rate']) // int(first['road_rate'])
+    for v in set(batch.vehicle_of[which].tolist()) - set(maps):
+        maps[v] = linear.interval_maps(batch.discretizations[v], ratio, float(first['speed']))
+    vehicles = batch.vehicle_of[which]
+    return linear.run_linear(
+        [maps[v] for v in vehicles], [batch.discretizations[v] for v in vehicles],
+        batch.roads, batch.road_of[which],
+        int(first['physics_rate']) // int(first['publish_rate']), float(first['speed']),
+        columns, out)
+
+
+def simulate_batch(variants: Sequence[Mapping[str, Value]],
+                   profiles: Optional[Sequence[RoadProfile]] = None) -> list[Record]:
+    """Run every variant and return each one's :class:`~fullcar_sim.core.sim.integrator.Record`.
+
+    The results are those of :func:`fullcar_sim.core.sim.integrator.simulate` for each
+    variant, to rounding.
+    """
+    batch = prepare(variants, profiles)
+    records: list[Optional[Record]] = [None] * len(batch.params)
+    for which in batch.groups():
+        if batch.linear_applies:
+            rows, off = _linear_rows(batch, which, np.arange(N_OUT), {})
+        else:
+            rows, off = _kernel_rows(batch, which)
+        for k, i in enumerate(which):
+            records[i] = Record(batch.stamps_ns, rows[k], off[k])
+    return records
+
+
+def sweep_metrics(variants: Sequence[Mapping[str, Value]],
+                  profiles: Optional[Sequence[RoadProfile]] = None,
+                  progress: Optional[Progress] = None) -> list[dict[str, float]]:
+    """The metrics (:data:`fullcar_sim.core.analysis.metrics.METRIC_UNITS`) of every variant.
+
+    Variants are run :data:`CHUNK` at a time and only the outputs the metrics
+    read are kept, so memory stays small for any number of variants.
+    """
+    batch = prepare(variants, profiles)
+    steps = [step_info(p) for p in batch.params]
+    if any(s is None for s in steps) and not all(s is None for s in steps):
+        raise ParameterError(["a sweep's variants must be all step roads or none "
+                              '(the step metrics exist only for step roads)'])
+    columns = np.array([COL[name] for name in METRIC_COLUMNS])
+    static = np.stack([v.static_tire_load for v in batch.vehicles])
+    maps: dict[int, linear.IntervalMaps] = {}
+    results: list[dict[str, float]] = [{} for _ in batch.params]
+    count = len(batch.params)
+    buffer = np.empty((min(CHUNK, count), batch.instants.size, columns.size))
+    done = 0
+    for group in batch.groups():
+        mounted = batch.vehicles[batch.vehicle_of[group[0]]].layout.mounted
+        for begin in range(0, group.size, CHUNK):
+            which = group[begin:begin + CHUNK]
+            if batch.linear_applies:
+                rows = _linear_rows(batch, which, columns, maps, buffer[:which.size])[0]
+            else:
+                rows = _kernel_rows(batch, which)[0][:, :, columns]
+            metrics = compute_metrics(
+                samples_from_rows(batch.time, rows, METRIC_COLUMNS,
+                                  static[batch.vehicle_of[which]], mounted),
+                None if steps[0] is None else [steps[i] for i in which],
+                [handling_info(batch.params[i]) for i in which])
+            for k, i in enumerate(which):
+                results[i] = {name: float(value[k]) for name, value in metrics.items()}
+            done += which.size
+            if progress is not None:
+                progress(done / count)
+    return results

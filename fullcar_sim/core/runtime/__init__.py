@@ -1,0 +1,1 @@
+"""How a real-time loop keeps its time: timing statistics and stall sampling."""

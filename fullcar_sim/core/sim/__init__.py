@@ -1,0 +1,1 @@
+"""Simulation: the compiled kernel, the integrator, external commands and controllers."""

@@ -1,0 +1,850 @@
+"""The integrator's inner loop, compiled by numba where it is installed.
+
+Scheme (derived in ``doc/model.md``): the vertical model's linear part is
+integrated exactly by its matrix exponential with a first-order hold on the
+road heights; the nonlinear forces (tire lift-off, load transfer) enter
+through the exponential Runge-Kutta scheme ETD2RK of Cox & Matthews (2002),
+which is second-order; the horizontal states use Heun's method (also
+second-order) on the same predictor.  Both share one predictor, so the
+coupling is evaluated consistently at the start and end of every step.
+
+Everything here works on flat float arrays so that numba can compile it;
+:mod:`fullcar_sim.core.sim.integrator` is the friendly interface.  The vertical
+state's size is the vehicle's (:class:`fullcar_sim.core.vehicle.model.Layout`): it is read
+off the arrays, never assumed.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..vehicle.model import (
+    CMD_FORCE,
+    CMD_TORQUE,
+    GRAVITY,
+    LAW_ACTIVE_SKYHOOK,
+    LAW_EXTERNAL,
+    LAW_GROUNDHOOK,
+    LAW_LQR,
+    LAW_PASSIVE,
+    LAW_SKYHOOK,
+    N_BASE_Q,
+    N_COMMAND,
+    N_HORIZONTAL,
+    N_NL,
+    N_OUT,
+    N_TIRE,
+    N_XH,
+    O_ACC,
+    O_ACT,
+    O_AXY,
+    O_COEF,
+    O_LOAD,
+    O_MFORCE,
+    O_MTRAVEL,
+    O_MTRAVEL_RATE,
+    O_RATES,
+    O_ROAD,
+    O_ROAD_RATE,
+    O_SFORCE,
+    O_SPIN,
+    O_STEER,
+    O_TDEFL,
+    O_TIRE,
+    O_TRAVEL,
+    O_TRAVEL_RATE,
+    P_C,
+    P_C1,
+    P_C2,
+    P_CM,
+    P_CMAX,
+    P_CMIN,
+    P_CT,
+    P_DRAG,
+    P_DRAG_H,
+    P_DX,
+    P_FM0,
+    P_FMAX,
+    P_FS0,
+    P_FT0,
+    P_GAIN,
+    P_GND,
+    P_HCG,
+    P_IZ,
+    P_J,
+    P_K,
+    P_KAPPA,
+    P_KM,
+    P_KT,
+    P_KX,
+    P_LANE,
+    P_LAW,
+    P_MASS,
+    P_MMAX,
+    P_MOTOR,
+    P_MROLL,
+    P_MU,
+    P_PMAX,
+    P_PREVIEW,
+    P_RADIUS,
+    P_ROLL,
+    P_RW,
+    P_SHAPE,
+    P_SHAPE_X,
+    P_SHARE,
+    P_SIGMA,
+    P_SKY,
+    P_TAU,
+    P_TLAW,
+    P_TMAX,
+    P_TV,
+    P_UTARGET,
+    P_VHOLD,
+    P_VRAMP,
+    P_X,
+    P_Y,
+    T_ALPHA,
+    T_BRAKE,
+    T_DRIVER,
+    T_FX,
+    T_FY,
+    T_KAPPA,
+    T_LOAD,
+    T_MOTOR,
+    T_REQUEST,
+    T_TORQUE,
+    TORQUE_VECTORING,
+    TRACTION_CONTROL,
+    WHEEL_Q,
+    XH_ACT,
+    XH_DRIVE,
+    XH_SLIP,
+    XH_SPIN,
+    XH_YAW,
+)
+from ._jit import dot_njit, inline_njit, njit, parallel_njit, prange
+
+#: Gains of the driver's speed hold, 1/s and 1/s^2: a critically damped loop
+#: of 1 rad/s on the speed error (doc/model.md, "The driver's speed hold").
+SPEED_GAIN_P = 2.0
+SPEED_GAIN_I = 1.0
+
+#: Gains of torque vectoring's yaw-rate PI, per unit of the yaw inertia: 1/s
+#: and 1/s^2 (doc/model.md, "Per-wheel torque").
+TV_GAIN_P = 5.0
+TV_GAIN_I = 10.0
+
+#: Below this speed (m/s) slip angles, slip ratios, brake torques and rolling
+#: resistance are regularised, so that a car at rest has no slip singularity and
+#: a brake never turns its wheel back.
+SLOW_SPEED = 1.0
+
+
+@inline_njit
+def lateral_force(load, peak, slip, c1, c2, shape):
+    """The Magic Formula's lateral force (N) of a tire at ``load`` (N) and slip
+    angle ``slip`` (rad), with the force's ``peak`` (N; mu load less the friction
+    ellipse's share of the longitudinal force), Pacejka's c1 (N/rad) and c2 (N)
+    and shape factor C (doc/model.md).  Its numpy calls take arrays too, in its
+    ``py_func``."""
+    # c1 sin(2 atan(load / c2)), written without the two calls.
+    ratio = load / c2
+    stiffness = c1 * 2.0 * ratio / (1.0 + ratio * ratio)
+    return -peak * np.sin(shape * np.arctan(stiffness / (shape * peak) * slip))
+
+
+@inline_njit
+def lane_centre(x, a_end, b_start, b_end, c_start, b_centre, c_centre):
+    """The lane change's centre line: its lateral offset (m) at ``x`` (m, odom),
+    from the entry lane's centre (0) to lane B's and on to lane C's by raised
+    cosines across the gaps (:meth:`fullcar_sim.core.driver.course.Course.packed`).
+    Written in numpy's functions, its ``py_func`` takes arrays of ``x`` too."""
+    into_b = np.minimum(np.maximum((x - a_end) / (b_start - a_end), 0.0), 1.0)
+    into_c = np.minimum(np.maximum((x - b_end) / (c_start - b_end), 0.0), 1.0)
+    return (0.5 * b_centre * (1.0 - np.cos(np.pi * into_b))
+            + 0.5 * (c_centre - b_centre) * (1.0 - np.cos(np.pi * into_c)))
+
+
+@inline_njit
+def yaw_rate_reference(steer, speed, wheelbase, understeer, accel_limit):
+    """Torque vectoring's yaw-rate reference (rad/s): the linear single-track
+    model's steady yaw rate ``v delta / (L + K v^2)`` with the understeer
+    gradient ``understeer`` (rad per m/s^2), bounded by ``accel_limit / v``
+    (mu g over v: no more than the tires can turn the car by).  Written in
+    numpy's functions, its ``py_func`` takes arrays too."""
+    safe = np.maximum(np.abs(speed), SLOW_SPEED)
+    steady = speed * steer / (wheelbase + understeer * speed * speed)
+    bound = accel_limit / safe
+    return np.minimum(np.maximum(steady, -bound), bound)
+
+
+@inline_njit
+def _path_steer(xh, p):
+    """Pure pursuit (Coulter, CMU-RI-TR-92-01, 1992) from the CG: the road-wheel
+    angle of the arc through the path's point one preview ahead, ``atan(2 L sin(a)
+    / d)`` with a the angle from the heading to that point and d its distance.
+    The path is the circle of radius ``p[P_RADIUS]`` about (0, radius), on which
+    the car starts, or else the lane change's centre line."""
+    wheelbase = p[P_X] - p[P_X + 2]
+    ahead = max(p[P_PREVIEW] * abs(xh[3]), 2.0)
+    radius = p[P_RADIUS]
+    if radius > 0.0:
+        around = math.atan2(xh[1] - radius, xh[0]) + ahead / radius
+        dx = radius * math.cos(around) - xh[0]
+        dy = radius + radius * math.sin(around) - xh[1]
+    else:
+        dx = ahead
+        dy = lane_centre(xh[0] + ahead, p[P_LANE], p[P_LANE + 1], p[P_LANE + 2],
+                         p[P_LANE + 3], p[P_LANE + 4], p[P_LANE + 5]) - xh[1]
+    angle = math.atan2(dy, dx) - xh[2]
+    return math.atan(2.0 * wheelbase * math.sin(angle) / math.sqrt(dx * dx + dy * dy))
+
+
+@njit
+def free_rolling(xh, speed):
+    """Set ``xh`` to straight motion at ``speed`` (m/s) on free-rolling wheels:
+    each wheel's circumferential speed is the car's, its carcass undeflected,
+    the speed hold without error.  Position, heading and the actuator lags are
+    left as they are."""
+    xh[3] = speed
+    xh[4] = 0.0
+    xh[5] = 0.0
+    for i in range(4):
+        xh[XH_SPIN + i] = speed
+        xh[XH_SLIP + i] = 0.0
+    xh[XH_DRIVE] = 0.0
+    xh[XH_YAW] = 0.0
+
+
+def initial_horizontal(speed: float, lag: np.ndarray) -> np.ndarray:
+    """The explicit state ``xh`` at the start of a run: at the origin, rolling
+    freely at ``speed`` (m/s), each actuator lag at ``lag``."""
+    xh = np.zeros(N_XH)
+    free_rolling(xh, speed)
+    xh[XH_ACT:] = lag
+    return xh
+
+
+@inline_njit
+def _actuators(xv, xh, road, command, p, law, forces, rates, act, coef):
+    """Add each corner's controlled force to ``forces`` (doc/model.md, "Suspension
+    control"): ``act`` gets the force u (N, + pushes the body up), ``coef`` the
+    semi-active damper's coefficient (N s/m; 0 for the active laws), and ``rates``
+    the actuator lags' derivatives.  Only the part beyond the linear model's
+    damper (the lowest coefficient, for a semi-active law) is added.  The LQR's
+    force is ``-K [xv, road, lags]`` (:func:`fullcar_sim.core.vehicle.lqr.lqr_gain`)."""
+    n_q = xv.shape[0] // 2
+    lag = p[P_TAU]
+    n_gain = 2 * n_q + 8
+    f0 = f1 = f2 = f3 = 0.0
+    if law == LAW_LQR:
+        # The four corners' sums side by side, from gains stored by column
+        # (model.P_GAIN): four independent chains in one vector, each summed
+        # in its own order, where one chain waits on each add.
+        n_xv = 2 * n_q
+        for k in range(n_gain):
+            if k < n_xv:
+                value = xv[k]
+            elif k < n_xv + 4:
+                value = road[k - n_xv]
+            else:
+                value = xh[XH_ACT + k - n_xv - 4]
+            column = P_GAIN + 4 * k
+            f0 += p[column] * value
+            f1 += p[column + 1] * value
+            f2 += p[column + 2] * value
+            f3 += p[column + 3] * value
+    for i in range(4):
+        body = xv[n_q] + p[P_Y + i] * xv[n_q + 1] - p[P_X + i] * xv[n_q + 2]
+        wheel = xv[n_q + WHEEL_Q + i]
+        rate = wheel - body
+        if law == LAW_EXTERNAL:
+            target = command[CMD_FORCE + i]   # clipped to the limit when it was received
+        elif law == LAW_ACTIVE_SKYHOOK:
+            target = -p[P_SKY] * body
+            target = min(max(target, -p[P_FMAX]), p[P_FMAX])
+        elif law == LAW_LQR:
+            total = f0 if i == 0 else f1 if i == 1 else f2 if i == 2 else f3
+            target = min(max(-total, -p[P_FMAX]), p[P_FMAX])
+        else:
+            low = p[P_CMIN + i]
+            target = low
+            # The coefficient that gives the wanted force where the damper can
+            # give it at all; the test of the product keeps rate away from 0.
+            if law == LAW_SKYHOOK and body * rate < 0.0:
+                target = -p[P_SKY] * body / rate
+            elif law == LAW_GROUNDHOOK and wheel * rate > 0.0:
+                target = p[P_GND] * wheel / rate
+            target = min(max(target, low), p[P_CMAX + i])
+        value = target
+        rates[XH_ACT + i] = 0.0
+        if lag > 0.0:
+            value = xh[XH_ACT + i]
+            rates[XH_ACT + i] = (target - value) / lag
+        if law == LAW_ACTIVE_SKYHOOK or law == LAW_EXTERNAL or law == LAW_LQR:
+            force = value
+            extra = value
+            coef[i] = 0.0
+        else:
+            force = value * rate
+            extra = (value - p[P_CMIN + i]) * rate
+            coef[i] = value
+        act[i] = force
+        forces[0] += extra
+        forces[1] += p[P_Y + i] * extra
+        forces[2] -= p[P_X + i] * extra
+        forces[3 + i] -= extra
+
+
+@inline_njit
+def _yaw_moment(xh, steer, p, rates):
+    """Torque vectoring's yaw moment (N m, + turns left): a PI on the error from
+    :func:`yaw_rate_reference`, whose integral (``rates[XH_YAW]``) stops while the
+    moment is at what the motors can give (doc/model.md, "Per-wheel torque")."""
+    vx = xh[3]
+    if vx < SLOW_SPEED:
+        return 0.0
+    wheelbase = p[P_X] - p[P_X + 2]
+    error = yaw_rate_reference(steer, vx, wheelbase, p[P_UTARGET], p[P_MU] * GRAVITY) - xh[5]
+    moment = p[P_IZ] * (TV_GAIN_P * error + TV_GAIN_I * xh[XH_YAW])
+    most = p[P_MMAX]
+    if abs(moment) >= most and moment * error > 0.0:
+        return math.copysign(most, moment)
+    rates[XH_YAW] = error
+    return min(max(moment, -most), most)
+
+
+@inline_njit
+def _split_torque(request, omega, p, i):
+    """What wheel ``i``'s motor (or the central drive) and its friction brake give
+    (N m) of the torque ``request`` at the wheel's spin ``omega`` (rad/s): an
+    in-wheel motor takes what its torque and power limits allow, driving or
+    regenerating, and the friction brake the rest of a braking request; a
+    wheel without one is driven by the central drive and braked by its
+    friction brake (doc/model.md, "Per-wheel torque")."""
+    cap = p[P_TMAX + i]
+    if cap < 0.0:
+        return max(request, 0.0), min(request, 0.0)
+    if abs(omega) * cap > p[P_PMAX]:
+        cap = p[P_PMAX] / abs(omega)
+    motor = min(max(request, -cap), cap)
+    return motor, min(request - motor, 0.0)
+
+
+@njit
+def nonlinear_forces(xv, xh, road, road_rate, steer, torque, command, p, forces, rates,
+                     tires, accel, act, coef):
+    """Evaluate the nonlinear part of the model at one instant.
+
+    Writes the generalised forces ``forces`` (heave, roll, pitch, four tire
+    corrections), the explicit states' derivative ``rates``, each tire's
+    quantities ``tires`` (:data:`fullcar_sim.core.vehicle.model.TIRE_QUANTITIES`: the
+    absolute load first), ``accel``: the horizontal accelerations ax, ay and the
+    steering angle (``steer``, or where it is NaN the path follower's), and
+    each corner's controlled force ``act`` and damper coefficient ``coef``
+    (zeros when passive).  ``torque`` is the torque (N m) on each wheel, and
+    ``command`` an external controller's row (:data:`~fullcar_sim.core.vehicle.model.N_COMMAND`):
+    its force per corner (N), used with the external law, and its torque per
+    wheel (N m), which where it is not NaN replaces the driver's split.  The tire
+    and wheel equations are doc/model.md's "Wheel spin and combined slip".
+    """
+    if steer != steer:
+        # No steering input (NaN): the driver's path follower steers.
+        steer = _path_steer(xh, p)
+    accel[2] = steer
+    n_q = xv.shape[0] // 2
+    sum_fx = 0.0
+    sum_fy = 0.0
+    yaw_moment = 0.0
+    cos_steer = math.cos(steer)
+    sin_steer = math.sin(steer)
+    vx = xh[3]
+    vy = xh[4]
+    yaw_rate = xh[5]
+    mu = p[P_MU]
+    shape = p[P_SHAPE]
+    radius = p[P_RW]
+    sigma = p[P_SIGMA]
+    hold = p[P_VHOLD]
+    drive = 0.0
+    rates[XH_DRIVE] = 0.0
+    torque_law = int(p[P_TLAW])
+    rates[XH_YAW] = 0.0
+    moment = _yaw_moment(xh, steer, p, rates) if torque_law & TORQUE_VECTORING else 0.0
+    if hold > 0.0:
+        # The driver's speed hold: the resistance it expects, the ramp's
+        # acceleration, and a PI on the error.  The target's square rises with
+        # the distance travelled, which makes a constant acceleration in time.
+        error = math.sqrt(hold * hold + p[P_VRAMP] * xh[6]) - vx
+        rates[XH_DRIVE] = error
+        drive = radius * (p[P_DRAG] * vx * abs(vx) + p[P_ROLL] * p[P_MASS] * GRAVITY
+                          + p[P_MROLL] * (0.5 * p[P_VRAMP] + SPEED_GAIN_P * error
+                                          + SPEED_GAIN_I * xh[XH_DRIVE]))
+    for i in range(4):
+        tire = (p[P_FT0 + i] + p[P_KT + i] * (road[i] - xv[WHEEL_Q + i])
+                + p[P_CT + i] * (road_rate[i] - xv[n_q + WHEEL_Q + i]))
+        load = tire if tire > 0.0 else 0.0
+        tires[T_LOAD + i] = load
+        forces[3 + i] = load - tire
+        c = cos_steer if i < 2 else 1.0
+        s = sin_steer if i < 2 else 0.0
+        wheel_vx = vx - p[P_Y + i] * yaw_rate
+        wheel_vy = vy + p[P_X + i] * yaw_rate
+        v_long = wheel_vx * c + wheel_vy * s
+        v_lat = -wheel_vx * s + wheel_vy * c
+        limit = mu * load
+        # Transient longitudinal slip: the carcass deflection u relaxes over
+        # the relaxation length, kappa' = u / sigma.
+        spin = xh[XH_SPIN + i]
+        deflection = xh[XH_SLIP + i]
+        slip_speed = v_long - spin
+        deflection_rate = -slip_speed - abs(v_long) * deflection / sigma
+        rates[XH_SLIP + i] = deflection_rate
+        f_long = 0.0
+        # A free-rolling wheel's tire has no longitudinal force: skipping it
+        # keeps a ride run's cost.
+        if (deflection != 0.0 or deflection_rate != 0.0) and limit > 0.0:
+            b_x = p[P_KX] * load / (p[P_SHAPE_X] * limit)
+            f_long = (limit * math.sin(p[P_SHAPE_X] * math.atan(b_x * deflection / sigma))
+                      + p[P_DX + i] * deflection_rate)
+            f_long = min(max(f_long, -limit), limit)
+        kappa = -slip_speed / max(abs(v_long), SLOW_SPEED)
+        split = torque[i] + p[P_SHARE + i] * drive + p[P_TV + i] * moment
+        tires[T_DRIVER + i] = split
+        given = command[CMD_TORQUE + i]
+        # An external torque controller's torque replaces the driver's split.
+        request = given if given == given else split
+        if moment != 0.0:
+            # Vectoring asks no wheel for more than its tire can pass on.
+            grip = radius * limit
+            request = min(max(request, -grip), grip)
+        if torque_law & TRACTION_CONTROL and request * kappa > 0.0:
+            # Traction control: cut a torque that spins or locks the wheel beyond
+            # the slip-ratio limit, linearly to none at twice it.
+            request *= min(max(2.0 - abs(kappa) / p[P_KAPPA], 0.0), 1.0)
+        motor, brake = _split_torque(request, spin / radius, p, i)
+        if motor + brake < 0.0 and spin < SLOW_SPEED:
+            scale = max(spin, 0.0) / SLOW_SPEED
+            motor *= scale
+            brake *= scale
+        wheel_torque = motor + brake
+        rolling = p[P_ROLL] * load * radius * min(max(spin / SLOW_SPEED, -1.0), 1.0)
+        rates[XH_SPIN + i] = radius * (wheel_torque - radius * f_long - rolling) / p[P_J + i]
+        peak_lat = math.sqrt(max(limit * limit - f_long * f_long, 0.0))
+        f_lat = 0.0
+        slip = 0.0
+        # Without lateral slip there is no lateral force: skipping it saves
+        # the transcendental calls on every straight run.
+        if v_lat != 0.0:
+            slip = math.atan2(v_lat, max(abs(v_long), SLOW_SPEED))
+            if peak_lat > 0.0:
+                f_lat = lateral_force(load, peak_lat, slip, p[P_C1], p[P_C2], shape)
+        tires[T_FX + i] = f_long
+        tires[T_FY + i] = f_lat
+        tires[T_ALPHA + i] = slip
+        tires[T_KAPPA + i] = kappa
+        tires[T_TORQUE + i] = wheel_torque
+        tires[T_REQUEST + i] = request
+        tires[T_MOTOR + i] = motor
+        tires[T_BRAKE + i] = brake
+        fx = f_long * c - f_lat * s
+        fy = f_long * s + f_lat * c
+        sum_fx += fx
+        sum_fy += fy
+        yaw_moment += p[P_X + i] * fy - p[P_Y + i] * fx
+    drag = p[P_DRAG] * vx * abs(vx)
+    forces[0] = 0.0
+    forces[1] = p[P_HCG] * sum_fy
+    forces[2] = -p[P_HCG] * sum_fx - p[P_DRAG_H] * drag
+    ax = (sum_fx - drag) / p[P_MASS]
+    ay = sum_fy / p[P_MASS]
+    accel[0] = ax
+    accel[1] = ay
+    yaw = xh[2]
+    rates[0] = vx * math.cos(yaw) - vy * math.sin(yaw)
+    rates[1] = vx * math.sin(yaw) + vy * math.cos(yaw)
+    rates[2] = yaw_rate
+    rates[3] = ax + vy * yaw_rate
+    rates[4] = ay - vx * yaw_rate
+    rates[5] = yaw_moment / p[P_IZ]
+    rates[6] = math.sqrt(vx * vx + vy * vy)
+    law = int(p[P_LAW])
+    if law == LAW_PASSIVE:
+        for i in range(4):
+            act[i] = 0.0
+            coef[i] = 0.0
+            rates[XH_ACT + i] = 0.0
+    else:
+        _actuators(xv, xh, road, command, p, law, forces, rates, act, coef)
+
+
+#: Rows of a :func:`workspace`, each one scratch vector of at most the state's size.
+(_W_FORCES0, _W_FORCES1, _W_FORCE_CHANGE, _W_RATES0, _W_RATES1, _W_TIRES, _W_ACCEL,
+ _W_ROAD_RATE, _W_ROAD_CHANGE, _W_PREDICTED, _W_PREDICTED_H, _W_OUT_FORCES, _W_OUT_RATES,
+ _W_OUT_TIRES, _W_OUT_ACCEL, _W_ACT, _W_COEF, _W_OUT_ACT, _W_OUT_COEF, N_WORK) = range(20)
+
+
+@njit
+def workspace(n_xv):
+    """Scratch memory for :func:`integrate` and :func:`write_output` of a
+    vertical state of ``n_xv`` values.
+
+    It is passed in rather than allocated in every call: a road interval of
+    a batch is only a few steps, and the allocations cost more than them.
+    """
+    return np.empty((N_WORK, max(n_xv, N_XH, N_TIRE)))
+
+
+@njit
+def write_output(row, xv, xh, road, road_rate, steer, torque, command, a_body, b_body, p,
+                 work):
+    """Fill one output sample (columns: :data:`fullcar_sim.core.vehicle.model.OUTPUT_FIELDS`).
+
+    A corner without a motor body (``p[P_MOTOR + i]`` < 0) reports a mount
+    travel, rate and force of 0.  The suspension force is the corner's whole
+    force: spring, damper and the controlled force.
+    """
+    n_xv = xv.shape[0]
+    n_q = n_xv // 2
+    forces = work[_W_OUT_FORCES, :N_NL]
+    rates = work[_W_OUT_RATES, :N_XH]
+    tires = work[_W_OUT_TIRES, :N_TIRE]
+    accel = work[_W_OUT_ACCEL, :3]
+    act = work[_W_OUT_ACT, :4]
+    coef = work[_W_OUT_COEF, :4]
+    nonlinear_forces(xv, xh, road, road_rate, steer, torque, command, p, forces, rates, tires,
+                     accel, act, coef)
+    for k in range(N_BASE_Q):
+        row[k] = xv[k]
+        row[O_RATES + k] = xv[n_q + k]
+    row[O_RATES + N_BASE_Q:O_RATES + N_BASE_Q + N_HORIZONTAL] = xh[:N_HORIZONTAL]
+    row[O_STEER] = accel[2]
+    semi_active = int(p[P_LAW]) == LAW_SKYHOOK or int(p[P_LAW]) == LAW_GROUNDHOOK
+    for j in range(3):
+        total = 0.0
+        for k in range(n_xv):
+            total += a_body[j, k] * xv[k]
+        for k in range(N_NL):
+            total += b_body[j, k] * forces[k]
+        row[O_ACC + j] = total
+    row[O_AXY] = accel[0]
+    row[O_AXY + 1] = accel[1]
+    for i in range(4):
+        corner = xv[0] + p[P_Y + i] * xv[1] - p[P_X + i] * xv[2]
+        corner_rate = xv[n_q] + p[P_Y + i] * xv[n_q + 1] - p[P_X + i] * xv[n_q + 2]
+        travel = xv[WHEEL_Q + i] - corner
+        travel_rate = xv[n_q + WHEEL_Q + i] - corner_rate
+        row[O_ROAD + i] = road[i]
+        row[O_ROAD_RATE + i] = road_rate[i]
+        row[O_LOAD + i] = tires[T_LOAD + i]
+        row[O_SPIN + i] = xh[XH_SPIN + i] / p[P_RW]
+        for k in range(1, N_TIRE // 4):
+            row[O_TIRE + 4 * (k - 1) + i] = tires[4 * k + i]
+        row[O_TRAVEL + i] = travel
+        row[O_TRAVEL_RATE + i] = travel_rate
+        # a semi-active damper's whole force is act; the linear model has its lowest part
+        damper = act[i] if semi_active else p[P_C + i] * travel_rate + act[i]
+        row[O_SFORCE + i] = p[P_FS0 + i] + p[P_K + i] * travel + damper
+        row[O_ACT + i] = act[i]
+        row[O_COEF + i] = coef[i]
+        row[O_TDEFL + i] = road[i] - xv[WHEEL_Q + i]
+        motor = int(p[P_MOTOR + i])
+        mount = 0.0
+        mount_rate = 0.0
+        mount_force = 0.0
+        if motor >= 0:
+            mount = xv[WHEEL_Q + i] - xv[motor]
+            mount_rate = xv[n_q + WHEEL_Q + i] - xv[n_q + motor]
+            mount_force = p[P_FM0 + i] + p[P_KM + i] * mount + p[P_CM + i] * mount_rate
+        row[O_MTRAVEL + i] = mount
+        row[O_MTRAVEL_RATE + i] = mount_rate
+        row[O_MFORCE + i] = mount_force
+
+
+@dot_njit
+def _affine(phi, x, g0, u0, g1, du, out):
+    """out = phi @ x + g0 @ u0 + g1 @ du, written out for small dense arrays."""
+    for r in range(phi.shape[0]):
+        total = 0.0
+        for k in range(phi.shape[1]):
+            total += phi[r, k] * x[k]
+        for k in range(g0.shape[1]):
+            total += g0[r, k] * u0[k] + g1[r, k] * du[k]
+        out[r] = total
+
+
+@njit
+def integrate(xv, xh, off_time, first_step, road, steer, torque, command, phi, g_road0,
+              g_road1, g_force0, g_force1, a_body, b_body, p, step, out_every, emit_first, out,
+              work):
+    """Advance ``len(steer)`` physics steps in place; return the rows written.
+
+    ``road`` holds the road heights at the physics grid points from the
+    current instant on (one more row than steps).  ``steer``, ``torque`` and
+    an external controller's ``command`` (steps, N_COMMAND) are held over each step.  A row
+    is written into ``out`` after every step
+    whose global index ``first_step + k + 1`` is a multiple of ``out_every``,
+    and first of all for the current instant when ``emit_first``.
+    ``off_time`` accumulates the time (s) each wheel spends off the road;
+    ``work`` is a :func:`workspace`.
+    """
+    n_steps = steer.shape[0]
+    n_xv = xv.shape[0]
+    forces0 = work[_W_FORCES0, :N_NL]
+    forces1 = work[_W_FORCES1, :N_NL]
+    force_change = work[_W_FORCE_CHANGE, :N_NL]
+    rates0 = work[_W_RATES0, :N_XH]
+    rates1 = work[_W_RATES1, :N_XH]
+    tires = work[_W_TIRES, :N_TIRE]
+    accel = work[_W_ACCEL, :3]
+    road_rate = work[_W_ROAD_RATE, :4]
+    road_change = work[_W_ROAD_CHANGE, :4]
+    predicted = work[_W_PREDICTED, :n_xv]
+    predicted_h = work[_W_PREDICTED_H, :N_XH]
+    act = work[_W_ACT, :4]
+    coef = work[_W_COEF, :4]
+    law = int(p[P_LAW])
+    # Without a lag the lag states just follow the law, so that a lag set later
+    # starts from where the damper or actuator is.
+    follow = law != LAW_PASSIVE and p[P_TAU] == 0.0
+    semi_active = law == LAW_SKYHOOK or law == LAW_GROUNDHOOK
+    rows = 0
+    if emit_first:
+        for i in range(4):
+            road_rate[i] = (road[1, i] - road[0, i]) / step
+        write_output(out[0], xv, xh, road[0], road_rate, steer[0], torque[0], command[0],
+                     a_body, b_body, p, work)
+        rows = 1
+    for k in range(n_steps):
+        for i in range(4):
+            road_change[i] = road[k + 1, i] - road[k, i]
+            road_rate[i] = road_change[i] / step
+        nonlinear_forces(xv, xh, road[k], road_rate, steer[k], torque[k], command[k], p,
+                         forces0, rates0, tires, accel, act, coef)
+        for i in range(4):
+            if tires[T_LOAD + i] == 0.0:
+                off_time[i] += step
+        _affine(phi, xv, g_road0, road[k], g_road1, road_change, predicted)
+        # Most forces are zero most of the time (no lift-off, no load transfer
+        # on a straight run): their columns are skipped, in the same order.
+        for j in range(N_NL):
+            if forces0[j] != 0.0:
+                for r in range(n_xv):
+                    predicted[r] += g_force0[r, j] * forces0[j]
+        for r in range(N_XH):
+            predicted_h[r] = xh[r] + step * rates0[r]
+        nonlinear_forces(predicted, predicted_h, road[k + 1], road_rate, steer[k], torque[k],
+                         command[k], p, forces1, rates1, tires, accel, act, coef)
+        for j in range(N_NL):
+            force_change[j] = forces1[j] - forces0[j]
+        for j in range(N_NL):
+            if force_change[j] != 0.0:
+                for r in range(n_xv):
+                    predicted[r] += g_force1[r, j] * force_change[j]
+        for r in range(n_xv):
+            xv[r] = predicted[r]
+        for r in range(N_XH):
+            xh[r] = xh[r] + 0.5 * step * (rates0[r] + rates1[r])
+        if follow:
+            for i in range(4):
+                xh[XH_ACT + i] = coef[i] if semi_active else act[i]
+        if (first_step + k + 1) % out_every == 0:
+            write_output(out[rows], xv, xh, road[k + 1], road_rate, steer[k], torque[k],
+                         command[k], a_body, b_body, p, work)
+            rows += 1
+    return rows
+
+
+@parallel_njit
+def integrate_batch(xv, xh, off_time, road, steer, torque, command, phi, g_road0, g_road1,
+                    g_force0, g_force1, a_body, b_body, p, step, out_every, out):
+    """Run :func:`integrate` for each variant (first axis), spread over the cores."""
+    for j in prange(xv.shape[0]):
+        integrate(xv[j], xh[j], off_time[j], 0, road[j], steer, torque, command, phi[j],
+                  g_road0[j], g_road1[j], g_force0[j], g_force1[j], a_body[j], b_body[j], p[j],
+                  step, out_every, True, out[j], workspace(xv.shape[1]))
+
+
+@dot_njit
+def _matvec(matrix, args, out):
+    """``out = matrix @ args`` for one car's small dense map."""
+    for r in range(out.shape[0]):
+        total = 0.0
+        for k in range(args.shape[0]):
+            total += matrix[r, k] * args[k]
+        out[r] = total
+
+
+@njit
+def _sparse(values, indptr, indices, constant, args, out):
+    """``out = constant + M @ args`` for a map M stored by rows (CSR)."""
+    for q in range(out.shape[0]):
+        total = constant[q]
+        for p in range(indptr[q], indptr[q + 1]):
+            total += values[p] * args[indices[p]]
+        out[q] = total
+
+
+@njit
+def _road_at(z, n_x, fraction, out):
+    """Road heights a ``fraction`` into an interval whose ends are in ``z``,
+    joined as :func:`fullcar_sim.core.sim.integrator.interpolate_road` joins them."""
+    for i in range(4):
+        out[i] = z[n_x + i] + (z[n_x + 4 + i] - z[n_x + i]) * fraction
+
+
+@inline_njit
+def _certified(z, args, new, low, loads, size, slack, inside, step_map, load_maps, load_slack,
+               load_values, load_indptr, load_indices, static_load, margin):
+    """Whether every tire stays loaded at every physics step of the road
+    interval ``z`` (:func:`linear_batch` says how); leaves the state at its
+    end in ``new``.  The last four entries of ``args`` hold the interval's
+    road rate; the others, and the remaining arrays, are scratch."""
+    n_x = new.shape[0]
+    for r in range(n_x):
+        args[r] = z[r]
+    _sparse(load_values, load_indptr, load_indices, static_load, args, low)
+    _matvec(step_map, z, new)
+    for r in range(n_x):
+        args[r] = new[r]
+    for i in range(4):
+        args[n_x + i] = z[n_x + 4 + i]
+    _sparse(load_values, load_indptr, load_indices, static_load, args, loads)
+    for k in range(z.shape[0]):
+        size[k] = abs(z[k])
+    _matvec(load_slack, size, slack)
+    inside_needed = False
+    for i in range(4):
+        lowest = min(low[i], loads[i])
+        if lowest <= margin[i]:
+            return False
+        inside_needed = inside_needed or lowest - slack[i] <= margin[i]
+    if inside_needed:
+        for j in range(1, load_maps.shape[0] - 1):
+            _matvec(load_maps[j], z, inside)
+            for i in range(4):
+                if static_load[i] + inside[i] <= margin[i]:
+                    return False
+    return True
+
+
+@parallel_njit
+def linear_batch(step_map, state_maps, load_maps, load_slack, load_values, load_indptr,
+                 load_indices, static_load, out_values, out_indptr, out_indices,
+                 out_constant, columns, phi, g_road0, g_road1, g_force0, g_force1, a_body,
+                 b_body, p, speed, step, out_every, road_of, roads, out_interval,
+                 out_substep, rows, off_time):
+    """Run :mod:`fullcar_sim.core.sim.linear`'s recursion for each car (first axis).
+
+    Per road interval ``m`` the argument is ``z = [x_m, road_m, road_m+1]``
+    with car ``c``'s road ``roads[road_of[c]]``: ``step_map[c]`` (n_xv, n_arg)
+    gives ``x_m+1``, ``state_maps[c, j]`` the state ``j`` physics steps in and
+    ``load_maps[c, j]`` (4, n_arg) the change of the tire loads from static
+    there.  The tire loads (``load_*``, ``static_load``) and the output rows
+    (``out_*``, the kernel's ``columns``) due at ``(out_interval,
+    out_substep)`` come from sparse maps of ``[x, road, road rate]``.
+
+    An interval is certified when every tire stays loaded at every physics
+    step: both ends are checked exactly, and inside, the loads cannot fall
+    more than ``load_slack[c] @ |z|`` below the chord between the ends (only
+    where that bound is not enough are they computed).  An interval that is
+    not certified is run by :func:`integrate` with the car's discretisation
+    (``phi`` ... ``p``), which also counts ``off_time``; so is the one after
+    an interval in which a wheel left the road, without the check.
+    """
+    n_x = step_map.shape[1]
+    n_arg = step_map.shape[2]
+    ratio = load_maps.shape[1] - 1
+    intervals = roads.shape[1] - 1
+    n_due = out_interval.shape[0]
+    interval_time = step * ratio
+    for c in prange(step_map.shape[0]):
+        z = np.zeros(n_arg)
+        size = np.empty(n_arg)
+        new = np.empty(n_x)
+        args = np.empty(n_x + 8)
+        loads = np.empty(4)
+        low = np.empty(4)
+        slack = np.empty(4)
+        inside = np.empty(4)
+        xv = np.empty(n_x)
+        xh = np.zeros(N_XH)
+        road_block = np.empty((ratio + 1, 4))
+        no_steer = np.zeros(ratio)
+        no_torque = np.zeros((ratio, 4))
+        no_command = np.full((ratio, N_COMMAND), np.nan)
+        no_command[:, CMD_FORCE:CMD_FORCE + 4] = 0.0
+        full_rows = np.empty((ratio + 1, N_OUT))
+        work = workspace(n_x)
+        # This car's maps, taken once: views made in the loop would cost more
+        # than the arithmetic.
+        step_c, states_c, loads_c, slack_c = step_map[c], state_maps[c], load_maps[c], \
+            load_slack[c]
+        load_values_c, static_c = load_values[c], static_load[c]
+        out_values_c, out_constant_c, rows_c = out_values[c], out_constant[c], rows[c]
+        # A margin, so that rounding never certifies a grazing wheel.
+        margin = 1e-9 * static_c
+        road_c = roads[road_of[c]]
+        off_c = off_time[c]
+        due = 0
+        lifted = False
+        for m in range(intervals):
+            # The interval's ends: loads at its start, then the linear step.
+            for i in range(4):
+                z[n_x + i] = road_c[m, i]
+                z[n_x + 4 + i] = road_c[m + 1, i]
+                args[n_x + i] = z[n_x + i]
+                args[n_x + 4 + i] = (z[n_x + 4 + i] - z[n_x + i]) / interval_time
+            # Certify the interval (see the docstring), unless a wheel was off
+            # the road in the last one: lift-off lasts several intervals, and
+            # the kernel is exact for an interval it did not need to run.
+            certified = not lifted and _certified(
+                z, args, new, low, loads, size, slack, inside, step_c, loads_c, slack_c,
+                load_values_c, load_indptr, load_indices, static_c, margin)
+            # ... or run it through the kernel.
+            if not certified:
+                off_before = off_c[0] + off_c[1] + off_c[2] + off_c[3]
+                for j in range(ratio):
+                    _road_at(z, n_x, j / ratio, road_block[j])
+                for i in range(4):
+                    road_block[ratio, i] = z[n_x + 4 + i]
+                for r in range(n_x):
+                    xv[r] = z[r]
+                free_rolling(xh, speed)
+                xh[0] = speed * step * (m * ratio)
+                xh[6] = xh[0]
+                written = integrate(xv, xh, off_c, m * ratio, road_block, no_steer, no_torque,
+                                    no_command, phi[c], g_road0[c], g_road1[c], g_force0[c],
+                                    g_force1[c],
+                                    a_body[c], b_body[c], p[c], step, out_every, m == 0,
+                                    full_rows, work)
+                for q in range(written):
+                    for k in range(columns.shape[0]):
+                        rows_c[due + q, k] = full_rows[q, columns[k]]
+                due += written
+                for r in range(n_x):
+                    z[r] = xv[r]
+                lifted = off_c[0] + off_c[1] + off_c[2] + off_c[3] > off_before
+                continue
+            # Outputs due inside the interval, then at its end.
+            while due < n_due and out_interval[due] == m and out_substep[due] < ratio:
+                j = out_substep[due]
+                _matvec(states_c[j], z, xv)
+                for r in range(n_x):
+                    args[r] = xv[r]
+                _road_at(z, n_x, j / ratio, args[n_x:n_x + 4])
+                _sparse(out_values_c, out_indptr, out_indices, out_constant_c, args,
+                        rows_c[due])
+                due += 1
+            if due < n_due and out_interval[due] == m:
+                for r in range(n_x):
+                    args[r] = new[r]
+                for i in range(4):
+                    args[n_x + i] = z[n_x + 4 + i]
+                _sparse(out_values_c, out_indptr, out_indices, out_constant_c, args,
+                        rows_c[due])
+                due += 1
+            for r in range(n_x):
+                z[r] = new[r]

@@ -1,0 +1,1 @@
+"""The vehicle: lumped parameters, matrices, state space, modes and the LQR design."""

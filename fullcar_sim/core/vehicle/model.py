@@ -1,0 +1,634 @@
+"""The full-vehicle model: 7-DOF vertical (plus a motor body per damped
+in-wheel motor) and 3-DOF horizontal, parameters explicit.
+
+The equations are derived in ``doc/model.md``; this module turns validated
+parameters (:mod:`fullcar_sim.core.config.schema`) into the matrices and the packed
+parameter vector that the integrator (:mod:`fullcar_sim.core.sim.kernel`) uses.
+
+Conventions (REP-103): x forward, y left, z up.  Roll is about x (positive:
+left side up), pitch about y (positive: nose down), yaw about z.  Corners are
+ordered front_left, front_right, rear_left, rear_right.  Every vertical
+coordinate is a deviation from the static equilibrium under gravity.
+
+Vertical state ``xv``: the coordinates ``q`` of the vehicle's :class:`Layout`
+(``heave, roll, pitch``, the four wheels, then one motor body per corner whose
+motor hangs on a dynamic-damper mount), then ``dq/dt``.  Explicit state
+``xh`` (:data:`N_XH`), integrated by Heun's method: the horizontal model
+``[x, y, yaw, vx, vy, yaw_rate, distance]`` with x, y, yaw in the ``odom``
+frame, vx, vy in the body frame and ``distance`` the path length travelled;
+then each wheel's circumferential speed ``r_eff ω`` (m/s, so that a free-rolling
+wheel's slip is exactly zero) and its tire's longitudinal carcass deflection
+``u`` (m, the transient slip ``κ' = u / σ``); then the speed hold's integral
+of its speed error (m); then the torque vectoring's integral of its yaw-rate
+error (rad); then each corner's actuator lag (the semi-active coefficient or
+the active force).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from functools import cached_property
+from typing import Mapping
+
+import numpy as np
+
+from ..config.corners import CORNERS, axle_mask
+from ..config.schema import GRAVITY, speed_is_free, speed_is_held, target_speeds
+from ..driver.course import course_of
+from ..road.profiles import ISO8608_BAND
+from .lqr import lqr_gain
+
+#: Air density (kg/m^3) of the ISO 2533 standard atmosphere at sea level, 15 °C.
+AIR_DENSITY = 1.225
+#: Damping ratio of each wheel's spin mode at rest and static load, which the
+#: tire's carcass damping is set to (an ASSUMPTION, doc/parameters.md).
+SPIN_DAMPING_RATIO = 0.5
+#: Coordinates every car has: body heave, roll, pitch, then the four wheels.
+BASE_COORDINATES = ('heave', 'roll', 'pitch') + tuple(f'wheel_{c}' for c in CORNERS)
+N_BASE_Q = len(BASE_COORDINATES)
+#: Index of the first wheel coordinate.
+WHEEL_Q = 3
+#: The horizontal model's states, then per wheel its spin and its tire's
+#: carcass deflection, then one actuator lag per corner.
+N_HORIZONTAL = 7
+XH_SPIN = N_HORIZONTAL
+XH_SLIP = XH_SPIN + 4
+XH_DRIVE = XH_SLIP + 4
+XH_YAW = XH_DRIVE + 1
+XH_ACT = XH_YAW + 1
+N_XH = XH_ACT + 4
+#: What the kernel reports of each tire, four values (one per corner) each: the
+#: normal load (N), the longitudinal and lateral forces in the wheel's frame (N),
+#: the slip angle (rad), the slip ratio, the torque that acts on the wheel (N m),
+#: and its parts: the torque asked of the wheel, what its motor (or the central
+#: drive) gives and what the friction brake gives (N m; wheel_torque is the sum
+#: of the last two); and the driver's split (N m: its torque, the speed hold's
+#: share and a built-in torque law's), which an external torque controller replaces.
+TIRE_QUANTITIES = ('tire_load', 'tire_force_long', 'tire_force_lat', 'slip_angle',
+                   'slip_ratio', 'wheel_torque', 'torque_request', 'motor_torque',
+                   'brake_torque', 'driver_torque')
+(T_LOAD, T_FX, T_FY, T_ALPHA, T_KAPPA, T_TORQUE, T_REQUEST, T_MOTOR,
+ T_BRAKE, T_DRIVER) = (4 * i for i in range(10))
+N_TIRE = 4 * len(TIRE_QUANTITIES)
+#: The suspension-control laws, by their code in the packed parameters.
+CONTROL_LAWS = ('passive', 'skyhook', 'groundhook', 'active_skyhook', 'external', 'lqr')
+(LAW_PASSIVE, LAW_SKYHOOK, LAW_GROUNDHOOK, LAW_ACTIVE_SKYHOOK, LAW_EXTERNAL,
+ LAW_LQR) = range(6)
+#: The per-wheel torque laws, by their code in the packed parameters: bit 1
+#: is torque vectoring, bit 2 traction control.
+TORQUE_LAWS = ('none', 'torque_vectoring', 'traction_control', 'torque_vectoring_traction',
+               'external')
+TORQUE_VECTORING, TRACTION_CONTROL = 1, 2
+#: An external controller's command row, one per physics step: each corner's
+#: force (N, with the external suspension law), then each wheel's torque (N m;
+#: NaN: none given, the driver's split acts).
+CMD_FORCE, CMD_TORQUE = 0, 4
+N_COMMAND = 8
+#: Generalised forces the nonlinear part adds: heave force, roll moment,
+#: pitch moment, then the four tire lift-off corrections (on the wheels).
+N_NL = 7
+
+# Layout of the packed parameter vector read by the kernels.
+P_X, P_Y, P_FT0, P_KT, P_CT, P_FS0, P_K, P_C = (4 * i for i in range(8))
+P_MU, P_C1, P_C2, P_SHAPE, P_RW, P_HCG, P_MASS, P_IZ = range(32, 40)
+#: Per corner: the motor mount's stiffness, damping and static force (the
+#: motor's weight), and the coordinate of the motor body (-1: none).
+P_KM, P_CM, P_FM0, P_MOTOR = (40 + 4 * i for i in range(4))
+#: The control law's code, its gains, force limit and lag, and the semi-active
+#: damper's bounds per corner.
+P_LAW, P_SKY, P_GND, P_FMAX, P_TAU = range(56, 61)
+P_CMIN, P_CMAX = 61, 65
+#: Wheel spin (doc/model.md, "Wheel spin and combined slip"): per corner the
+#: wheel's inertia and its carcass damping; the relaxation length, the slip
+#: stiffness per unit load, the longitudinal shape factor, the rolling
+#: resistance coefficient, the drag factor 0.5 rho C_d A and the drag's height
+#: above the CG.
+P_J, P_DX = 69, 73
+P_SIGMA, P_KX, P_SHAPE_X, P_ROLL, P_DRAG, P_DRAG_H = range(77, 83)
+#: The speed hold (doc/model.md, "The driver's speed hold"): its target speed
+#: at the start (m/s; 0 is off), the rolling mass m + sum J / r^2 it
+#: accelerates, and each wheel's share of the drive torque.
+P_VHOLD, P_MROLL, P_SHARE = 83, 84, 85
+#: The driver's path (doc/model.md, "The driver's path follower"): its preview
+#: time (s); the lane change's centre line
+#: (:meth:`fullcar_sim.core.driver.course.Course.packed`, six values); the circle's
+#: radius (m; 0: the lane change); and the speed ramp's rate
+#: ``(v_end^2 - v^2) / s_end`` (m/s^2), the target's square rising with the
+#: distance travelled.
+P_PREVIEW, P_LANE, P_RADIUS, P_VRAMP = 89, 90, 96, 97
+#: Torque control (doc/model.md, "Per-wheel torque"): per corner its motor's
+#: torque limit (N m; negative: no in-wheel motor) and the torque it takes per
+#: N m of yaw moment asked; then the motors' power limit (W), the torque law's
+#: code, the yaw-rate reference's understeer gradient (rad per m/s^2) and the
+#: traction control's slip-ratio limit, and the most yaw moment (N m) the
+#: motors' torque limits let vectoring ask for.
+P_TMAX, P_TV = 98, 102
+P_PMAX, P_TLAW, P_UTARGET, P_KAPPA, P_MMAX = 106, 107, 108, 109, 110
+N_P = 111
+#: Then, for the LQR, its feedback gains column by column (the design state of
+#: :func:`fullcar_sim.core.vehicle.lqr.lqr_gain`, 2 n_q + 8, x 4 corners): the four corners'
+#: sums then run side by side on one vector of the core; none for the other laws.
+P_GAIN = N_P
+
+#: Columns of one output sample, as written by the kernel.  Groups of four
+#: are per corner.  The first ``2 * N_BASE_Q`` are the base coordinates and
+#: their rates; a motor body's own state is ``wheel - motor_travel``.
+OUTPUT_FIELDS: tuple[str, ...] = (
+    BASE_COORDINATES + ('heave_rate', 'roll_rate', 'pitch_rate')
+    + tuple(f'wheel_rate_{c}' for c in CORNERS)
+    + ('x', 'y', 'yaw', 'vx', 'vy', 'yaw_rate', 'distance')
+    + ('heave_acc', 'roll_acc', 'pitch_acc', 'ax', 'ay')
+    + tuple(f'road_{c}' for c in CORNERS) + tuple(f'road_rate_{c}' for c in CORNERS)
+    + tuple(f'tire_load_{c}' for c in CORNERS) + tuple(f'susp_travel_{c}' for c in CORNERS)
+    + tuple(f'susp_rate_{c}' for c in CORNERS) + tuple(f'susp_force_{c}' for c in CORNERS)
+    + tuple(f'tire_defl_{c}' for c in CORNERS)
+    + tuple(f'motor_travel_{c}' for c in CORNERS)
+    + tuple(f'motor_travel_rate_{c}' for c in CORNERS)
+    + tuple(f'motor_force_{c}' for c in CORNERS)
+    + tuple(f'actuator_force_{c}' for c in CORNERS)
+    + tuple(f'damper_coefficient_{c}' for c in CORNERS)
+    + tuple(f'wheel_speed_{c}' for c in CORNERS)
+    + tuple(f'{name}_{c}' for name in TIRE_QUANTITIES[1:] for c in CORNERS)
+    + ('steer_angle',)
+)
+COL = {name: i for i, name in enumerate(OUTPUT_FIELDS)}
+N_OUT = len(OUTPUT_FIELDS)
+O_RATES = COL['heave_rate']
+O_ACC = COL['heave_acc']
+O_AXY = COL['ax']
+O_ROAD = COL['road_front_left']
+O_ROAD_RATE = COL['road_rate_front_left']
+O_LOAD = COL['tire_load_front_left']
+O_TRAVEL = COL['susp_travel_front_left']
+O_TRAVEL_RATE = COL['susp_rate_front_left']
+O_SFORCE = COL['susp_force_front_left']
+O_TDEFL = COL['tire_defl_front_left']
+O_MTRAVEL = COL['motor_travel_front_left']
+O_MTRAVEL_RATE = COL['motor_travel_rate_front_left']
+O_MFORCE = COL['motor_force_front_left']
+O_ACT = COL['actuator_force_front_left']
+O_COEF = COL['damper_coefficient_front_left']
+O_SPIN = COL['wheel_speed_front_left']
+O_STEER = COL['steer_angle']
+#: The tire quantities after the load, in :data:`TIRE_QUANTITIES` order.
+O_TIRE = COL['tire_force_long_front_left']
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Where each coordinate of the vertical state lives, derived from the parts
+    a vehicle has (:attr:`Vehicle.layout`); nothing else assumes a state size.
+
+    ``q`` is :data:`BASE_COORDINATES`, then one motor body for each corner in
+    ``motors`` (corner indices, ascending); ``xv = [q, dq/dt]``.
+    """
+
+    motors: tuple[int, ...] = ()
+
+    @property
+    def n_q(self) -> int:
+        """Number of coordinates."""
+        return N_BASE_Q + len(self.motors)
+
+    @property
+    def n_xv(self) -> int:
+        """Size of the vertical state."""
+        return 2 * self.n_q
+
+    @property
+    def coordinates(self) -> tuple[str, ...]:
+        """Names of the coordinates, in state order."""
+        return BASE_COORDINATES + tuple(f'motor_{CORNERS[i]}' for i in self.motors)
+
+    def motor_coordinate(self, corner: int) -> int:
+        """Index in ``q`` of ``corner``'s motor body, or -1 when it has none."""
+        return N_BASE_Q + self.motors.index(corner) if corner in self.motors else -1
+
+    @property
+    def mounted(self) -> np.ndarray:
+        """Boolean per corner: does it carry a motor body?"""
+        return np.isin(np.arange(4), self.motors)
+@dataclass(frozen=True)
+class Vehicle:
+    """The vehicle's lumped parameters per corner, derived from the schema.
+
+    Arrays have one entry per corner (front_left, front_right, rear_left,
+    rear_right).  ``unsprung_mass`` is the mass that moves with each wheel:
+    a rigidly mounted motor included.  ``motor_body_mass`` is that of a motor
+    hung on its own mount (0 where there is none), joined to the wheel by
+    ``mount_stiffness`` and ``mount_damping``.  ``control_law`` indexes
+    :data:`CONTROL_LAWS`; with a semi-active law ``damping`` is the damper's
+    lowest coefficient (the law adds the rest), with the others the passive
+    damper's.  ``lqr_weights`` (comfort, road holding, travel, force),
+    ``road_corner`` (rad/s, the road filter's corner at the car's speed) and
+    ``feedback_gain`` are the LQR's (:mod:`fullcar_sim.core.vehicle.lqr`); the gain
+    has no columns for the other laws.  ``wheel_inertia`` is each wheel's spin
+    inertia, its motor's rotor included; ``drag_factor`` is 0.5 rho C_d A
+    (N s^2/m^2), zero, like ``rolling_resistance``, where the speed is imposed.
+    ``speed_hold`` is the speed (m/s) the driver holds with the drive torque
+    split by ``drive_share`` (0: no speed hold), from which it ramps at
+    ``speed_ramp`` (:data:`P_VRAMP`).  The path follower steers toward the
+    circle of ``circle_radius`` (m) where it is positive, else along the lane
+    change's ``lane_centre_line``, ``preview_time`` (s) ahead.
+    """
+
+    sprung_mass: float
+    inertia_roll: float
+    inertia_pitch: float
+    inertia_yaw: float
+    corner_x: np.ndarray
+    corner_y: np.ndarray
+    unsprung_mass: np.ndarray
+    spring_rate: np.ndarray
+    damping: np.ndarray
+    tire_stiffness: np.ndarray
+    tire_damping: np.ndarray
+    cg_height: float
+    wheel_radius: float
+    friction: float
+    cornering_c1: float
+    cornering_c2: float
+    shape_factor: float
+    motor_body_mass: np.ndarray
+    mount_stiffness: np.ndarray
+    mount_damping: np.ndarray
+    control_law: int
+    skyhook_gain: float
+    groundhook_gain: float
+    force_limit: float
+    time_constant: float
+    damping_min: np.ndarray
+    damping_max: np.ndarray
+    lqr_weights: tuple[float, float, float, float]
+    road_corner: float
+    feedback_gain: np.ndarray
+    wheel_inertia: np.ndarray
+    speed_hold: float
+    drive_share: np.ndarray
+    preview_time: float
+    lane_centre_line: tuple[float, ...]
+    circle_radius: float
+    speed_ramp: float
+    relaxation_length: float
+    slip_stiffness: float
+    shape_factor_long: float
+    rolling_resistance: float
+    drag_factor: float
+    drag_height: float
+    motor_torque_limit: np.ndarray
+    motor_power_limit: float
+    torque_law: int
+    target_understeer_ratio: float
+    slip_ratio_limit: float
+
+    @property
+    def semi_active(self) -> bool:
+        """Whether the law varies a damper's coefficient (skyhook, groundhook)."""
+        return self.control_law in (LAW_SKYHOOK, LAW_GROUNDHOOK)
+
+    @property
+    def initial_lag(self) -> np.ndarray:
+        """Each corner's actuator lag at rest: the lowest coefficient, or no force."""
+        return self.damping_min.copy() if self.semi_active else np.zeros(4)
+
+    @cached_property
+    def layout(self) -> Layout:
+        """The state's layout: a motor body for each corner whose motor hangs on a mount."""
+        return Layout(tuple(int(i) for i in np.nonzero(self.motor_body_mass > 0.0)[0]))
+
+    @property
+    def total_mass(self) -> float:
+        """Sprung plus all unsprung masses, motors included (kg); the horizontal model's mass."""
+        return self.sprung_mass + float(self.unsprung_mass.sum() + self.motor_body_mass.sum())
+
+    @property
+    def wheelbase(self) -> float:
+        """Front to rear axle (m)."""
+        return float(self.corner_x[0] - self.corner_x[2])
+
+    @property
+    def static_spring_force(self) -> np.ndarray:
+        """Static force in each corner's spring (N): the sprung weight split."""
+        lf, lr = self.corner_x[0], -self.corner_x[2]
+        front = self.sprung_mass * GRAVITY * lr / (2.0 * (lf + lr))
+        rear = self.sprung_mass * GRAVITY * lf / (2.0 * (lf + lr))
+        return np.array([front, front, rear, rear])
+
+    @property
+    def static_tire_load(self) -> np.ndarray:
+        """Static normal load of each tire (N): the wheel carries its motor either way."""
+        return self.static_spring_force + (self.unsprung_mass + self.motor_body_mass) * GRAVITY
+
+    @property
+    def rolling_mass(self) -> float:
+        """The mass a longitudinal force accelerates (kg): the car's, plus each
+        wheel's spin inertia over its radius squared."""
+        return self.total_mass + float(self.wheel_inertia.sum()) / self.wheel_radius ** 2
+
+    @property
+    def understeer_gradient(self) -> float:
+        """The linear single-track model's understeer gradient (rad per m/s^2):
+        ``m / L (b / C_f - a / C_r)``, each axle's cornering stiffness that of its
+        tires at static load."""
+        a, b = self.corner_x[0], -self.corner_x[2]
+        ratio = self.static_tire_load / self.cornering_c2
+        stiffness = self.cornering_c1 * 2.0 * ratio / (1.0 + ratio * ratio)
+        front, rear = stiffness[:2].sum(), stiffness[2:].sum()
+        return float(self.total_mass / (a + b) * (b / front - a / rear))
+
+    @property
+    def vectoring_share(self) -> np.ndarray:
+        """Each corner's torque (N m) per N m of yaw moment that torque vectoring asks:
+        left and right of each axle with motors opposite, so that their
+        longitudinal forces' moment ``-sum y F_x`` is the one asked, shared
+        equally by those axles."""
+        motored = self.motor_torque_limit >= 0.0
+        axles = int(motored[0]) + int(motored[2])
+        if not axles:
+            return np.zeros(4)
+        return np.where(motored, -np.sign(self.corner_y) * self.wheel_radius
+                        / (2.0 * np.abs(self.corner_y) * axles), 0.0)
+
+    @property
+    def vectoring_moment_max(self) -> float:
+        """The most yaw moment (N m) vectoring can ask for within the motors' torque
+        limits: the moment of every motor at its limit, averaged over them."""
+        share = self.vectoring_share
+        used = share != 0.0
+        return float(np.sum(self.motor_torque_limit[used] / np.abs(share[used]))) * 0.25
+
+    @property
+    def carcass_damping(self) -> np.ndarray:
+        """Each tire's longitudinal carcass damping (N s/m): a wheel-spin mode
+        damped at :data:`SPIN_DAMPING_RATIO` at static load and at rest
+        (doc/model.md, "Wheel spin and combined slip")."""
+        stiffness = self.slip_stiffness * self.static_tire_load
+        return (2.0 * SPIN_DAMPING_RATIO
+                * np.sqrt(stiffness * self.wheel_inertia / self.relaxation_length)
+                / self.wheel_radius)
+
+    def spin_eigenvalues(self, speed: float, load: np.ndarray) -> np.ndarray:
+        """Eigenvalues (1/s) of each wheel's linearised spin and carcass states at
+        ``speed`` (m/s) and tire ``load`` (N), in the transient slip's linear range."""
+        r, sigma = self.wheel_radius, self.relaxation_length
+        values = []
+        for j, d, stiffness in zip(self.wheel_inertia, self.carcass_damping,
+                                   self.slip_stiffness * np.asarray(load, float), strict=True):
+            a = np.array([[-r * r * d / j, -r * (stiffness - d * speed) / (sigma * j)],
+                          [r, -speed / sigma]])
+            values.append(np.linalg.eigvals(a))
+        return np.concatenate(values)
+
+    def mass_matrix(self) -> np.ndarray:
+        """Diagonal mass matrix of ``q``."""
+        motors = self.motor_body_mass[list(self.layout.motors)]
+        return np.diag(np.concatenate((
+            [self.sprung_mass, self.inertia_roll, self.inertia_pitch], self.unsprung_mass,
+            motors)))
+
+    def corner_map(self) -> np.ndarray:
+        """``T`` (4x3): body corner heights = T @ [heave, roll, pitch]."""
+        return np.column_stack((np.ones(4), self.corner_y, -self.corner_x))
+
+    def wheel_map(self) -> np.ndarray:
+        """``W`` (4 x n_q): wheel heights = W @ q."""
+        wheels = np.zeros((4, self.layout.n_q))
+        wheels[:, WHEEL_Q:WHEEL_Q + 4] = np.eye(4)
+        return wheels
+
+    def deflection_map(self) -> np.ndarray:
+        """``S`` (4 x n_q): suspension compression = S @ q."""
+        deflection = self.wheel_map()
+        deflection[:, :3] = -self.corner_map()
+        return deflection
+
+    def mount_map(self) -> np.ndarray:
+        """``U`` (motors x n_q): each mount's compression, wheel minus motor body."""
+        layout = self.layout
+        mount = self.wheel_map()[list(layout.motors)]
+        for row, corner in enumerate(layout.motors):
+            mount[row, layout.motor_coordinate(corner)] = -1.0
+        return mount
+
+    def stiffness_and_damping(self) -> tuple[np.ndarray, np.ndarray]:
+        """Stiffness and damping matrices of ``q`` with every tire on the road."""
+        motors = list(self.layout.motors)
+        stiffness = damping = 0.0
+        for shape, spring, damper in (
+                (self.deflection_map(), self.spring_rate, self.damping),
+                (self.wheel_map(), self.tire_stiffness, self.tire_damping),
+                (self.mount_map(), self.mount_stiffness[motors], self.mount_damping[motors])):
+            stiffness = stiffness + shape.T @ np.diag(spring) @ shape
+            damping = damping + shape.T @ np.diag(damper) @ shape
+        return stiffness, damping
+
+    def corner_force_map(self) -> np.ndarray:
+        """(2 n_q x 4): the state's rate per unit force of each corner's actuator
+        (+ pushes the body up and the wheel down: -S^T u on q)."""
+        n_q = self.layout.n_q
+        rates = np.zeros((2 * n_q, 4))
+        rates[n_q:] = -np.diag(1.0 / np.diag(self.mass_matrix())) @ self.deflection_map().T
+        return rates
+
+    def force_map(self) -> np.ndarray:
+        """``E`` (n_q x N_NL): where the nonlinear generalised forces act: the
+        body's heave, roll and pitch, and the four wheels."""
+        force = np.zeros((self.layout.n_q, N_NL))
+        force[:3, :3] = np.eye(3)
+        force[:, 3:] = self.wheel_map().T
+        return force
+
+    def state_space(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``A, B_height, B_rate, B_force`` of ``dxv/dt = A xv + ...``.
+
+        Inputs: the road height (4) and its rate (4) under each wheel, and the
+        nonlinear generalised forces (heave, roll, pitch, four tire
+        corrections) of :data:`N_NL`.
+        """
+        n_q = self.layout.n_q
+        mass_inv = np.diag(1.0 / np.diag(self.mass_matrix()))
+        stiffness, damping = self.stiffness_and_damping()
+        a = np.zeros((2 * n_q, 2 * n_q))
+        a[:n_q, n_q:] = np.eye(n_q)
+        a[n_q:, :n_q] = -mass_inv @ stiffness
+        a[n_q:, n_q:] = -mass_inv @ damping
+        lower = np.zeros((2 * n_q, n_q))
+        lower[n_q:] = mass_inv
+        wheels = self.wheel_map().T
+        return (a, lower @ wheels @ np.diag(self.tire_stiffness),
+                lower @ wheels @ np.diag(self.tire_damping), lower @ self.force_map())
+
+    def packed(self) -> np.ndarray:
+        """The parameter vector the kernels read (layout: the ``P_*`` indices)."""
+        packed = np.zeros(N_P + self.feedback_gain.size)
+        motor = [float(self.layout.motor_coordinate(i)) for i in range(4)]
+        for start, values in ((P_X, self.corner_x), (P_Y, self.corner_y),
+                              (P_FT0, self.static_tire_load), (P_KT, self.tire_stiffness),
+                              (P_CT, self.tire_damping), (P_FS0, self.static_spring_force),
+                              (P_K, self.spring_rate), (P_C, self.damping),
+                              (P_KM, self.mount_stiffness), (P_CM, self.mount_damping),
+                              (P_FM0, self.motor_body_mass * GRAVITY), (P_MOTOR, motor),
+                              (P_CMIN, self.damping_min), (P_CMAX, self.damping_max),
+                              (P_J, self.wheel_inertia), (P_DX, self.carcass_damping),
+                              (P_SHARE, self.drive_share)):
+            packed[start:start + 4] = values
+        packed[P_MU] = self.friction
+        packed[P_C1] = self.cornering_c1
+        packed[P_C2] = self.cornering_c2
+        packed[P_SHAPE] = self.shape_factor
+        packed[P_RW] = self.wheel_radius
+        packed[P_HCG] = self.cg_height
+        packed[P_MASS] = self.total_mass
+        packed[P_IZ] = self.inertia_yaw
+        packed[P_LAW] = self.control_law
+        packed[P_SKY] = self.skyhook_gain
+        packed[P_GND] = self.groundhook_gain
+        packed[P_FMAX] = self.force_limit
+        packed[P_TAU] = self.time_constant
+        packed[P_SIGMA] = self.relaxation_length
+        packed[P_KX] = self.slip_stiffness
+        packed[P_SHAPE_X] = self.shape_factor_long
+        packed[P_ROLL] = self.rolling_resistance
+        packed[P_DRAG] = self.drag_factor
+        packed[P_DRAG_H] = self.drag_height
+        packed[P_VHOLD] = self.speed_hold
+        packed[P_MROLL] = self.rolling_mass
+        packed[P_PREVIEW] = self.preview_time
+        packed[P_LANE:P_RADIUS] = self.lane_centre_line
+        packed[P_RADIUS] = self.circle_radius
+        packed[P_VRAMP] = self.speed_ramp
+        packed[P_TMAX:P_TMAX + 4] = self.motor_torque_limit
+        packed[P_TV:P_TV + 4] = self.vectoring_share
+        packed[P_PMAX] = self.motor_power_limit
+        packed[P_TLAW] = self.torque_law
+        packed[P_UTARGET] = self.target_understeer_ratio * self.understeer_gradient
+        packed[P_KAPPA] = self.slip_ratio_limit
+        packed[P_MMAX] = self.vectoring_moment_max
+        packed[P_GAIN:] = self.feedback_gain.T.ravel()
+        return packed
+
+    def natural_frequencies(self) -> np.ndarray:
+        """Undamped natural frequencies (Hz) with every tire on the road, ascending."""
+        stiffness, _ = self.stiffness_and_damping()
+        mass = np.diag(self.mass_matrix())
+        scaled = stiffness / np.sqrt(np.outer(mass, mass))
+        return np.sqrt(np.sort(np.linalg.eigvalsh(scaled))) / (2.0 * np.pi)
+
+    def energy(self, xv: np.ndarray, road: np.ndarray) -> float:
+        """Kinetic plus elastic energy (J) about the static equilibrium."""
+        n_q = self.layout.n_q
+        q, rate = xv[:n_q], xv[n_q:]
+        motors = list(self.layout.motors)
+        tire = road - self.wheel_map() @ q
+        return float(0.5 * rate @ self.mass_matrix() @ rate
+                     + 0.5 * np.sum(self.spring_rate * (self.deflection_map() @ q) ** 2)
+                     + 0.5 * np.sum(self.tire_stiffness * tire ** 2)
+                     + 0.5 * np.sum(self.mount_stiffness[motors] * (self.mount_map() @ q) ** 2))
+
+
+def vehicle_from_params(params: Mapping[str, object]) -> Vehicle:
+    """Build the :class:`Vehicle` of validated schema parameters."""
+    p = params
+    lf, lr, half_track = float(p['cg_to_front_axle']), float(p['cg_to_rear_axle']), \
+        0.5 * float(p['track_width'])
+    front = np.array([1.0, 1.0, 0.0, 0.0])
+    rear = 1.0 - front
+
+    def per_axle(front_value: object, rear_value: object) -> np.ndarray:
+        return float(front_value) * front + float(rear_value) * rear
+
+    motors = float(p['motor_mass']) * axle_mask(str(p['motor_axles']))
+    # The ride literature's constant speed: where it is imposed, nothing slows the car.
+    free = speed_is_free(p)
+    start, end = target_speeds(p)
+    driven = axle_mask(str(p['driven_axles'])).astype(float)
+    hung = p['motor_mount'] == 'dynamic_damper'
+    unsprung = per_axle(p['unsprung_mass_front'], p['unsprung_mass_rear'])
+    law = CONTROL_LAWS.index(str(p['suspension_control']))
+    damping_min = per_axle(p['damping_min_front'], p['damping_min_rear'])
+    semi_active = law in (LAW_SKYHOOK, LAW_GROUNDHOOK)
+    vehicle = Vehicle(
+        lqr_weights=(float(p['lqr_weight_comfort']), float(p['lqr_weight_road_holding']),
+                     float(p['lqr_weight_travel']), float(p['lqr_weight_force'])),
+        road_corner=2.0 * np.pi * ISO8608_BAND[0] * float(p['speed']),
+        feedback_gain=np.zeros((4, 0)),
+        control_law=law, skyhook_gain=float(p['skyhook_damping']),
+        groundhook_gain=float(p['groundhook_damping']),
+        force_limit=float(p['actuator_force_limit']),
+        time_constant=float(p['actuator_time_constant']), damping_min=damping_min,
+        damping_max=per_axle(p['damping_max_front'], p['damping_max_rear']),
+        motor_body_mass=motors if hung else np.zeros(4),
+        mount_stiffness=per_axle(p['motor_mount_stiffness_front'],
+                                 p['motor_mount_stiffness_rear']),
+        mount_damping=per_axle(p['motor_mount_damping_front'], p['motor_mount_damping_rear']),
+        sprung_mass=float(p['sprung_mass']),
+        inertia_roll=float(p['roll_inertia']),
+        inertia_pitch=float(p['pitch_inertia']),
+        inertia_yaw=float(p['yaw_inertia']),
+        corner_x=np.array([lf, lf, -lr, -lr]),
+        corner_y=np.array([half_track, -half_track, half_track, -half_track]),
+        unsprung_mass=unsprung if hung else unsprung + motors,
+        spring_rate=per_axle(p['spring_rate_front'], p['spring_rate_rear']),
+        damping=damping_min if semi_active else per_axle(p['damping_front'], p['damping_rear']),
+        tire_stiffness=per_axle(p['tire_stiffness_front'], p['tire_stiffness_rear']),
+        tire_damping=np.full(4, float(p['tire_damping'])),
+        cg_height=float(p['cg_height']),
+        wheel_radius=float(p['wheel_radius']),
+        friction=float(p['friction_coefficient']),
+        cornering_c1=float(p['cornering_stiffness_max']),
+        cornering_c2=float(p['cornering_stiffness_peak_load']),
+        shape_factor=float(p['tire_shape_factor']),
+        wheel_inertia=float(p['wheel_inertia'])
+        + float(p['motor_rotor_inertia']) * (motors > 0.0),
+        speed_hold=start if speed_is_held(p) else 0.0,
+        speed_ramp=(end ** 2 - start ** 2) / (0.5 * (start + end) * float(p['duration'])),
+        drive_share=driven / driven.sum(),
+        preview_time=float(p['driver_preview_time']),
+        lane_centre_line=course_of(p).packed(),
+        circle_radius=float(p['circle_radius']) if p['manoeuvre'] == 'steady_state_circle'
+        else 0.0,
+        relaxation_length=float(p['tire_relaxation_length']),
+        slip_stiffness=float(p['longitudinal_slip_stiffness']),
+        shape_factor_long=float(p['tire_shape_factor_longitudinal']),
+        rolling_resistance=float(p['rolling_resistance_coefficient']) if free else 0.0,
+        drag_factor=0.5 * AIR_DENSITY * float(p['drag_area']) if free else 0.0,
+        drag_height=float(p['drag_height_above_cg']),
+        motor_torque_limit=np.where(motors > 0.0, float(p['motor_torque_max']), -1.0),
+        motor_power_limit=float(p['motor_power_max']),
+        torque_law=TORQUE_LAWS.index(str(p['torque_control'])),
+        target_understeer_ratio=float(p['tv_understeer_ratio']),
+        slip_ratio_limit=float(p['slip_ratio_max']),
+    )
+    if law == LAW_LQR:
+        vehicle = dataclasses.replace(vehicle, feedback_gain=lqr_gain(vehicle))
+    return vehicle
+
+
+def den_hartog_mount(params: Mapping[str, object]) -> dict[str, float]:
+    """The motor mount tuned by Den Hartog's rule for a damped vibration absorber.
+
+    The primary system is each axle's wheel without its motor, on its
+    suspension spring and tire: ``w = sqrt((k_s + k_t) / m_u)``.  With the mass
+    ratio ``mu = motor_mass / m_u`` the mount is tuned to ``w / (1 + mu)``, and
+    its damping is Den Hartog's optimum ``sqrt(3 mu / (8 (1 + mu)^3))`` of
+    ``2 m_motor w``.  The rule minimises the wheel's displacement response, not
+    the dynamic tire load.  Returns the four ``motor_mount_*`` parameters (N/m,
+    N s/m); an axle without a motor keeps the values of ``params``.
+    """
+    motor = float(params['motor_mass'])
+    tuned: dict[str, float] = {}
+    for axle in ('front', 'rear'):
+        carries = axle_mask(str(params['motor_axles']))[0 if axle == 'front' else 2]
+        if motor <= 0.0 or not carries:
+            for kind in ('stiffness', 'damping'):
+                tuned[f'motor_mount_{kind}_{axle}'] = float(params[f'motor_mount_{kind}_{axle}'])
+            continue
+        wheel = float(params[f'unsprung_mass_{axle}'])
+        primary = np.sqrt((float(params[f'spring_rate_{axle}'])
+                           + float(params[f'tire_stiffness_{axle}'])) / wheel)
+        ratio = motor / wheel
+        tuned[f'motor_mount_stiffness_{axle}'] = float(motor * (primary / (1.0 + ratio)) ** 2)
+        tuned[f'motor_mount_damping_{axle}'] = float(
+            2.0 * motor * primary * np.sqrt(3.0 * ratio / (8.0 * (1.0 + ratio) ** 3)))
+    return tuned
