@@ -25,7 +25,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 
-#: The runs compared: one of each kind of drive the model had before torques.
+#: The runs compared on each car of :data:`CARS`: one of each kind of drive.
 RUNS: dict[str, dict[str, object]] = {
     'ride_iso8608': {'profile': 'iso8608', 'duration': 5.0},
     'step_steer': {'manoeuvre': 'step_steer', 'duration': 4.0, 'speed': 20.0},
@@ -42,30 +42,102 @@ RUNS: dict[str, dict[str, object]] = {
                      'speed': 25.0},
 }
 CARS = ('fullcar.yaml', 'in_wheel_motor.yaml')
+_RIDE = {'profile': 'iso8608', 'duration': 4.0}
+#: Runs of one car each, ``(car, overrides, how)``: the remedies (the mount, each
+#: suspension law, torque vectoring) in process, and the other ways a run is
+#: made: a batch (:func:`simulate_batch`, two seeds), the ROS pipeline and the
+#: FMU's co-simulation.
+SPECIAL: dict[str, tuple[str, dict[str, object], str]] = {
+    'mount_iso8608': ('in_wheel_motor_damped.yaml', _RIDE, 'simulate'),
+    **{f'{law}_iso8608': ('in_wheel_motor.yaml', {**_RIDE, 'suspension_control': law},
+                          'simulate')
+       for law in ('skyhook', 'groundhook', 'active_skyhook', 'lqr')},
+    'torque_vectoring_step': ('in_wheel_tv.yaml', {'manoeuvre': 'step_steer', 'duration': 4.0,
+                                                   'speed': 20.0}, 'simulate'),
+    'batch_iso8608': ('in_wheel_motor.yaml', _RIDE, 'batch'),
+    'batch_lane_change': ('fullcar.yaml', {'manoeuvre': 'double_lane_change',
+                                           'duration': 6.0, 'speed': 15.0}, 'batch'),
+    'pipeline_iso8608': ('in_wheel_motor_damped.yaml', {**_RIDE, 'duration': 2.0}, 'pipeline'),
+    'cosim_iso8608': ('in_wheel_motor.yaml', _RIDE, 'cosim'),
+}
 
-# Run inside the tree under test, with only names every version has had.
+# Run inside the tree under test.  It speaks both layouts of the core: the flat
+# modules with the parameter dict (before issue 33), and the subpackages with
+# the typed RunConfig, so that this tree can be compared with commits of either.
 _WORKER = '''
-import pickle, sys
+import os, pickle, sys, tempfile
 import numpy as np
-from fullcar_sim.core import integrator, model, schema
-from fullcar_sim.core.analysis.contract import samples_from_record
-from fullcar_sim.core.analysis.handling import handling_info
-from fullcar_sim.core.analysis.metrics import compute_metrics, handling_limit, step_info
-root, out, runs, cars, extra = pickle.load(sys.stdin.buffer)
+try:
+    from fullcar_sim.core.analysis.contract import samples_from_record
+    from fullcar_sim.core.analysis.handling import handling_info
+    from fullcar_sim.core.analysis.metrics import compute_metrics, handling_limit, step_info
+    from fullcar_sim.core.config import schema
+    from fullcar_sim.core.explore.batch import simulate_batch
+    from fullcar_sim.core.sim import integrator
+    from fullcar_sim.core.sim.cosim import INPUT_PORTS, OUTPUT_PORTS, CoSimulation
+    from fullcar_sim.core.vehicle import model
+except ImportError:
+    from fullcar_sim.core import integrator, model, schema
+    from fullcar_sim.core.batch import simulate_batch
+    from fullcar_sim.core.contract import samples_from_record
+    from fullcar_sim.core.cosim import INPUT_PORTS, OUTPUT_PORTS, CoSimulation
+    from fullcar_sim.core.handling import handling_info
+    from fullcar_sim.core.metrics import compute_metrics, handling_limit, step_info
+try:
+    from fullcar_sim.core.config.run_config import RunConfig
+    typed, road_of = RunConfig.from_values, lambda config: config.road
+except ImportError:
+    typed = road_of = lambda params: params
+
+def result(record, config):
+    samples = samples_from_record(record, config)
+    info = handling_info(config)
+    metrics = compute_metrics(samples, step_info(road_of(config)), info)
+    return ({column: record.rows[:, i] for column, i in model.COL.items()},
+            {key: float(value) for key, value in metrics.items()
+             if isinstance(value, (int, float, np.floating))},
+            handling_limit(samples, info))
+
+def pipeline(params):
+    from fullcar_sim.app.runner import run_pipeline
+    with tempfile.TemporaryDirectory() as scratch:
+        metrics = run_pipeline({**params, 'real_time_factor': 0.0}, scratch, timeout=300.0)
+        with np.load(os.path.join(scratch, 'samples.npz')) as data:
+            values = {str(f): data['values'][:, i] for i, f in enumerate(data['fields'])}
+    scalars = {k: float(v) for k, v in metrics['metrics'].items() if isinstance(v, (int, float))}
+    return values, scalars, metrics.get('limit')
+
+def cosim(config, seconds=4.0):
+    run = CoSimulation(config)
+    rate = int(run.road_rate)
+    rows = [list(run.outputs.values())]
+    for k in range(int(round(seconds * rate))):
+        rows.append(list(run.step(k / rate, 1.0 / rate, np.zeros(len(INPUT_PORTS))).values()))
+    rows = np.array(rows)
+    return ({port.name: rows[:, i] for i, port in enumerate(OUTPUT_PORTS)}, {}, None)
+
+root, out, runs, cars, special, extra = pickle.load(sys.stdin.buffer)
 results = {}
 for car in cars:
     for name, overrides in runs.items():
         params = schema.resolve([f'{root}/config/{car}'], extra={**overrides, **extra})
-        record = integrator.simulate(params)
-        samples = samples_from_record(record, params)
-        info = handling_info(params)
-        metrics = compute_metrics(samples, step_info(params), info)
-        results[car, name] = (
-            {column: record.rows[:, i] for column, i in model.COL.items()},
-            {key: float(value) for key, value in metrics.items()
-             if isinstance(value, (int, float, np.floating))},
-            handling_limit(samples, info))
+        config = typed(params)
+        results[car, name] = result(integrator.simulate(config), config)
         print(car, name, flush=True, file=sys.stderr)
+for name, (car, overrides, how) in special.items():
+    params = schema.resolve([f'{root}/config/{car}'], extra={**overrides, **extra})
+    if how == 'batch':
+        variants = [typed({**params, 'seed': seed}) for seed in (0, 1)]
+        for seed, (record, config) in enumerate(zip(simulate_batch(variants), variants)):
+            results[car, f'{name}_seed{seed}'] = result(record, config)
+    elif how == 'pipeline':
+        results[car, name] = pipeline(params)
+    elif how == 'cosim':
+        results[car, name] = cosim(typed(params))
+    else:
+        config = typed(params)
+        results[car, name] = result(integrator.simulate(config), config)
+    print(car, name, flush=True, file=sys.stderr)
 with open(out, 'wb') as stream:
     pickle.dump(results, stream)
 '''
@@ -73,9 +145,15 @@ with open(out, 'wb') as stream:
 
 def run_tree(root: Path, out: Path, extra: dict[str, object]) -> dict:
     """The results of :data:`RUNS` on :data:`CARS` with the package in ``root``."""
-    job = pickle.dumps((str(root), str(out), RUNS, CARS, extra))
-    subprocess.run([sys.executable, '-c', _WORKER], input=job, cwd=root, check=True,
-                   env={'PYTHONPATH': str(root), 'PATH': '/usr/bin:/bin'})
+    job = pickle.dumps((str(root), str(out), RUNS, CARS, SPECIAL, extra))
+    from fullcar_sim.app.runner import claim_domain
+    # The pipeline run's DDS traffic stays on this machine, in a domain of its own.
+    domain, lock = claim_domain()
+    env = {'PYTHONPATH': str(root), 'PATH': '/usr/bin:/bin', 'HOME': str(out.parent),
+           'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST', 'ROS_DOMAIN_ID': str(domain)}
+    with lock:
+        subprocess.run([sys.executable, '-c', _WORKER], input=job, cwd=root, check=True,
+                       env=env)
     with open(out, 'rb') as stream:
         return pickle.load(stream)
 

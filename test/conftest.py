@@ -1,17 +1,18 @@
-"""Test set-up: DDS traffic stays on this machine, one ROS domain per test run.
+"""Test set-up: DDS traffic stays on this machine, one ROS domain per test run;
+the ``config`` fixture.
 
 The domain is held by an exclusive lock on a file in the temp directory, so
 parallel runs on one machine (two checkouts, CI beside a developer) never
 share a domain and never hear each other.
 """
 
-import fcntl
 import os
 import signal
-import tempfile
-from pathlib import Path
 
 import pytest
+
+from fullcar_sim.app.runner import claim_domain
+from fullcar_sim.core.config.run_config import RunConfig
 
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 
@@ -23,21 +24,7 @@ if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
     signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
-def _claim_domain():
-    # Fast DDS on Linux supports domain ids 0..101 (port arithmetic); 0 is
-    # left to the user's own ROS graph.
-    for domain in range(1, 102):
-        handle = open(Path(tempfile.gettempdir()) / f'fullcar_sim_domain_{domain}.lock', 'w')
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            handle.close()
-            continue
-        return domain, handle
-    raise RuntimeError('no free ROS domain id: 101 test runs are already going on')
-
-
-_DOMAIN, _LOCK = _claim_domain()
+_DOMAIN, _LOCK = claim_domain()
 os.environ['ROS_DOMAIN_ID'] = str(_DOMAIN)
 
 
@@ -53,3 +40,16 @@ def pytest_collection_modifyitems(config, items):
         for item in items:
             if 'ros' in item.keywords:
                 item.add_marker(skip)
+
+
+@pytest.fixture
+def config():
+    """The defaults with these changes: ``config(motor_mass=30.0)`` is that car's
+    :class:`~fullcar_sim.core.config.run_config.RunConfig`, validated; a mapping
+    of changes may come first (``config(STEP, speed=15.0)``)."""
+    def make(*changes, **more):
+        values = {}
+        for given in changes:
+            values.update(given)
+        return RunConfig.from_values({**values, **more})
+    return make

@@ -15,9 +15,11 @@ def axle(p, name):
     return np.array([p[f'{name}_front']] * 2 + [p[f'{name}_rear']] * 2)
 
 
-def matrices(p):
-    """M, C, K (n x n) and the road forcing (n x 4) of ``p``: body heave, roll and
-    pitch, four wheels, then four motor bodies when ``motor_mount`` is a damper."""
+def matrices(config):
+    """M, C, K (n x n) and the road forcing (n x 4) of the car of ``config`` (a
+    RunConfig): body heave, roll and pitch, four wheels, then four motor bodies when
+    ``motor_mount`` is a damper."""
+    p = config.to_values()
     hung = p['motor_mount'] == 'dynamic_damper' and p['motor_mass'] > 0.0
     n = 11 if hung else 7
     lf, lr, half = p['cg_to_front_axle'], p['cg_to_rear_axle'], 0.5 * p['track_width']
@@ -49,11 +51,13 @@ def matrices(p):
     return np.diag(mass), damping, stiffness, forcing
 
 
-def random_road_rms(p):
+def random_road_rms(config):
     """RMS of the Wk-weighted body acceleration and of the front and rear dynamic tire
-    loads.  The simulator's road is the road's samples joined by straight lines: the
-    samples' spectrum (periodic in the road rate) times sinc^4 of the hold."""
-    mass, damping, stiffness, forcing = matrices(p)
+    loads of ``config`` (a RunConfig).  The simulator's road is the road's samples
+    joined by straight lines: the samples' spectrum (periodic in the road rate) times
+    sinc^4 of the hold."""
+    p = config.to_values()
+    mass, damping, stiffness, forcing = matrices(config)
     n = mass.shape[0]
     speed, rate = p['speed'], float(p['road_rate'])
     delay_time = (p['cg_to_front_axle'] + p['cg_to_rear_axle']) / speed

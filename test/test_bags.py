@@ -94,7 +94,7 @@ def test_a_namespaced_car_is_recorded_under_its_namespace_and_found_by_itself(tm
     assert '/car2/body/odom' in topics and '/car2/road/heights' in topics
     assert '/clock' in topics and '/diagnostics' in topics and '/body/odom' not in topics
     run = read_run(tmp_path / 'bag')
-    ours = compute_metrics(run.samples, step_info(run.params))
+    ours = compute_metrics(run.samples, step_info(run.config.road))
     assert ours['rms_dyn_tire_load_front'] == pytest.approx(
         metrics['metrics']['rms_dyn_tire_load_front'], abs=1e-9)
     assert read_run(tmp_path / 'bag', namespace='car2').stamps_ns.size == metrics['samples']
@@ -105,7 +105,7 @@ def test_a_namespaced_car_is_recorded_under_its_namespace_and_found_by_itself(tm
 def test_analyze_gives_the_analysis_nodes_metrics(recorded):
     _, base, metrics = recorded
     run = read_run(base / 'bag')
-    ours = compute_metrics(run.samples, step_info(run.params))
+    ours = compute_metrics(run.samples, step_info(run.config.road))
     for name, value in metrics['metrics'].items():
         # JSON holds an undefined metric (NaN) as null.
         expected = float('nan') if value is None else value

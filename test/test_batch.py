@@ -5,14 +5,14 @@ import pytest
 
 from fullcar_sim.core.analysis.contract import samples_from_record
 from fullcar_sim.core.analysis.metrics import compute_metrics, step_info
-from fullcar_sim.core.config.schema import ParameterError, defaults
+from fullcar_sim.core.config.run_config import RunConfig
+from fullcar_sim.core.config.schema import ParameterError
 from fullcar_sim.core.explore.batch import prepare, simulate_batch, sweep_metrics
 from fullcar_sim.core.sim import linear
 from fullcar_sim.core.sim.integrator import Simulation, simulate
 
-
-def params(**changes):
-    return {**defaults(), 'duration': 2.0, **changes}
+#: The runs of this file last 2 s unless they say otherwise.
+SHORT = {'duration': 2.0}
 
 
 def assert_same_run(batch_record, single_record):
@@ -24,12 +24,13 @@ def assert_same_run(batch_record, single_record):
 
 
 # Class A stays on the road; class E with heavy motors lifts the wheels off.
-ON_ROAD = params(profile='iso8608', road_class='A', motor_mass=0.0)
-LIFT_OFF = params(profile='iso8608', road_class='E', motor_mass=60.0)
+ON_ROAD = RunConfig.from_values({**SHORT, 'profile': 'iso8608', 'road_class': 'A',
+                                  'motor_mass': 0.0})
+LIFT_OFF = ON_ROAD.replace(road_class='E', motor_mass=60.0)
 
 
 def test_the_linear_path_is_the_kernel_while_the_tires_stay_on_the_road():
-    variants = [ON_ROAD, {**ON_ROAD, 'motor_mass': 45.0}, {**ON_ROAD, 'seed': 3}]
+    variants = [ON_ROAD, ON_ROAD.replace(motor_mass=45.0), ON_ROAD.replace(seed=3)]
     batch = prepare(variants)
     assert batch.linear_applies
     records = simulate_batch(variants)
@@ -38,8 +39,8 @@ def test_the_linear_path_is_the_kernel_while_the_tires_stay_on_the_road():
     assert not np.allclose(records[0].rows, records[2].rows)  # the seed was not shared
 
 
-def test_lift_off_is_handed_to_the_kernel_interval_by_interval():
-    variants = [params(profile='iso8608', road_class=c, motor_mass=m, duration=4.0)
+def test_lift_off_is_handed_to_the_kernel_interval_by_interval(config):
+    variants = [config(profile='iso8608', road_class=c, motor_mass=m, duration=4.0)
                 for c in 'BCDE' for m in (0.0, 60.0)]
     lifted = []
     for variant, record in zip(variants, simulate_batch(variants), strict=True):
@@ -67,25 +68,25 @@ def test_inside_a_road_interval_the_loads_keep_to_the_slack_bound():
     {'road_rate': 500, 'publish_rate': 250, 'road_class': 'D', 'motor_mass': 60.0},
 ])
 def test_any_rates_give_the_kernels_run(rates):
-    variant = {**ON_ROAD, 'duration': 1.0, **rates}
+    variant = ON_ROAD.replace(duration=1.0, **rates)
     assert_same_run(simulate_batch([variant])[0], simulate(variant))
 
 
-def test_other_manoeuvres_are_run_by_the_kernel():
-    variants = [params(profile='iso8608', manoeuvre='sine_steer', motor_mass=m)
+def test_other_manoeuvres_are_run_by_the_kernel(config):
+    variants = [config(SHORT, profile='iso8608', manoeuvre='sine_steer', motor_mass=m)
                 for m in (0.0, 40.0)]
     assert not prepare(variants).linear_applies
     for variant, record in zip(variants, simulate_batch(variants), strict=True):
         assert_same_run(record, simulate(variant))
 
 
-def test_a_sweep_gives_each_variants_metrics():
-    variants = [ON_ROAD, LIFT_OFF, params(profile='step', motor_mass=30.0),
-                params(profile='step', step_height=0.05)]
+def test_a_sweep_gives_each_variants_metrics(config):
+    variants = [ON_ROAD, LIFT_OFF, config(SHORT, profile='step', motor_mass=30.0),
+                config(SHORT, profile='step', step_height=0.05)]
     for group in (variants[:2], variants[2:]):
         for variant, metrics in zip(group, sweep_metrics(group), strict=True):
             expected = compute_metrics(samples_from_record(simulate(variant), variant),
-                                       step_info(variant))
+                                       step_info(variant.road))
             assert metrics.keys() == expected.keys()
             for name, value in expected.items():
                 assert metrics[name] == pytest.approx(value, rel=1e-7, abs=1e-12,
@@ -93,7 +94,7 @@ def test_a_sweep_gives_each_variants_metrics():
 
 
 def test_a_sweep_larger_than_a_chunk_reports_progress_up_to_one():
-    variants = [{**ON_ROAD, 'duration': 0.5, 'motor_mass': float(m)} for m in range(70)]
+    variants = [ON_ROAD.replace(duration=0.5, motor_mass=float(m)) for m in range(70)]
     done = []
     metrics = sweep_metrics(variants, progress=done.append)
     assert len(metrics) == 70 and done[-1] == 1.0 and done == sorted(done)
@@ -101,18 +102,18 @@ def test_a_sweep_larger_than_a_chunk_reports_progress_up_to_one():
     assert rms[-1] > rms[0]  # heavier wheels, larger dynamic loads
 
 
-def test_batch_refuses_variants_that_cannot_share_a_run():
+def test_batch_refuses_variants_that_cannot_share_a_run(config):
     with pytest.raises(ParameterError, match='duration'):
-        simulate_batch([params(duration=1.0), params(duration=2.0)])
+        simulate_batch([config(duration=1.0), config(duration=2.0)])
     with pytest.raises(ParameterError, match='at least one'):
         sweep_metrics([])
     with pytest.raises(ParameterError, match='all step roads or none'):
-        sweep_metrics([ON_ROAD, params(profile='step')])
+        sweep_metrics([ON_ROAD, config(SHORT, profile='step')])
 
 
-def test_the_studys_motor_mass_sweep_is_one_metrics_table():
+def test_the_studys_motor_mass_sweep_is_one_metrics_table(config):
     from fullcar_sim.app.study import motor_mass_sweep
-    tables = motor_mass_sweep(params(duration=3.0), masses=(0.0, 30.0, 60.0))
+    tables = motor_mass_sweep(config(duration=3.0).to_values(), masses=(0.0, 30.0, 60.0))
     rigid, damped = tables['rigid'], tables['dynamic_damper']
     for table in (rigid, damped):
         assert table['motor_mass'] == [0.0, 30.0, 60.0]

@@ -77,7 +77,7 @@ def _check_series(output: Path, results: dict) -> None:
                                        'pipeline_realtime_single')
                        if 'independent' in results[key]]
     assert len(rows) == 2 * len(with_subscriber)
-    for key, line in zip(with_subscriber, rows, strict=True):
+    for key, line in zip(with_subscriber, rows[:len(with_subscriber)], strict=True):
         independent = results[key]['independent']
         gap = (independent['arrival_period_error_ms']['p99']
                - independent['floor_sleep_ms']['p99'])

@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fullcar_sim.core.config.schema import ParameterError, defaults, validate
+from fullcar_sim.core.config.schema import ParameterError
 from fullcar_sim.core.sim.commands import CommandInput, ControllerLink, schedule
 from fullcar_sim.core.sim.controllers import (
     design_state,
@@ -17,7 +17,7 @@ from fullcar_sim.core.sim.controllers import (
 )
 from fullcar_sim.core.sim.integrator import simulate
 from fullcar_sim.core.vehicle.lqr import delayed_lqr_gain, lqr_gain
-from fullcar_sim.core.vehicle.model import COL, vehicle_from_params
+from fullcar_sim.core.vehicle.model import COL, vehicle_from_config
 from fullcar_sim.io.results import SAMPLE_FIELDS
 
 CORNERS = ('front_left', 'front_right', 'rear_left', 'rear_right')
@@ -64,18 +64,18 @@ def test_without_lockstep_a_silent_controller_falls_back_to_no_force():
     assert link.latency_ms()['max'] == pytest.approx(10.0)
 
 
-def test_the_in_process_controller_needs_the_external_law():
-    params = validate({**defaults(), **EXTERNAL, 'suspension_control': 'skyhook'})
+def test_the_in_process_controller_needs_the_external_law(config):
+    params = config(EXTERNAL, suspension_control='skyhook')
     with pytest.raises(ParameterError, match="needs suspension_control='external'"):
         simulate(params, controller=skyhook_controller(params, 'skyhook'))
     with pytest.raises(ParameterError, match='publish_rate <= road_rate'):
-        validate({**EXTERNAL, 'publish_rate': 500, 'road_rate': 250})
+        config(EXTERNAL, publish_rate=500, road_rate=250)
 
 
-def test_a_delay_of_one_period_is_what_the_external_controller_costs():
-    external = validate({**defaults(), **EXTERNAL, 'actuator_force_limit': 1e5})
+def test_a_delay_of_one_period_is_what_the_external_controller_costs(config):
+    external = config(EXTERNAL, actuator_force_limit=1e5)
     delayed = simulate(external, controller=skyhook_controller(external, 'active_skyhook'))
-    built_in = simulate(validate({**external, 'suspension_control': 'active_skyhook'}))
+    built_in = simulate(external.replace(suspension_control='active_skyhook'))
     force = delayed.corners('actuator_force')
     # no force until the first command acts, then one; the delayed law is another car
     assert np.all(force[:2] == 0.0) and np.any(force[2:] != 0.0)
@@ -89,9 +89,9 @@ LQR_CAR = {**EXTERNAL, 'motor_axles': 'front', 'motor_mount': 'dynamic_damper',
            'lqr_weight_road_holding': 3e-6}
 
 
-def test_the_lqr_design_state_is_the_kernels_state_rebuilt_from_the_topics_values():
-    params = validate({**defaults(), **LQR_CAR, 'suspension_control': 'lqr'})
-    vehicle = vehicle_from_params(params)
+def test_the_lqr_design_state_is_the_kernels_state_rebuilt_from_the_topics_values(config):
+    params = config(LQR_CAR, suspension_control='lqr')
+    vehicle = vehicle_from_config(params)
     record = simulate(params)
     n_q = vehicle.layout.n_q
     motors = [COL['wheel_' + c] for c in ('front_left', 'front_right')]
@@ -105,12 +105,11 @@ def test_the_lqr_design_state_is_the_kernels_state_rebuilt_from_the_topics_value
 
 
 @pytest.mark.parametrize('lag', [0.0, 0.01])
-def test_the_delayed_lqr_tends_to_the_continuous_one_as_its_period_shrinks(lag):
+def test_the_delayed_lqr_tends_to_the_continuous_one_as_its_period_shrinks(config, lag):
     # The continuous design is solved on its own (solve_continuous_are): the sampled
     # and delayed design must approach it at first order in the period.
-    params = validate({**defaults(), **LQR_CAR, 'actuator_time_constant': lag,
-                       'suspension_control': 'lqr'})
-    vehicle = vehicle_from_params(params)
+    params = config(LQR_CAR, actuator_time_constant=lag, suspension_control='lqr')
+    vehicle = vehicle_from_config(params)
     continuous = lqr_gain(vehicle)
     errors = []
     for period in (1e-3, 1e-4):
@@ -121,9 +120,8 @@ def test_the_delayed_lqr_tends_to_the_continuous_one_as_its_period_shrinks(lag):
     assert errors[1] < 0.02 and errors[1] < errors[0] / 5
 
 
-def test_the_example_lqr_acts_within_the_limit_and_unknown_laws_are_named():
-    params = validate({**defaults(), **LQR_CAR, 'actuator_time_constant': 0.0,
-                       'actuator_force_limit': 300.0})
+def test_the_example_lqr_acts_within_the_limit_and_unknown_laws_are_named(config):
+    params = config(LQR_CAR, actuator_time_constant=0.0, actuator_force_limit=300.0)
     controlled = simulate(params, controller=lqr_controller(params))
     forces = controlled.corners('actuator_force')
     assert np.all(np.isfinite(controlled.rows))
@@ -133,19 +131,19 @@ def test_the_example_lqr_acts_within_the_limit_and_unknown_laws_are_named():
 
 
 @pytest.mark.ros
-def test_a_controller_process_in_lockstep_gives_the_in_process_samples(tmp_path):
+def test_a_controller_process_in_lockstep_gives_the_in_process_samples(config, tmp_path):
     pytest.importorskip('rclpy')
     from test_pipeline import assert_same_as_core, cpu_load
 
     from fullcar_sim.app.runner import run_pipeline
     from fullcar_sim.io.results import read_samples
-    params = validate({**defaults(), **EXTERNAL, 'real_time_factor': 0.0})
+    params = config(EXTERNAL, real_time_factor=0.0)
     controller = str(Path(__file__).resolve().parent / 'slow_controller.py')
     with cpu_load():
-        result = run_pipeline(params, tmp_path, timeout=240, controller=controller)
+        result = run_pipeline(params.to_values(), tmp_path, timeout=240, controller=controller)
     assert result['complete'] and result['samples'] == 301
-    shared = validate({**params, 'controller_in_loop': True})
-    assert_same_as_core(read_samples(tmp_path, shared), shared,
+    shared = params.replace(controller_in_loop=True)
+    assert_same_as_core(read_samples(tmp_path, shared), shared.to_values(),
                         controller=skyhook_controller(shared, 'skyhook'))
 
 
@@ -161,7 +159,7 @@ def wait_for_line(path, text, timeout=60.0):
 
 
 @pytest.mark.ros
-def test_a_killed_controller_holds_the_lockstep_until_a_new_one_answers():
+def test_a_killed_controller_holds_the_lockstep_until_a_new_one_answers(config):
     pytest.importorskip('rclpy')
     from test_pipeline import assert_same_as_core
 
@@ -177,7 +175,7 @@ def test_a_killed_controller_holds_the_lockstep_until_a_new_one_answers():
         result = pipeline.wait(timeout=120)
     assert held < 401 and result.columns['time'].size == 401
     assert_same_as_core(result.samples, result.params,
-                        controller=skyhook_controller(result.params, 'skyhook'))
+                        controller=skyhook_controller(config(result.params), 'skyhook'))
 
 
 @pytest.mark.ros
@@ -201,7 +199,7 @@ def test_without_lockstep_a_killed_controller_leaves_the_actuators_at_no_force()
 
 
 @pytest.mark.ros
-def test_the_example_lqr_node_in_lockstep_gives_the_in_process_lqr():
+def test_the_example_lqr_node_in_lockstep_gives_the_in_process_lqr(config):
     pytest.importorskip('rclpy')
     from test_pipeline import assert_same_as_core
 
@@ -211,4 +209,5 @@ def test_the_example_lqr_node_in_lockstep_gives_the_in_process_lqr():
         result = pipeline.wait(timeout=120)
     assert result.columns['time'].size == 101
     assert np.any(result.samples.actuator_force != 0.0)
-    assert_same_as_core(result.samples, result.params, controller=lqr_controller(result.params))
+    assert_same_as_core(result.samples, result.params,
+                        controller=lqr_controller(config(result.params)))

@@ -9,10 +9,11 @@ pycrg = pytest.importorskip('pycrg')
 from fullcar_sim.app.cli import main  # noqa: E402
 from fullcar_sim.core.analysis.contract import samples_from_record  # noqa: E402
 from fullcar_sim.core.analysis.metrics import compute_metrics  # noqa: E402
-from fullcar_sim.core.config.schema import ParameterError, resolve  # noqa: E402
-from fullcar_sim.core.road.build import build_profile  # noqa: E402
+from fullcar_sim.core.config.run_config import RunConfig  # noqa: E402
+from fullcar_sim.core.config.schema import ParameterError  # noqa: E402
+from fullcar_sim.core.road.build import run_profile  # noqa: E402
 from fullcar_sim.core.road.profiles import TabulatedRoad, corner_heights  # noqa: E402
-from fullcar_sim.core.sim.integrator import road_length, simulate  # noqa: E402
+from fullcar_sim.core.sim.integrator import simulate  # noqa: E402
 
 ISO = {'profile': 'iso8608', 'duration': 4.0, 'road_class': 'D', 'seed': 3}
 
@@ -29,11 +30,11 @@ def library_file(tmp_path):
 
 
 def test_a_library_file_gives_the_librarys_own_heights_at_each_wheel(library_file):
-    params = resolve([], [], {'profile': 'crg', 'profile_file': str(library_file),
-                              'crg_lateral_offset': 0.3, 'duration': 2.0})
-    profile = build_profile(params, road_length(params))
-    half = 0.5 * params['track_width']
-    wheelbase = params['cg_to_front_axle'] + params['cg_to_rear_axle']
+    params = RunConfig.load(extra={'profile': 'crg', 'profile_file': str(library_file),
+                                   'crg_lateral_offset': 0.3, 'duration': 2.0})
+    profile = run_profile(params)
+    half = 0.5 * params.vehicle.track_width
+    wheelbase = params.vehicle.cg_to_front_axle + params.vehicle.cg_to_rear_axle
     front = np.linspace(0.0, 55.0, 97)
     heights = corner_heights(profile, front, wheelbase)
     with pycrg.RoadSurface.open(library_file) as surface:
@@ -54,8 +55,8 @@ def test_road_export_writes_the_runs_road_which_the_library_reads_back(tmp_path,
     assert main(['road-export', *sum((['-p', o] for o in overrides), []),
                  '--output', str(path)]) == 0
     assert 'left and right tracks at v = +-0.541 m' in capsys.readouterr().out
-    params = resolve([], [], ISO)
-    road = build_profile(params, road_length(params))
+    params = RunConfig.load(extra=ISO)
+    road = run_profile(params)
     with pycrg.RoadSurface.open(path) as surface:
         grid = surface.grid()
         assert surface.u_range() == (0.0, pytest.approx(road.distance[-1], abs=1e-9))
@@ -67,14 +68,14 @@ def test_road_export_writes_the_runs_road_which_the_library_reads_back(tmp_path,
 
 
 def test_a_run_on_an_exported_road_is_the_run_on_the_generated_one(tmp_path):
-    params = resolve([], [], ISO)
+    params = RunConfig.load(extra=ISO)
     path = tmp_path / 'iso.crg'
     assert main(['road-export', '-p', 'profile:=iso8608', '-p', 'duration:=4.0', '-p',
                  'road_class:=D', '-p', 'seed:=3', '--output', str(path)]) == 0
-    generated = build_profile(params, road_length(params))
+    generated = run_profile(params)
     single = TabulatedRoad(generated.distance, generated.left.astype(np.float32).astype(float),
                            generated.right.astype(np.float32).astype(float))
-    on_file = resolve([], [], {**ISO, 'profile': 'crg', 'profile_file': str(path)})
+    on_file = RunConfig.load(extra={**ISO, 'profile': 'crg', 'profile_file': str(path)})
 
     def metrics(run_params, profile=None):
         return compute_metrics(samples_from_record(simulate(run_params, profile), run_params))
@@ -103,19 +104,19 @@ def test_missing_truncated_or_foreign_files_are_refused_with_the_reason(
     elif content is not None:
         path.write_bytes(content)
     with pytest.raises(ValueError, match=message):
-        simulate(resolve([], [], {'profile': 'crg', 'profile_file': str(path)}))
+        simulate(RunConfig.load(extra={'profile': 'crg', 'profile_file': str(path)}))
 
 
 def test_a_road_too_short_or_a_wheel_off_the_surface_is_refused_before_the_run(library_file):
     with pytest.raises(ValueError, match=r'covers 0 to 79.9 m, but the run needs up to 221 m'):
-        simulate(resolve([], [], {'profile': 'crg', 'profile_file': str(library_file),
-                                  'duration': 10.0}))
+        simulate(RunConfig.load(extra={'profile': 'crg', 'profile_file': str(library_file),
+                                       'duration': 10.0}))
     with pytest.raises(ValueError, match=r'a wheel at v=2.341 m is off the surface, which '
                                          r'spans v from -2 to 2 m'):
-        simulate(resolve([], [], {'profile': 'crg', 'profile_file': str(library_file),
-                                  'crg_lateral_offset': 1.8, 'duration': 2.0}))
+        simulate(RunConfig.load(extra={'profile': 'crg', 'profile_file': str(library_file),
+                                       'crg_lateral_offset': 1.8, 'duration': 2.0}))
     with pytest.raises(ParameterError, match="profile='crg' needs profile_file"):
-        resolve([], [], {'profile': 'crg'})
+        RunConfig.load(extra={'profile': 'crg'})
 
 
 @pytest.mark.ros
@@ -125,8 +126,8 @@ def test_the_road_node_publishes_a_crg_road_as_the_core_reads_it(library_file, t
 
     from fullcar_sim.app.runner import run_pipeline
     from fullcar_sim.io.results import read_samples
-    params = resolve([], [], {'profile': 'crg', 'profile_file': str(library_file),
-                              'duration': 1.5, 'real_time_factor': 0.0})
-    result = run_pipeline(params, tmp_path, timeout=240)
+    params = RunConfig.load(extra={'profile': 'crg', 'profile_file': str(library_file),
+                                   'duration': 1.5, 'real_time_factor': 0.0})
+    result = run_pipeline(params.to_values(), tmp_path, timeout=240)
     assert result['complete'] and result['samples'] == 151
-    assert_same_as_core(read_samples(tmp_path, params), params)
+    assert_same_as_core(read_samples(tmp_path, params), params.to_values())

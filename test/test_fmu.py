@@ -14,15 +14,16 @@ pytest.importorskip('pythonfmu')
 fmpy = pytest.importorskip('fmpy')
 
 from fullcar_sim.app.cli import main  # noqa: E402
+from fullcar_sim.core.config.run_config import RunConfig  # noqa: E402
 from fullcar_sim.core.config.schema import (  # noqa: E402
     ParameterError,
     check_run_time_change,
     resolve,
 )
-from fullcar_sim.core.road.build import build_profile  # noqa: E402
+from fullcar_sim.core.road.build import road_samples, run_profile  # noqa: E402
 from fullcar_sim.core.sim.cosim import COSIM_PARAMETERS, INPUT_PORTS, OUTPUT_PORTS  # noqa: E402
-from fullcar_sim.core.sim.integrator import road_length, road_samples, simulate  # noqa: E402
-from fullcar_sim.core.vehicle.model import COL, vehicle_from_params  # noqa: E402
+from fullcar_sim.core.sim.integrator import simulate  # noqa: E402
+from fullcar_sim.core.vehicle.model import COL, vehicle_from_config  # noqa: E402
 
 CAR = ['motor_mass:=30.0', 'profile:=step', 'duration:=2.0']
 STEP = 0.01
@@ -154,15 +155,16 @@ RUNNER = textwrap.dedent('''
 def fmpy_runs(fmu, tmp_path_factory):
     """fmpy's runs of the FMU in a process that never imported fullcar_sim."""
     base = tmp_path_factory.mktemp('fmpy')
-    params = resolve([], CAR, {'profile': 'iso8608'})
-    profile = build_profile(params, road_length(params))
-    wheelbase = vehicle_from_params(params).wheelbase
+    params = RunConfig.load([], CAR, {'profile': 'iso8608'})
+    profile = run_profile(params)
+    wheelbase = vehicle_from_config(params).wheelbase
     runs = {'step': {'step': STEP, 'stop': 2.0, 'start': {}},
             'iso': {'step': STEP, 'stop': 2.0, 'start': {'profile': 'iso8608'}}}
     for name, step in (('fed_10ms', 0.01), ('fed_5ms', 0.005)):
-        every = int(round(step * params['road_rate']))
+        every = int(round(step * params.road.road_rate))
         count = int(round(2.0 / step)) + 1
-        heights = road_samples(profile, params, 0, (count - 1) * every + 1, wheelbase)[::every]
+        heights = road_samples(profile, params.road, 0, (count - 1) * every + 1,
+                               wheelbase)[::every]
         table = {'time': np.arange(count) * step}
         table.update({f'road.height.{c}': heights[:, i] for i, c in
                       enumerate(('front_left', 'front_right', 'rear_left', 'rear_right'))})
@@ -195,7 +197,7 @@ def test_the_fmu_carries_its_core_and_no_rclpy(fmpy_runs):
 @pytest.mark.parametrize('road', ['step', 'iso'])
 def test_fmpy_at_10_ms_gives_the_outputs_of_simulate_on_the_cars_own_road(fmpy_runs, road):
     runs, _, _ = fmpy_runs
-    params = resolve([], CAR, {'profile': 'iso8608'} if road == 'iso' else {})
+    params = RunConfig.load([], CAR, {'profile': 'iso8608'} if road == 'iso' else {})
     reference = simulate(params)
     result = runs[road]
     np.testing.assert_allclose(result['time'], reference.time, rtol=0, atol=1e-12)
@@ -211,8 +213,8 @@ def test_a_road_fed_as_inputs_agrees_within_the_error_of_holding_it(fmpy_runs):
     errors = {}
     for name in ('fed_10ms', 'fed_5ms'):
         result = runs[name]
-        index = np.round(result['time'] * params['publish_rate']).astype(int)
-        on_grid = np.isclose(result['time'] * params['publish_rate'], index)
+        index = np.round(result['time'] * params.simulator.publish_rate).astype(int)
+        on_grid = np.isclose(result['time'] * params.simulator.publish_rate, index)
         heave = reference.rows[index[on_grid], COL['heave']]
         errors[name] = np.sqrt(np.mean((result['body.heave'][on_grid] - heave) ** 2))
         assert errors[name] < 0.05 * np.std(heave), name

@@ -19,10 +19,9 @@ from fullcar_sim.core.analysis.handling import (
     step_steer_metrics,
 )
 from fullcar_sim.core.analysis.metrics import compute_metrics
-from fullcar_sim.core.config.schema import defaults
 from fullcar_sim.core.driver.manoeuvre import steering_angle
 from fullcar_sim.core.sim.integrator import simulate
-from fullcar_sim.core.vehicle.model import vehicle_from_params
+from fullcar_sim.core.vehicle.model import vehicle_from_config
 
 #: A flat road, no drag, no rolling resistance and a low CG: the conditions in
 #: which the bicycle model is the full model's small-signal limit.
@@ -65,13 +64,13 @@ def test_the_step_metrics_of_a_second_order_response_are_its_closed_form():
 def bicycle(case):
     """The linear single-track model of the case's car: its state space in
     [v_y, r] with the road-wheel angle as input, and its steady yaw-rate gain."""
-    vehicle = vehicle_from_params(case)
+    vehicle = vehicle_from_config(case)
     a, b = vehicle.corner_x[0], -vehicle.corner_x[2]
     loads = vehicle.static_tire_load
-    stiffness = case['cornering_stiffness_max'] * np.sin(
-        2.0 * np.arctan(loads / case['cornering_stiffness_peak_load']))
+    stiffness = case.tire.cornering_stiffness_max * np.sin(
+        2.0 * np.arctan(loads / case.tire.cornering_stiffness_peak_load))
     front, rear = stiffness[:2].sum(), stiffness[2:].sum()
-    m, inertia, speed = vehicle.total_mass, vehicle.inertia_yaw, case['speed']
+    m, inertia, speed = vehicle.total_mass, vehicle.inertia_yaw, case.road.speed
     system = np.array([[-(front + rear) / (m * speed), (b * rear - a * front) / (m * speed)
                         - speed],
                        [(b * rear - a * front) / (inertia * speed),
@@ -82,26 +81,26 @@ def bicycle(case):
     return system, drive, speed / (length + understeer * speed ** 2)
 
 
-def test_the_steady_yaw_rate_gain_is_the_bicycle_models():
-    case = {**defaults(), **LINEAR}
+def test_the_steady_yaw_rate_gain_is_the_bicycle_models(config):
+    case = config(LINEAR)
     record = simulate(case)
     metrics = compute_metrics(samples_from_record(record, case), None, handling_info(case))
     _, _, gain = bicycle(case)
     assert metrics['yaw_rate_gain'] == pytest.approx(gain, rel=0.02)
 
 
-def test_the_step_steer_response_is_the_bicycle_models():
+def test_the_step_steer_response_is_the_bicycle_models(config):
     """The whole yaw-rate response, and so its natural frequency and damping."""
-    case = {**defaults(), **LINEAR}
+    case = config(LINEAR)
     record = simulate(case)
     system, drive, gain = bicycle(case)
-    vehicle = vehicle_from_params(case)
+    vehicle = vehicle_from_config(case)
     time = record.time
     steer = steering_angle(case, time, vehicle.wheelbase)
     model = signal.StateSpace(system, drive, np.array([[0.0, 1.0]]), np.zeros((1, 1)))
     _, theirs, _ = signal.lsim(model, steer, time)
     ours = record['yaw_rate']
-    steady = gain * case['steer_amplitude']
+    steady = gain * case.manoeuvre.steer_amplitude
     assert np.max(np.abs(ours - theirs)) < 0.03 * steady
     values = [step_steer_metrics(time, steer, yaw, yaw) for yaw in (ours, theirs)]
     for name in ('yaw_rate_response_time', 'yaw_rate_peak_time'):
@@ -111,12 +110,12 @@ def test_the_step_steer_response_is_the_bicycle_models():
     assert np.all(poles.real < 0.0)
 
 
-def test_handling_metrics_do_not_apply_to_a_ride_run_and_reach_the_metrics():
-    ride = {**defaults(), 'duration': 1.0}
+def test_handling_metrics_do_not_apply_to_a_ride_run_and_reach_the_metrics(config):
+    ride = config(duration=1.0)
     metrics = compute_metrics(samples_from_record(simulate(ride), ride), None,
                               handling_info(ride))
     assert all(math.isnan(metrics[name]) for name in HANDLING_UNITS)
-    case = {**defaults(), **LINEAR}
+    case = config(LINEAR)
     metrics = compute_metrics(samples_from_record(simulate(case), case), None,
                               handling_info(case))
     assert all(math.isfinite(metrics[name]) for name in STEP_STEER_METRICS)
@@ -152,29 +151,28 @@ def test_the_sine_with_dwell_metrics_of_a_known_response_are_its_closed_form():
     assert values['lateral_displacement_1_07s'] == pytest.approx(0.5 * 1.07 ** 2, rel=1e-6)
 
 
-def test_the_reference_angle_a_is_the_bicycle_models_in_the_same_slowly_increasing_steer():
+def test_the_reference_angle_a_is_the_bicycle_models_in_the_same_slowly_increasing_steer(config):
     """FMVSS 126's A: the steering-wheel angle at 0.3 g.  The bicycle model, driven by
     the same ramp, lags it the same way; only the tires' Magic Formula is not linear."""
     from fullcar_sim.core.driver.manoeuvre import reference_angle
     from fullcar_sim.core.sim.integrator import with_reference_angle
-    case = {**defaults(), **LINEAR, 'manoeuvre': 'sine_with_dwell', 'speed': 80.0 / 3.6}
-    ours = with_reference_angle(case)['swd_reference_angle']
-    ramp = {**case, 'manoeuvre': 'slowly_increasing_steer'}
+    case = config(LINEAR, manoeuvre='sine_with_dwell', speed=80.0 / 3.6)
+    ours = with_reference_angle(case).manoeuvre.swd_reference_angle
+    ramp = case.replace(manoeuvre='slowly_increasing_steer')
     system, drive, _ = bicycle(ramp)
     time = np.linspace(0.0, 8.0, 8001)
-    steer = steering_angle(ramp, time, vehicle_from_params(ramp).wheelbase)
+    steer = steering_angle(ramp, time, vehicle_from_config(ramp).wheelbase)
     outputs = signal.StateSpace(system, drive, np.vstack([system[0], [0.0, 1.0]]),
                                 np.vstack([drive[0], [0.0]]))
     _, states, _ = signal.lsim(outputs, steer, time)
-    lateral = states[:, 0] + case['speed'] * states[:, 1]   # dv_y/dt + V r
-    theirs = reference_angle(np.degrees(steer) * case['steering_ratio'], lateral)
+    lateral = states[:, 0] + case.road.speed * states[:, 1]   # dv_y/dt + V r
+    theirs = reference_angle(np.degrees(steer) * case.vehicle.steering_ratio, lateral)
     assert 5.0 < ours < 90.0
     assert ours == pytest.approx(theirs, rel=0.03)
 
 
-def test_a_sine_with_dwell_run_finds_its_a_and_gives_every_metric():
-    case = {**defaults(), **LINEAR, 'manoeuvre': 'sine_with_dwell', 'speed': 80.0 / 3.6,
-            'duration': 5.0}
+def test_a_sine_with_dwell_run_finds_its_a_and_gives_every_metric(config):
+    case = config(LINEAR, manoeuvre='sine_with_dwell', speed=80.0 / 3.6, duration=5.0)
     record = simulate(case)
     metrics = compute_metrics(samples_from_record(record, case), None, handling_info(case))
     for name in SINE_WITH_DWELL_METRICS:
@@ -182,16 +180,15 @@ def test_a_sine_with_dwell_run_finds_its_a_and_gives_every_metric():
     assert math.isnan(metrics['yaw_rate_gain'])
     # The steering wheel reached 5 A: the run's own steer, against the A it found.
     from fullcar_sim.core.sim.integrator import with_reference_angle
-    reference = with_reference_angle(case)['swd_reference_angle']
-    wheel = np.degrees(np.max(np.abs(record['steer_angle']))) * case['steering_ratio']
+    reference = with_reference_angle(case).manoeuvre.swd_reference_angle
+    wheel = np.degrees(np.max(np.abs(record['steer_angle']))) * case.vehicle.steering_ratio
     assert wheel == pytest.approx(5.0 * reference, rel=1e-6)
 
 
-def test_a_batch_of_sine_with_dwell_cars_gives_each_its_own_a():
+def test_a_batch_of_sine_with_dwell_cars_gives_each_its_own_a(config):
     from fullcar_sim.core.explore.batch import sweep_metrics
-    base = {**defaults(), **LINEAR, 'manoeuvre': 'sine_with_dwell', 'speed': 80.0 / 3.6,
-            'duration': 5.0}
-    variants = [base, {**base, 'motor_mass': 40.0, 'cornering_stiffness_max': 50000.0}]
+    base = config(LINEAR, manoeuvre='sine_with_dwell', speed=80.0 / 3.6, duration=5.0)
+    variants = [base, base.replace(motor_mass=40.0, cornering_stiffness_max=50000.0)]
     batch = sweep_metrics(variants)
     for k, case in enumerate(variants):
         alone = compute_metrics(samples_from_record(simulate(case), case), None,
@@ -226,34 +223,34 @@ def test_the_lateral_force_loss_is_the_tire_laws_concavity_in_load():
     assert math.isnan(lateral_force_loss(varying, np.zeros((1000, 4)), tire))
 
 
-def test_on_a_rough_road_the_motors_mass_costs_side_force():
-    case = {**defaults(), 'profile': 'iso8608', 'road_class': 'C', 'manoeuvre': 'sine_steer',
-            'steer_amplitude': 0.03, 'steer_start': 0.0, 'speed_control': 'hold',
-            'road_speed_source': 'vehicle', 'duration': 60.0}
+def test_on_a_rough_road_the_motors_mass_costs_side_force(config):
+    case = config(profile='iso8608', road_class='C', manoeuvre='sine_steer',
+                  steer_amplitude=0.03, steer_start=0.0, speed_control='hold',
+                  road_speed_source='vehicle', duration=60.0)
     losses = {}
     for motor in (0.0, 30.0):
-        run = {**case, 'motor_mass': motor}
+        run = case.replace(motor_mass=motor)
         metrics = compute_metrics(samples_from_record(simulate(run), run), None,
                                   handling_info(run))
         losses[motor] = metrics['lateral_force_loss']
     # On a smooth road the loss is the turn's own load transfer, left to right;
     # the road's load variation adds to it, and more with the motors' mass.
-    smooth = {**case, 'profile': 'step', 'step_height': 0.0}
+    smooth = case.replace(profile='step', step_height=0.0)
     flat = compute_metrics(samples_from_record(simulate(smooth), smooth), None,
                            handling_info(smooth))['lateral_force_loss']
     assert 0.0 < flat < losses[0.0] < losses[30.0] < 0.2
 
 
 @pytest.mark.parametrize('speed', [20.0, 35.0])
-def test_the_steer_sweep_response_is_the_bicycle_models(speed):
+def test_the_steer_sweep_response_is_the_bicycle_models(config, speed):
     from fullcar_sim.core.analysis.handling import STEER_SWEEP_METRICS, yaw_rate_response
-    case = {**defaults(), **LINEAR, 'manoeuvre': 'steer_sweep', 'steer_amplitude': 0.003,
-            'steer_start': 0.5, 'speed': speed, 'duration': 60.5, 'publish_rate': 100}
+    case = config(LINEAR, manoeuvre='steer_sweep', steer_amplitude=0.003, steer_start=0.5,
+                  speed=speed, duration=60.5, publish_rate=100)
     record = simulate(case)
     metrics = compute_metrics(samples_from_record(record, case), None, handling_info(case))
     system, drive, _ = bicycle(case)
     frequency, ours = yaw_rate_response(record.time, record['steer_angle'], record['yaw_rate'],
-                                        case['steer_start'])
+                                        case.manoeuvre.steer_start)
     omega = 2.0 * np.pi * frequency
     theirs = np.array([(np.linalg.solve(1j * w * np.eye(2) - system, drive))[1, 0]
                        for w in omega])
@@ -273,13 +270,13 @@ def test_the_steer_sweep_response_is_the_bicycle_models(speed):
                for n in STEER_SWEEP_METRICS)
 
 
-def test_a_sweeps_results_carry_its_gain_and_phase_curves(tmp_path):
+def test_a_sweeps_results_carry_its_gain_and_phase_curves(config, tmp_path):
     import csv
 
     from fullcar_sim.core.analysis.handling import yaw_rate_response
     from fullcar_sim.io.results import write_results
-    case = {**defaults(), **LINEAR, 'manoeuvre': 'steer_sweep', 'duration': 55.0,
-            'steer_start': 1.0, 'publish_rate': 50}
+    case = config(LINEAR, manoeuvre='steer_sweep', duration=55.0, steer_start=1.0,
+                  publish_rate=50)
     record = simulate(case)
     samples = samples_from_record(record, case)
     frequency, gain = yaw_rate_response(samples.time, samples.steer, samples.yaw_rate, 1.0)
@@ -303,13 +300,13 @@ def table_of(record):
     return np.column_stack([record[columns.get(name, name)] for name in SAMPLE_FIELDS])
 
 
-def test_a_sweep_the_outputs_cannot_resolve_is_refused_with_the_allowed_range():
-    from fullcar_sim.core.config.schema import ParameterError, validate
+def test_a_sweep_the_outputs_cannot_resolve_is_refused_with_the_allowed_range(config):
+    from fullcar_sim.core.config.schema import ParameterError
     with pytest.raises(ParameterError, match=r'Nyquist .*publish_rate=5 .*allowed: '
                                              r'publish_rate > 8 Hz'):
-        validate({'manoeuvre': 'steer_sweep', 'publish_rate': 5, 'duration': 60.0})
+        config(manoeuvre='steer_sweep', publish_rate=5, duration=60.0)
     with pytest.raises(ParameterError, match=r'sweeps for 19 s .*at least 50 s'):
-        validate({'manoeuvre': 'steer_sweep', 'duration': 20.0})
+        config(manoeuvre='steer_sweep', duration=20.0)
 
 
 #: ISO 3888-1's lanes for the default 1.7 m wide car, from the standard's text:
@@ -334,10 +331,9 @@ def lane_centre(x):
 
 
 @pytest.mark.parametrize('speed', [10.0, 15.0])
-def test_the_path_follower_drives_the_lane_change_and_back(speed):
-    case = {**defaults(), 'profile': 'step', 'step_height': 0.0,
-            'manoeuvre': 'double_lane_change', 'speed_control': 'hold', 'speed': speed,
-            'duration': 140.0 / speed}
+def test_the_path_follower_drives_the_lane_change_and_back(config, speed):
+    case = config(profile='step', step_height=0.0, manoeuvre='double_lane_change',
+                  speed_control='hold', speed=speed, duration=140.0 / speed)
     record = simulate(case)
     deviation = record['y'] - lane_centre(record['x'])
     assert np.max(np.abs(deviation)) < 0.4
@@ -357,16 +353,16 @@ def test_the_path_follower_drives_the_lane_change_and_back(speed):
 
 
 @pytest.mark.parametrize('offset, hit', [(0.0, 0), (1.0, 6), (-1.0, 6)])
-def test_a_car_driven_straight_through_the_course_hits_the_cones_its_outline_covers(offset,
-                                                                                    hit):
+def test_a_car_driven_straight_through_the_course_hits_the_cones_its_outline_covers(
+        config, offset, hit):
     # Straight along y = offset, the 1.7 m body spans offset +- 0.85 m: at 1 m it
     # covers lane A's and lane C's left edges (1.06 m, 1.40 m), three cones
     # each; at -1 m both lanes' right edges (-1.06 m).
     from fullcar_sim.core.driver.course import body_outline, cones_hit, course_of
-    params = defaults()
+    params = config()
     x = np.linspace(0.0, 140.0, 2801)
-    count = cones_hit(course_of(params), body_outline(params), x, np.full_like(x, offset),
-                      np.zeros_like(x))
+    count = cones_hit(course_of(params), body_outline(params.vehicle), x,
+                      np.full_like(x, offset), np.zeros_like(x))
     assert count == hit
     expected = sum(3 for (_, edges) in (ISO_3888_1[0], ISO_3888_1[2]) for edge in edges
                    if abs(edge - offset) <= 0.5 * WIDTH)
@@ -399,28 +395,27 @@ def beyond_the_limit(case, names):
     return record, metrics
 
 
-def test_a_lane_change_beyond_the_limit_reports_where_the_path_was_lost():
-    beyond_the_limit({**defaults(), 'manoeuvre': 'double_lane_change',
-                      'lane_change_course': 'iso3888_2', 'speed_control': 'hold',
-                      'speed': 25.0, 'duration': 4.0}, LANE_CHANGE_METRICS)
+def test_a_lane_change_beyond_the_limit_reports_where_the_path_was_lost(config):
+    beyond_the_limit(config(manoeuvre='double_lane_change', lane_change_course='iso3888_2',
+                            speed_control='hold', speed=25.0, duration=4.0),
+                     LANE_CHANGE_METRICS)
 
 
-def circle_case(**changes):
-    """A circle of 100 m on a smooth road, with the bicycle model's conditions."""
-    return {**defaults(), **LINEAR, 'manoeuvre': 'steady_state_circle', 'circle_radius': 100.0,
-            'speed': 6.0, 'speed_end': 10.0, 'duration': 30.0, 'publish_rate': 100, **changes}
+#: A circle of 100 m on a smooth road, with the bicycle model's conditions.
+CIRCLE = {**LINEAR, 'manoeuvre': 'steady_state_circle', 'circle_radius': 100.0, 'speed': 6.0,
+          'speed_end': 10.0, 'duration': 30.0, 'publish_rate': 100}
 
 
-def test_the_circles_understeer_and_sideslip_gradients_are_the_bicycle_models():
+def test_the_circles_understeer_and_sideslip_gradients_are_the_bicycle_models(config):
     # Steady state on a constant radius R: delta = L / R + K a_y and
     # beta = b / R - m a a_y / (L C_r), with K = m / L (b / C_f - a / C_r).
-    case = circle_case()
+    case = config(CIRCLE)
     record = simulate(case)
     metrics = compute_metrics(samples_from_record(record, case), None, handling_info(case))
-    vehicle = vehicle_from_params(case)
+    vehicle = vehicle_from_config(case)
     a, b = vehicle.corner_x[0], -vehicle.corner_x[2]
-    stiffness = case['cornering_stiffness_max'] * np.sin(
-        2.0 * np.arctan(vehicle.static_tire_load / case['cornering_stiffness_peak_load']))
+    stiffness = case.tire.cornering_stiffness_max * np.sin(
+        2.0 * np.arctan(vehicle.static_tire_load / case.tire.cornering_stiffness_peak_load))
     front, rear = stiffness[:2].sum(), stiffness[2:].sum()
     m, length, g = vehicle.total_mass, a + b, 9.81
     understeer = math.degrees(m / length * (b / front - a / rear) * g)
@@ -430,24 +425,23 @@ def test_the_circles_understeer_and_sideslip_gradients_are_the_bicycle_models():
     assert np.isnan(metrics['yaw_rate_gain']) and np.isnan(metrics['cones_hit'])
 
 
-def test_the_circles_roll_gradient_is_the_springs_and_tires_in_series():
+def test_the_circles_roll_gradient_is_the_springs_and_tires_in_series(config):
     # The roll moment h sum(F_y) = m a_y h, taken by each corner's spring and
     # tire in series at its half track.
-    case = circle_case()
+    case = config(CIRCLE)
     record = simulate(case)
     metrics = compute_metrics(samples_from_record(record, case), None, handling_info(case))
-    vehicle = vehicle_from_params(case)
+    vehicle = vehicle_from_config(case)
     series = 1.0 / (1.0 / vehicle.spring_rate + 1.0 / vehicle.tire_stiffness)
     stiffness = float(np.sum(series * vehicle.corner_y ** 2))
-    expected = math.degrees(vehicle.total_mass * 9.81 * case['cg_height'] / stiffness)
+    expected = math.degrees(vehicle.total_mass * 9.81 * case.vehicle.cg_height / stiffness)
     assert metrics['roll_gradient'] == pytest.approx(expected, rel=0.02)
 
 
-def test_a_circle_beyond_the_limit_ends_with_the_limit_and_every_metric():
-    case = {**defaults(), 'manoeuvre': 'steady_state_circle', 'speed': 8.0,
-            'speed_end': 25.0, 'duration': 40.0}
+def test_a_circle_beyond_the_limit_ends_with_the_limit_and_every_metric(config):
+    case = config(manoeuvre='steady_state_circle', speed=8.0, speed_end=25.0, duration=40.0)
     record, metrics = beyond_the_limit(case, CIRCLE_METRICS)
-    assert 0.5 * 9.81 < metrics['max_lateral_accel'] < case['friction_coefficient'] * 9.81
+    assert 0.5 * 9.81 < metrics['max_lateral_accel'] < case.tire.friction_coefficient * 9.81
     # The speed ramp: the target rises at a constant rate, which the hold follows.
     inside = (record.time > 5.0) & (record.time < 15.0)
     rate = np.polyfit(record.time[inside], record['vx'][inside], 1)[0]
@@ -460,20 +454,21 @@ def test_a_circle_beyond_the_limit_ends_with_the_limit_and_every_metric():
      r'cannot hold circle_radius=40.0 at speed=25.0: .*15.62 m/s\^2.*allowed: speed < 19.81'),
     ({'vehicle_width': 1.0}, r'vehicle_width=1.0 is not wider than track_width=1.082'),
 ])
-def test_a_manoeuvre_the_driver_cannot_drive_is_refused_before_the_run(changes, message):
-    from fullcar_sim.core.config.schema import ParameterError, validate
+def test_a_manoeuvre_the_driver_cannot_drive_is_refused_before_the_run(config, changes,
+                                                                         message):
+    from fullcar_sim.core.config.schema import ParameterError
     with pytest.raises(ParameterError, match=message):
-        validate(changes)
+        config(changes)
 
 
-def test_a_steering_input_replaces_the_path_follower():
-    from fullcar_sim.core.road.build import build_profile
-    from fullcar_sim.core.sim.integrator import Simulation, road_length, road_samples
-    case = {**defaults(), 'profile': 'step', 'step_height': 0.0,
-            'manoeuvre': 'double_lane_change', 'duration': 4.0}
+def test_a_steering_input_replaces_the_path_follower(config):
+    from fullcar_sim.core.road.build import build_profile, road_samples
+    from fullcar_sim.core.sim.integrator import Simulation
+    case = config(profile='step', step_height=0.0, manoeuvre='double_lane_change',
+                  duration=4.0)
     sim = Simulation(case)
-    profile = build_profile(sim.params, road_length(sim.params))
-    road = road_samples(profile, sim.params, 0, 801, sim.vehicle.wheelbase)
+    profile = build_profile(sim.config.road, sim.config.road_length, sim.vehicle.track_width)
+    road = road_samples(profile, sim.config.road, 0, 801, sim.vehicle.wheelbase)
     steps = 800 * sim.road_ratio
     record = sim.advance(road, steer=np.zeros(steps), torque=np.zeros((steps, 4)))
     assert np.all(record['steer_angle'] == 0.0) and np.max(np.abs(record['y'])) < 1e-9
@@ -481,14 +476,14 @@ def test_a_steering_input_replaces_the_path_follower():
 
 @pytest.mark.slow
 @pytest.mark.parametrize('course', ['iso3888_1', 'iso3888_2'])
-def test_each_full_course_at_rising_speeds_gives_every_metric_or_its_limit(course):
+def test_each_full_course_at_rising_speeds_gives_every_metric_or_its_limit(config, course):
     # The faster the car, the farther pure pursuit strays from the line, until
     # the tires give out and the path is lost: never a NaN, never a hang.
     from fullcar_sim.core.analysis.metrics import handling_limit
     deviations = []
     for speed in (10.0, 15.0, 20.0, 25.0, 30.0):
-        case = {**defaults(), 'manoeuvre': 'double_lane_change', 'lane_change_course': course,
-                'speed_control': 'hold', 'speed': speed, 'duration': 150.0 / speed}
+        case = config(manoeuvre='double_lane_change', lane_change_course=course,
+                      speed_control='hold', speed=speed, duration=150.0 / speed)
         record = simulate(case)
         assert np.all(np.isfinite(record.rows))
         samples = samples_from_record(record, case)
@@ -502,21 +497,21 @@ def test_each_full_course_at_rising_speeds_gives_every_metric_or_its_limit(cours
 
 
 @pytest.mark.slow
-def test_on_a_200_s_rough_road_the_side_force_loss_is_the_load_variations_second_order_term():
+def test_on_a_200_s_rough_road_the_side_force_loss_is_the_load_variations_second_order_term(config):
     # On a steady 100 m circle on ISO C, each tire's load varies by delta about
     # its mean; to second order the side force it loses is -F'(mean) delta -
     # F''(mean) delta^2 / 2, summed over tires and samples, with the derivatives
     # of the Magic Formula at each sample's own slip angle.
-    case = {**defaults(), 'manoeuvre': 'steady_state_circle', 'circle_radius': 100.0,
-            'speed': 15.0, 'duration': 200.0, 'profile': 'iso8608', 'road_class': 'C',
-            'road_speed_source': 'vehicle'}
+    case = config(manoeuvre='steady_state_circle', circle_radius=100.0, speed=15.0,
+                  duration=200.0, profile='iso8608', road_class='C',
+                  road_speed_source='vehicle')
     record = simulate(case)
     settled = record.time > 5.0
     samples = samples_from_record(record, case)
     metrics = compute_metrics(samples, None, handling_info(case))
     loads, slips = samples.tire_load[settled], samples.slip_angle[settled]
-    tire = (case['friction_coefficient'], case['cornering_stiffness_max'],
-            case['cornering_stiffness_peak_load'], case['tire_shape_factor'])
+    tire = (case.tire.friction_coefficient, case.tire.cornering_stiffness_max,
+            case.tire.cornering_stiffness_peak_load, case.tire.tire_shape_factor)
     mean = loads.mean(axis=0)
     delta, step = loads - mean, 1.0
     force = [np.abs(magic_formula_lateral(mean + k * step, slips, *tire)) for k in (-1, 0, 1)]

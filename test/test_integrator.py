@@ -3,43 +3,33 @@
 import numpy as np
 import pytest
 
-from fullcar_sim.core.config.schema import ParameterError, defaults
-from fullcar_sim.core.road.build import build_profile
-from fullcar_sim.core.sim.integrator import (
-    Simulation,
-    interpolate_road,
-    road_length,
-    road_samples,
-    simulate,
-)
+from fullcar_sim.core.config.run_config import RunConfig
+from fullcar_sim.core.config.schema import ParameterError
+from fullcar_sim.core.road.build import road_samples, run_profile
+from fullcar_sim.core.sim.integrator import Simulation, interpolate_road, simulate
 from fullcar_sim.core.sim.reference import reference_states
 from fullcar_sim.core.vehicle.model import N_BASE_Q, N_HORIZONTAL
 
 
-def params(**changes):
-    values = defaults()
-    values.update(changes)
-    return values
-
-
-def max_error(case, physics_rate):
-    record = simulate({**case, 'physics_rate': physics_rate})
+def max_error(changes, physics_rate):
+    case = RunConfig.from_values(changes)
+    record = simulate(case.replace(physics_rate=physics_rate))
     times, reference = reference_states(case)
     # The rigid passive car: its state is the output row's first columns (the
     # actuator lags, last in the reference's state, are not outputs).
     width = 2 * N_BASE_Q + N_HORIZONTAL
     ours, reference = record.rows[:, :width], reference[:, :width]
-    stride = int(case['road_rate']) // int(case['publish_rate'])
+    stride = case.road.road_rate // case.simulator.publish_rate
     scale = np.maximum(np.max(np.abs(reference), axis=0), 1e-6)
     return np.max(np.abs(ours - reference[::stride]) / scale)
 
 
-SMOOTH = params(profile='sine', sine_amplitude=0.01, sine_wavelength=8.0, speed=15.0,
-                manoeuvre='sine_steer', steer_amplitude=0.03, steer_start=0.2,
-                duration=1.5, road_rate=250, publish_rate=50)
-LIFT_OFF = params(profile='bump', bump_height=0.12, bump_length=0.6, bump_distance=2.0,
-                  manoeuvre='step_steer', steer_start=0.1, duration=1.0, road_rate=250,
-                  publish_rate=50)
+SMOOTH = dict(profile='sine', sine_amplitude=0.01, sine_wavelength=8.0, speed=15.0,
+              manoeuvre='sine_steer', steer_amplitude=0.03, steer_start=0.2,
+              duration=1.5, road_rate=250, publish_rate=50)
+LIFT_OFF = dict(profile='bump', bump_height=0.12, bump_length=0.6, bump_distance=2.0,
+                manoeuvre='step_steer', steer_start=0.1, duration=1.0, road_rate=250,
+                publish_rate=50)
 
 
 def test_converges_at_second_order_on_a_smooth_run():
@@ -48,20 +38,19 @@ def test_converges_at_second_order_on_a_smooth_run():
     assert errors[0] / errors[1] > 3.0 and errors[1] / errors[2] > 3.0
 
 
-def test_converges_through_lift_off():
-    record = simulate({**LIFT_OFF, 'physics_rate': 1000})
+def test_converges_through_lift_off(config):
+    record = simulate(config(LIFT_OFF, physics_rate=1000))
     assert np.all(record.off_time > 0)
     errors = [max_error(LIFT_OFF, rate) for rate in (500, 1000, 4000)]
     assert errors[2] < 2e-3
     assert errors[0] > errors[1] > errors[2]
 
 
-def test_streaming_in_pieces_equals_one_run():
-    case = params(profile='iso8608', manoeuvre='sine_steer', duration=2.0)
+def test_streaming_in_pieces_equals_one_run(config):
+    case = config(profile='iso8608', manoeuvre='sine_steer', duration=2.0)
     whole = simulate(case)
     sim = Simulation(case)
-    profile = build_profile(sim.params, road_length(sim.params))
-    road = road_samples(profile, sim.params, 0, 401, sim.vehicle.wheelbase)
+    road = road_samples(run_profile(sim.config), sim.config.road, 0, 401, sim.vehicle.wheelbase)
     rows = [sim.advance(road[k:k + 2]).rows for k in range(400)]
     np.testing.assert_array_equal(np.vstack(rows), whole.rows)
 
@@ -73,14 +62,14 @@ def test_interpolation_keeps_the_samples_exactly():
     np.testing.assert_allclose(grid[3], samples[0] + (samples[1] - samples[0]) * 3 / 7)
 
 
-
-def test_too_low_physics_rate_is_refused_with_the_rate_needed():
+def test_too_low_physics_rate_is_refused_with_the_rate_needed(config):
+    slow = config(physics_rate=100, road_rate=100, publish_rate=100)
     with pytest.raises(ParameterError, match=r'physics_rate=100 is too low.*at least \d+ Hz'):
-        Simulation(params(physics_rate=100, road_rate=100, publish_rate=100))
+        Simulation(slow)
 
 
-def test_refused_update_changes_nothing():
-    sim = Simulation(params())
+def test_refused_update_changes_nothing(config):
+    sim = Simulation(config())
     before = sim.discretization
     with pytest.raises(ParameterError, match='static equilibrium'):
         sim.update({'motor_mass': 35.0})
@@ -88,30 +77,29 @@ def test_refused_update_changes_nothing():
         sim.update({'damping_front': -5.0})
     assert sim.discretization is before
     sim.update({'damping_front': 3000.0})
-    assert sim.params['damping_front'] == 3000.0
+    assert sim.config.vehicle.damping_front == 3000.0
 
 
-def test_vehicle_speed_source_follows_the_horizontal_model():
-    braking = params(profile='sine', road_speed_source='vehicle', drive_torque=-300.0,
+def test_vehicle_speed_source_follows_the_horizontal_model(config):
+    braking = config(profile='sine', road_speed_source='vehicle', drive_torque=-300.0,
                      duration=2.0)
     record = simulate(braking)
     assert record['distance'][-1] < 20.0 * 2.0 - 1.0
     assert record['distance'][-1] > 0.5 * 20.0 * 2.0
 
 
-def test_the_kernels_matrices_are_contiguous():
+def test_the_kernels_matrices_are_contiguous(config):
     # The kernel is compiled for C arrays; a strided view of the matrix
     # exponential made every step about 1.4 times slower.
-    d = Simulation(params()).discretization
+    d = Simulation(config()).discretization
     matrices = {name: getattr(d, name) for name in ('phi', 'g_road0', 'g_road1', 'g_force0',
                                                     'g_force1', 'a_body', 'b_body', 'packed')}
     assert all(m.flags.c_contiguous for m in matrices.values()), {
         name: m.flags.c_contiguous for name, m in matrices.items()}
 
 
-def test_a_warm_up_leaves_the_simulation_as_it_was():
-    from fullcar_sim.core.config.schema import validate
-    params = validate({'profile': 'iso8608', 'duration': 1.0})
+def test_a_warm_up_leaves_the_simulation_as_it_was(config):
+    params = config(profile='iso8608', duration=1.0)
     road = np.cumsum(np.full((41, 4), 1e-4), axis=0)
     fresh, warmed = Simulation(params), Simulation(params)
     warmed.warm_up()

@@ -12,21 +12,18 @@ from fullcar_sim.app.cli import main as cli_main
 from fullcar_sim.core.analysis.contract import samples_from_record
 from fullcar_sim.core.analysis.metrics import MOTOR_METRICS, compute_metrics
 from fullcar_sim.core.config.corners import CORNERS
-from fullcar_sim.core.config.schema import SPECS, ParameterError, defaults, validate
+from fullcar_sim.core.config.run_config import RunConfig
+from fullcar_sim.core.config.schema import SPECS, ParameterError
 from fullcar_sim.core.explore.batch import sweep_metrics
 from fullcar_sim.core.sim.integrator import Simulation, simulate
-from fullcar_sim.core.vehicle.model import den_hartog_mount
+from fullcar_sim.core.vehicle.model import den_hartog_mount, vehicle_from_config
 from fullcar_sim.core.vehicle.modes import modes
 
 DAMPED = {'motor_mass': 30.0, 'motor_mount': 'dynamic_damper'}
 
 
-def params(**changes):
-    return validate({**defaults(), **changes})
-
-
-def metrics_of(values):
-    return compute_metrics(samples_from_record(simulate(values), values))
+def metrics_of(config):
+    return compute_metrics(samples_from_record(simulate(config), config))
 
 
 def relative_difference(a, b):
@@ -36,25 +33,25 @@ def relative_difference(a, b):
 
 # --- the equivalences --------------------------------------------------------------
 
-def test_a_rigid_motor_is_unsprung_mass_and_a_massless_mount_is_the_standard_car():
+def test_a_rigid_motor_is_unsprung_mass_and_a_massless_mount_is_the_standard_car(config):
     road = {'profile': 'iso8608', 'road_class': 'D', 'duration': 5.0}
-    rigid = simulate(params(motor_mass=30.0, **road))
-    heavier_wheels = simulate(params(unsprung_mass_front=93.0, unsprung_mass_rear=90.0, **road))
+    rigid = simulate(config(road, motor_mass=30.0))
+    heavier_wheels = simulate(config(road, unsprung_mass_front=93.0, unsprung_mass_rear=90.0))
     assert relative_difference(rigid, heavier_wheels) < 1e-9
-    standard = simulate(params(**road))
-    no_motor_body = simulate(params(motor_mount='dynamic_damper', **road))
+    standard = simulate(config(road))
+    no_motor_body = simulate(config(road, motor_mount='dynamic_damper'))
     assert relative_difference(standard, no_motor_body) < 1e-9
     assert not np.any(no_motor_body.corners('motor_travel'))
 
 
-def test_a_very_stiff_mount_is_a_rigid_one():
+def test_a_very_stiff_mount_is_a_rigid_one(config):
     stiff = {'motor_mount_stiffness_front': 1e9, 'motor_mount_stiffness_rear': 1e9,
              'motor_mount_damping_front': 2000.0, 'motor_mount_damping_rear': 2000.0}
     with pytest.raises(ParameterError, match='physics_rate=1000 is too low'):
-        Simulation(params(**DAMPED, **stiff))
+        Simulation(config(DAMPED, stiff))
     road = {'profile': 'iso8608', 'duration': 10.0, 'physics_rate': 40000}
-    hung = metrics_of(params(**DAMPED, **stiff, **road))
-    bolted = metrics_of(params(motor_mass=30.0, **road))
+    hung = metrics_of(config(DAMPED, stiff, road))
+    bolted = metrics_of(config(road, motor_mass=30.0))
     for name, value in bolted.items():
         if name in MOTOR_METRICS:
             assert math.isnan(value) and hung[name] < 1e-4, name
@@ -64,8 +61,8 @@ def test_a_very_stiff_mount_is_a_rigid_one():
             assert hung[name] == pytest.approx(value, rel=1e-3, abs=1e-9, nan_ok=True), name
 
 
-def test_static_equilibrium_holds_the_motor_on_its_mount():
-    record = simulate(params(**DAMPED, step_height=0.0, duration=1.0))
+def test_static_equilibrium_holds_the_motor_on_its_mount(config):
+    record = simulate(config(DAMPED, step_height=0.0, duration=1.0))
     assert np.max(np.abs(record.rows[:, :14])) < 1e-12
     np.testing.assert_allclose(record.corners('motor_force'), 30.0 * 9.81, rtol=1e-12)
     np.testing.assert_allclose(record.corners('tire_load').sum(axis=1),
@@ -74,7 +71,7 @@ def test_static_equilibrium_holds_the_motor_on_its_mount():
 
 # --- tuning ------------------------------------------------------------------------
 
-def test_the_defaults_are_den_hartogs_tuning_of_a_30_kg_motor():
+def test_the_defaults_are_den_hartogs_tuning_of_a_30_kg_motor(config):
     # The issue's numbers for the front axle: about 51.6 kN/m and 866 N s/m.
     wheel, motor = 63.0, 30.0
     primary = math.sqrt((36297.0 + 200000.0) / wheel)
@@ -82,40 +79,39 @@ def test_the_defaults_are_den_hartogs_tuning_of_a_30_kg_motor():
     assert motor * (primary / (1 + ratio)) ** 2 == pytest.approx(51636.0, rel=1e-4)
     assert 2 * motor * primary * math.sqrt(3 * ratio / (8 * (1 + ratio) ** 3)) == \
         pytest.approx(865.8, rel=1e-4)
-    tuned = den_hartog_mount(params(motor_mass=30.0))
+    tuned = den_hartog_mount(config(motor_mass=30.0).vehicle)
     for name, value in tuned.items():
         assert SPECS[name].default == pytest.approx(value, rel=1e-4), name
 
 
-def test_mount_tuning_prints_a_parameter_file_that_runs(tmp_path, capsys):
+def test_mount_tuning_prints_a_parameter_file_that_runs(config, tmp_path, capsys):
     assert cli_main(['mount-tuning', '-p', 'motor_mass:=40.0']) == 0
     path = tmp_path / 'tuned.yaml'
     path.write_text(capsys.readouterr().out)
-    from fullcar_sim.core.config.schema import resolve
-    tuned = resolve([path])
-    assert tuned['motor_mount'] == 'dynamic_damper' and tuned['motor_mass'] == 40.0
-    expected = den_hartog_mount(params(motor_mass=40.0))
+    tuned = RunConfig.load([path])
+    assert tuned.vehicle.motor_mount == 'dynamic_damper' and tuned.vehicle.motor_mass == 40.0
+    expected = den_hartog_mount(config(motor_mass=40.0).vehicle)
     for name, value in expected.items():
-        assert tuned[name] == pytest.approx(value, abs=0.05)
+        assert tuned.value(name) == pytest.approx(value, abs=0.05)
     assert cli_main(['mount-tuning']) == 2
     assert 'motor_mass=0.0' in capsys.readouterr().err
 
 
 # --- modes -------------------------------------------------------------------------
 
-def test_modes_match_an_independent_eigen_analysis_and_the_wheel_modes_split():
-    p = params(**DAMPED, damping_front=0.0, damping_rear=0.0, motor_mount_damping_front=0.0,
+def test_modes_match_an_independent_eigen_analysis_and_the_wheel_modes_split(config):
+    p = config(DAMPED, damping_front=0.0, damping_rear=0.0, motor_mount_damping_front=0.0,
                motor_mount_damping_rear=0.0)
     mass, _, stiffness, _ = matrices(p)
     expected = np.sqrt(linalg.eigh(stiffness, mass, eigvals_only=True)) / (2 * np.pi)
     found = modes(p)
     np.testing.assert_allclose([m.frequency for m in found], expected, rtol=1e-9)
     assert all(m.damping_ratio == 0.0 for m in found)
-    rigid = {m.name: m.frequency for m in modes(params(motor_mass=30.0, damping_front=0.0,
+    rigid = {m.name: m.frequency for m in modes(config(motor_mass=30.0, damping_front=0.0,
                                                        damping_rear=0.0))}
     for axle, spring in (('front', 'motor_mount_stiffness_front'),
                          ('rear', 'motor_mount_stiffness_rear')):
-        tuned = math.sqrt(p[spring] / 30.0) / (2 * np.pi)
+        tuned = math.sqrt(p.value(spring) / 30.0) / (2 * np.pi)
         for motion, motor in (('hop', 'in phase'), ('tramp', 'anti-phase')):
             wheel = [m for m in found if m.name == f'{axle} wheel {motion}']
             absorber = [m for m in found if m.name == f'{axle} motor {motor}']
@@ -127,17 +123,19 @@ def test_modes_match_an_independent_eigen_analysis_and_the_wheel_modes_split():
             assert absorber[0].shares[f'{axle} motor {motor}'] > 0.5
 
 
-def test_modes_command_prints_every_mode(capsys):
+def test_modes_command_prints_every_mode(config, capsys):
     assert cli_main(['modes', '-p', 'motor_mass:=30.0', '-p', "motor_mount:=dynamic_damper"]) == 0
     table = capsys.readouterr().out
-    assert table.count('\n') == 2 + len(modes(params(**DAMPED)))
+    assert table.count('\n') == 2 + len(modes(config(DAMPED)))
     assert 'front motor in phase' in table and 'damping ratio' in table
 
 
 # --- energy ------------------------------------------------------------------------
 
-def energy_of(record, p):
+def energy_of(record, config):
     """Kinetic plus elastic energy (J) from the output columns alone."""
+    p = config.to_values()
+
     def axle(name):
         return np.array([p[f'{name}_front']] * 2 + [p[f'{name}_rear']] * 2)
     wheel_rate = record.corners('wheel_rate')
@@ -155,16 +153,16 @@ def energy_of(record, p):
 
 
 @pytest.mark.parametrize('damped', [False, True])
-def test_free_vibration_never_gains_energy(damped):
+def test_free_vibration_never_gains_energy(config, damped):
     mount_damping = 865.8 if damped else 0.0
-    p = params(**DAMPED, publish_rate=1000, damping_front=0.0, damping_rear=0.0,
+    p = config(DAMPED, publish_rate=1000, damping_front=0.0, damping_rear=0.0,
                motor_mount_damping_front=mount_damping, motor_mount_damping_rear=mount_damping)
     sim = Simulation(p)
     n_q = sim.vehicle.layout.n_q
     sim.xv[0], sim.xv[2] = 0.02, 0.01
     sim.xv[n_q + 3] = 0.3                       # front-left wheel moving up
     sim.xv[n_q + sim.vehicle.layout.motor_coordinate(3)] = -0.4   # rear-right motor down
-    record = sim.advance(np.zeros((3 * int(p['road_rate']) + 1, 4)))
+    record = sim.advance(np.zeros((3 * p.road.road_rate + 1, 4)))
     assert np.all(record.corners('tire_load') > 0.0)
     energy = energy_of(record, p)
     assert energy[0] > 1.0
@@ -177,8 +175,8 @@ def test_free_vibration_never_gains_energy(damped):
 
 # --- a random road against the frequency domain ---------------------------------------
 
-def test_the_damped_car_on_a_random_road_agrees_with_the_frequency_domain():
-    p = params(**DAMPED, profile='iso8608', road_class='C', speed=20.0, duration=200.0)
+def test_the_damped_car_on_a_random_road_agrees_with_the_frequency_domain(config):
+    p = config(DAMPED, profile='iso8608', road_class='C', speed=20.0, duration=200.0)
     expected = random_road_rms(p)
     found = metrics_of(p)
     assert found['wheel_off_ground_fraction'] < 1e-3   # the linear model applies
@@ -189,30 +187,30 @@ def test_the_damped_car_on_a_random_road_agrees_with_the_frequency_domain():
 
 # --- what is published and measured -------------------------------------------------
 
-def test_motor_travel_metrics_exist_only_where_motors_hang():
-    front_only = metrics_of(params(**DAMPED, motor_axles='front', profile='iso8608',
+def test_motor_travel_metrics_exist_only_where_motors_hang(config):
+    front_only = metrics_of(config(DAMPED, motor_axles='front', profile='iso8608',
                                    duration=5.0))
     assert front_only['rms_motor_travel_front'] > 0.0
     assert front_only['peak_motor_travel_front'] >= front_only['rms_motor_travel_front']
     assert math.isnan(front_only['rms_motor_travel_rear'])
-    rigid = metrics_of(params(motor_mass=30.0, duration=2.0))
+    rigid = metrics_of(config(motor_mass=30.0, duration=2.0))
     assert all(math.isnan(rigid[name]) for name in MOTOR_METRICS)
 
 
-def test_a_sweep_of_motor_mass_from_zero_mixes_layouts():
-    base = {**defaults(), **DAMPED, 'profile': 'iso8608', 'duration': 5.0}
+def test_a_sweep_of_motor_mass_from_zero_mixes_layouts(config):
+    base = {**DAMPED, 'profile': 'iso8608', 'duration': 5.0}
     masses = [0.0, 30.0, 0.0, 45.0]
-    swept = sweep_metrics([{**base, 'motor_mass': m} for m in masses])
+    swept = sweep_metrics([config(base, motor_mass=m) for m in masses])
     for mass, metrics in zip(masses, swept, strict=True):
-        alone = metrics_of(params(**{**base, 'motor_mass': mass}))
+        alone = metrics_of(config(base, motor_mass=mass))
         for name, value in alone.items():
             assert metrics[name] == pytest.approx(value, rel=1e-7, abs=1e-12, nan_ok=True), name
     assert math.isnan(swept[0]['rms_motor_travel_front'])
     assert swept[3]['rms_motor_travel_front'] > 0.0
 
 
-def test_the_mount_force_carries_the_motor():
-    record = simulate(params(**DAMPED, profile='bump', duration=2.0, publish_rate=1000))
+def test_the_mount_force_carries_the_motor(config):
+    record = simulate(config(DAMPED, profile='bump', duration=2.0, publish_rate=1000))
     force = record.corners('motor_force')
     travel = record.corners('motor_travel')
     rate = record.corners('motor_travel_rate')
@@ -230,22 +228,22 @@ def test_the_mount_force_carries_the_motor():
 @pytest.mark.parametrize('name,value', [
     ('motor_mount_stiffness_front', 0.0), ('motor_mount_stiffness_rear', -1000.0),
     ('motor_mount_damping_front', -1.0), ('motor_mount', 'bolted')])
-def test_bad_mount_values_are_refused_with_their_range(name, value):
+def test_bad_mount_values_are_refused_with_their_range(config, name, value):
     with pytest.raises(ParameterError) as error:
-        validate({**DAMPED, name: value})
+        config(DAMPED, {name: value})
     text = str(error.value)
     assert name in text and repr(value) in text and SPECS[name].range_text() in text
 
 
-def test_the_mount_may_change_its_damping_during_a_run_but_nothing_else():
-    sim = Simulation(params(**DAMPED, profile='iso8608'))
+def test_the_mount_may_change_its_damping_during_a_run_but_nothing_else(config):
+    sim = Simulation(config(DAMPED, profile='iso8608'))
     road = np.zeros((21, 4))
     sim.advance(road)
     state = sim.xv.copy()
     for change in ({'motor_mount': 'rigid'}, {'motor_mount_stiffness_front': 40000.0}):
         with pytest.raises(ParameterError, match='defines the static equilibrium'):
             sim.update(change)
-        assert sim.params['motor_mount'] == 'dynamic_damper'
+        assert sim.config.vehicle.motor_mount == 'dynamic_damper'
         np.testing.assert_array_equal(sim.xv, state)
     with pytest.raises(ParameterError, match='motor_mount_damping_rear'):
         sim.update({'motor_mount_damping_rear': -5.0})
@@ -254,8 +252,7 @@ def test_the_mount_may_change_its_damping_during_a_run_but_nothing_else():
     assert sim.advance(road).rows.shape[0] == 10
 
 
-def test_the_corner_names_of_motor_travel_follow_the_axles():
-    from fullcar_sim.core.vehicle.model import vehicle_from_params
-    rear = vehicle_from_params(params(**DAMPED, motor_axles='rear'))
+def test_the_corner_names_of_motor_travel_follow_the_axles(config):
+    rear = vehicle_from_config(config(DAMPED, motor_axles='rear'))
     assert [CORNERS[i] for i in rear.layout.motors] == ['rear_left', 'rear_right']
     assert rear.layout.n_xv == 18

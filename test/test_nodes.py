@@ -11,7 +11,8 @@ rclpy = pytest.importorskip('rclpy')
 from rclpy.parameter import Parameter  # noqa: E402
 
 from fullcar_sim.core.analysis.contract import samples_from_record  # noqa: E402
-from fullcar_sim.core.config.schema import SCHEMA, ParameterError, resolve  # noqa: E402
+from fullcar_sim.core.config.run_config import RunConfig  # noqa: E402
+from fullcar_sim.core.config.schema import SCHEMA, ParameterError  # noqa: E402
 from fullcar_sim.core.sim.integrator import simulate  # noqa: E402
 
 
@@ -75,7 +76,7 @@ def test_live_parameters_take_effect(make):
     node = make('simulator')
     result = node.set_parameters([Parameter('damping_front', value=3000.0)])[0]
     assert result.successful, result.reason
-    assert node.sim.params['damping_front'] == 3000.0
+    assert node.sim.config.vehicle.damping_front == 3000.0
     refused = node.set_parameters([Parameter('physics_rate', value=2000)])[0]
     assert not refused.successful and 'read-only' in refused.reason
 
@@ -111,7 +112,8 @@ def test_in_process_pipeline_equals_the_core():
     overrides = {'duration': 2.0, 'real_time_factor': 0.0, 'profile': 'iso8608',
                  'manoeuvre': 'sine_steer'}
     result = run(overrides, processes=False)
-    core = samples_from_record(simulate(resolve([], [], overrides)), result.params)
+    config = RunConfig.from_values(result.params)
+    core = samples_from_record(simulate(RunConfig.from_values(overrides)), config)
     assert result.metrics['complete'] and result.metrics['samples'] == 201
     for field in ('time', 'heave', 'pitch', 'susp_travel', 'tire_defl', 'tire_load'):
         np.testing.assert_allclose(getattr(result.samples, field), getattr(core, field),
@@ -127,7 +129,7 @@ def test_a_circle_through_the_pipeline_gives_the_cores_metrics_and_its_limit():
     overrides = {'duration': 10.0, 'real_time_factor': 0.0, 'manoeuvre': 'steady_state_circle',
                  'circle_radius': 12.0, 'speed': 3.0, 'speed_end': 14.0}
     result = run(overrides, processes=False)
-    params = result.params
+    params = RunConfig.from_values(result.params)
     core = samples_from_record(simulate(params), params)
     expected = compute_metrics(core, None, handling_info(params))
     for name in CIRCLE_METRICS + ('lateral_force_loss',):
@@ -142,11 +144,12 @@ def test_a_free_speed_run_publishes_its_wheels_and_tires_and_a_ride_run_does_not
     from fullcar_sim.core.config.corners import CORNERS
     from fullcar_sim.io.results import HANDLING_TOPICS, output_topic_names
     from fullcar_sim.nodes.messages import output_messages
-    params = resolve([], [], {'manoeuvre': 'step_steer', 'steer_start': 0.1,
-                              'drive_torque': -300.0, 'duration': 0.5, 'step_height': 0.0})
+    params = RunConfig.from_values({'manoeuvre': 'step_steer', 'steer_start': 0.1,
+                                    'drive_torque': -300.0, 'duration': 0.5,
+                                    'step_height': 0.0})
     assert set(HANDLING_TOPICS) <= set(output_topic_names(params))
-    assert not set(HANDLING_TOPICS) & set(output_topic_names({**params,
-                                                                'manoeuvre': 'straight'}))
+    assert not set(HANDLING_TOPICS) & set(output_topic_names(params.replace(
+        manoeuvre='straight')))
     record = simulate(params)
     row = record.rows[-1]
     messages = output_messages(int(record.stamps_ns[-1]), row, handling=True)
@@ -176,11 +179,11 @@ def test_a_driver_command_replaces_the_built_in_driver_speed_hold_included(make)
 
     from fullcar_sim.core.config.corners import CORNERS
     node = make('simulator', manoeuvre='double_lane_change', speed_control='hold')
-    assert node.sim.params['speed_control'] == 'hold'
+    assert node.sim.config.manoeuvre.speed_control == 'hold'
     command = JointState(name=list(CORNERS), position=[0.01, 0.01, 0.0, 0.0],
                          effort=[50.0] * 4)
     node._on_command(command)
-    assert node.sim.params['speed_control'] == 'off'
+    assert node.sim.config.manoeuvre.speed_control == 'off'
     steer, torque = node.command
     assert steer == pytest.approx(0.01) and list(torque) == [50.0] * 4
 

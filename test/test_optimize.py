@@ -17,6 +17,7 @@ from fullcar_sim.app.cli import main  # noqa: E402
 from fullcar_sim.app.optimize import Search, knee, parse_bounds, search  # noqa: E402
 from fullcar_sim.core.analysis.contract import samples_from_record  # noqa: E402
 from fullcar_sim.core.analysis.metrics import compute_metrics  # noqa: E402
+from fullcar_sim.core.config.run_config import RunConfig  # noqa: E402
 from fullcar_sim.core.config.schema import ParameterError, resolve  # noqa: E402
 from fullcar_sim.core.sim.integrator import simulate  # noqa: E402
 from fullcar_sim.io.resources import config_file  # noqa: E402
@@ -99,7 +100,8 @@ def test_each_stored_run_is_what_a_single_car_simulation_gives(front):
     params = resolve([front / 'knee.yaml'], [], {**run['overrides'], 'seed': run['seed']})
     assert {n: params[n] for n in entry['params']} == entry['params']
     # The integrator, one car at a time: not the batch core that the search used.
-    metrics = compute_metrics(samples_from_record(simulate(params), params))
+    config = RunConfig.from_values(params)
+    metrics = compute_metrics(samples_from_record(simulate(config), config))
     for name in ('rms_body_accel_wk', 'dyn_load_coefficient_front', 'peak_susp_travel_rear'):
         assert metrics[name] == pytest.approx(run['metrics'][name], rel=1e-9)
     means = {m: np.mean([r['metrics'][m] for r in entry['scenarios']])
@@ -275,7 +277,8 @@ def test_the_lqr_weights_are_free_parameters_and_fronts_share_one_figure(front, 
     run = entry['scenarios'][0]
     params = resolve([config_file('in_wheel_lqr.yaml')], [],
                      {**run['overrides'], **entry['params'], 'seed': run['seed']})
-    metrics = compute_metrics(samples_from_record(simulate(params), params))
+    config = RunConfig.from_values(params)
+    metrics = compute_metrics(samples_from_record(simulate(config), config))
     assert metrics['rms_body_accel_wk'] == pytest.approx(run['metrics']['rms_body_accel_wk'],
                                                          rel=1e-9)
     figure = tmp_path / 'fronts.png'

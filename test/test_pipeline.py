@@ -16,6 +16,7 @@ pytest.importorskip('rclpy')
 from fullcar_sim.app.runner import PipelineError, run_pipeline  # noqa: E402
 from fullcar_sim.app.testing import run  # noqa: E402
 from fullcar_sim.core.analysis.contract import samples_from_record  # noqa: E402
+from fullcar_sim.core.config.run_config import RunConfig  # noqa: E402
 from fullcar_sim.core.config.schema import resolve  # noqa: E402
 from fullcar_sim.core.sim.integrator import simulate  # noqa: E402
 from fullcar_sim.io.results import read_samples  # noqa: E402
@@ -37,7 +38,9 @@ def cpu_load(processes=2):
 
 
 def assert_same_as_core(samples, params, controller=None):
-    core = samples_from_record(simulate(params, controller=controller), params)
+    """The pipeline's ``samples`` of the flat ``params`` equal the in-process core's."""
+    config = RunConfig.from_values(params)
+    core = samples_from_record(simulate(config, controller=controller), config)
     assert samples.time.shape == core.time.shape
     for field in ('time', 'heave', 'heave_rate', 'body_accel', 'pitch', 'pitch_rate',
                   'susp_travel', 'tire_defl', 'tire_load', 'motor_travel', 'actuator_force',
@@ -52,7 +55,7 @@ def test_processes_under_load_give_exactly_the_core_samples(tmp_path):
     with cpu_load():
         result = run_pipeline(params, tmp_path, timeout=240)
     assert result['complete'] and result['samples'] == 301
-    assert_same_as_core(read_samples(tmp_path, params), params)
+    assert_same_as_core(read_samples(tmp_path, RunConfig.from_values(params)), params)
 
 
 def test_motors_on_damper_mounts_publish_their_travel_and_are_recorded(tmp_path):
@@ -62,7 +65,7 @@ def test_motors_on_damper_mounts_publish_their_travel_and_are_recorded(tmp_path)
                      {'duration': 2.0, 'real_time_factor': 0.0, 'profile': 'iso8608'})
     result = run_pipeline(params, tmp_path / 'run', record=tmp_path / 'bag', timeout=240)
     assert result['complete'] and result['samples'] == 201
-    samples = read_samples(tmp_path / 'run', params)
+    samples = read_samples(tmp_path / 'run', RunConfig.from_values(params))
     assert_same_as_core(samples, params)
     assert np.any(samples.motor_travel[:, :2]) and not np.any(samples.motor_travel[:, 2:])
     metrics = result['metrics']
@@ -95,7 +98,7 @@ def test_start_order_does_not_matter(tmp_path):
         assert children['analysis'].wait(120) == 0
     finally:
         runner.stop_nodes(children)
-    assert_same_as_core(read_samples(tmp_path, params), params)
+    assert_same_as_core(read_samples(tmp_path, RunConfig.from_values(params)), params)
 
 
 def test_two_cars_in_namespaces_run_side_by_side_in_one_graph(tmp_path):
@@ -109,7 +112,8 @@ def test_two_cars_in_namespaces_run_side_by_side_in_one_graph(tmp_path):
         try:
             run_pipeline(params, tmp_path / namespace.strip('/'), namespace=namespace,
                          timeout=180)
-            results[namespace] = (params, read_samples(tmp_path / namespace.strip('/'), params))
+            config = RunConfig.from_values(params)
+            results[namespace] = (params, read_samples(tmp_path / namespace.strip('/'), config))
         except Exception as error:  # reported below, with the other car's outcome
             errors.append(error)
 

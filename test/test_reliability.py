@@ -193,7 +193,7 @@ class TestNodes:
                                                 Parameter('sprung_mass', value=math.nan)])
             result = pipeline.wait()
         assert not any(r.successful for r in results)
-        core = samples_from_record(simulate(result.params), result.params)
+        core = samples_from_record(simulate(result.config), result.config)
         np.testing.assert_array_equal(result.samples.tire_load, core.tire_load)
         np.testing.assert_array_equal(result.samples.heave, core.heave)
 
@@ -205,7 +205,7 @@ class TestNodes:
             pipeline.restart('road_profile')
             result = pipeline.wait(timeout=180)
         assert result.metrics['complete']
-        core = samples_from_record(simulate(result.params), result.params)
+        core = samples_from_record(simulate(result.config), result.config)
         np.testing.assert_allclose(result.samples.tire_load, core.tire_load, atol=1e-9)
         assert result.metrics['samples'] == 601
 

@@ -4,8 +4,7 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from fullcar_sim.core.config.schema import defaults
-from fullcar_sim.core.road.build import build_profile
+from fullcar_sim.core.road.build import build_profile, road_samples
 from fullcar_sim.core.road.profiles import (
     ISO8608_GD0,
     BumpRoad,
@@ -15,7 +14,6 @@ from fullcar_sim.core.road.profiles import (
     random_road,
     read_profile_csv,
 )
-from fullcar_sim.core.sim.integrator import road_samples
 
 
 def test_step_bump_sine_shapes():
@@ -28,12 +26,12 @@ def test_step_bump_sine_shapes():
     assert sine.heights(np.array([1.0, -1.0]), 0).tolist() == pytest.approx([0.02, 0.0])
 
 
-def test_rear_wheels_meet_the_profile_one_wheelbase_later():
-    params = {**defaults(), 'profile': 'iso8608'}
-    profile = build_profile(params, 200.0)
+def test_rear_wheels_meet_the_profile_one_wheelbase_later(config):
+    road = config(profile='iso8608').road
+    profile = build_profile(road, 200.0, 1.082)
     wheelbase = 2.8
-    heights = road_samples(profile, params, 0, 2000, wheelbase)
-    delay = int(round(wheelbase / params['speed'] * params['road_rate']))
+    heights = road_samples(profile, road, 0, 2000, wheelbase)
+    delay = int(round(wheelbase / road.speed * road.road_rate))
     np.testing.assert_allclose(heights[delay:, 2:], heights[:-delay, :2], atol=1e-12)
 
 
@@ -66,15 +64,15 @@ def test_iso_tracks_are_independent_seeded_and_fade_in():
     np.testing.assert_array_equal(same.left, same.right)
 
 
-def test_csv_profile(tmp_path):
+def test_csv_profile(tmp_path, config):
     path = tmp_path / 'road.csv'
     path.write_text('distance,left,right\n0,0,0\n10,0.1,0.2\n20,0,0\n')
     road = read_profile_csv(path)
     heights = corner_heights(road, np.array([5.0]), 2.0)
     np.testing.assert_allclose(heights[0], [0.05, 0.1, 0.03, 0.06])
-    params = {**defaults(), 'profile': 'file', 'profile_file': str(path)}
+    road = config(profile='file', profile_file=str(path)).road
     with pytest.raises(ValueError, match='covers 0 to 20 m, but the run needs up to 401 m'):
-        build_profile(params, 401.0)
+        build_profile(road, 401.0, 1.082)
 
 
 @pytest.mark.parametrize('text, message', [

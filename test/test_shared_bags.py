@@ -32,7 +32,7 @@ def test_analyze_of_a_ros2_bag_record_bag_gives_the_runs_metrics(name):
     expected = json.loads((SHARED / name / 'expected_metrics.json').read_text())
     run = read_run(SHARED / name / 'bag', files, overrides)
     assert run.stamps_ns.size == expected['samples']
-    ours = compute_metrics(run.samples, step_info(run.params))
+    ours = compute_metrics(run.samples, step_info(run.config.road))
     for metric, value in expected['metrics'].items():
         if metric in REWEIGHTED:
             assert ours[metric] == pytest.approx(value, rel=0.02), metric

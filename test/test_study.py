@@ -9,7 +9,7 @@ pytest.importorskip('pymoo')
 from fullcar_sim.app.study import ANSWER_METRICS, CASES, RETUNED, in_process, run_study  # noqa: E402
 from fullcar_sim.core.analysis.contract import samples_from_record  # noqa: E402
 from fullcar_sim.core.analysis.metrics import compute_metrics  # noqa: E402
-from fullcar_sim.core.config.schema import resolve  # noqa: E402
+from fullcar_sim.core.config.run_config import RunConfig  # noqa: E402
 from fullcar_sim.core.sim.integrator import simulate  # noqa: E402
 from fullcar_sim.io.resources import config_file  # noqa: E402
 
@@ -27,13 +27,13 @@ def test_the_retuned_case_is_the_searchs_best_road_holding_design(study):
     assert list(summary) == list(CASES) and RETUNED in CASES
     front = json.loads((output / 'retune' / 'pareto.json').read_text())
     best = min(front, key=lambda e: e['objectives']['road_holding'])
-    params = resolve([config_file('fullcar.yaml'), config_file('in_wheel_motor.yaml'),
-                      output / 'retune' / 'best_road_holding.yaml'], [],
-                     {'profile': 'iso8608', 'road_class': 'C', 'speed': 20.0,
-                      'duration': 20.0})
-    assert {n: params[n] for n in best['params']} == best['params']
+    params = RunConfig.load([config_file('fullcar.yaml'), config_file('in_wheel_motor.yaml'),
+                             output / 'retune' / 'best_road_holding.yaml'], [],
+                            {'profile': 'iso8608', 'road_class': 'C', 'speed': 20.0,
+                             'duration': 20.0})
+    assert {n: params.value(n) for n in best['params']} == best['params']
     # Judged on the cases' road seed, which the search did not see.
-    assert {r['seed'] for r in best['scenarios']} == {int(params['seed']) + 1}
+    assert {r['seed'] for r in best['scenarios']} == {params.road.seed + 1}
     metrics = compute_metrics(samples_from_record(simulate(params), params))
     assert summary[RETUNED]['iso8608']['rms_body_accel_wk'] == pytest.approx(
         metrics['rms_body_accel_wk'], rel=1e-9)
@@ -71,11 +71,11 @@ def test_the_speed_sweep_drives_each_case_at_every_speed_on_one_road():
             'standard': (), 'in_wheel': ('in_wheel_motor.yaml',),
             'in_wheel_damped': ('in_wheel_motor_damped.yaml',)}[case]]
         for k, speed in enumerate(speeds):
-            params = resolve(files, [], {'profile': 'iso8608', 'road_class': 'C',
-                                         'duration': 20.0, 'speed': speed,
-                                         'road_length': table['road_length'][k]})
+            params = RunConfig.load(files, [], {'profile': 'iso8608', 'road_class': 'C',
+                                                'duration': 20.0, 'speed': speed,
+                                                'road_length': table['road_length'][k]})
             alone = compute_metrics(samples_from_record(simulate(params), params),
-                                    step_info(params))
+                                    step_info(params.road))
             assert table['rms_body_accel_wk'][k] == pytest.approx(alone['rms_body_accel_wk'],
                                                                   rel=1e-7)
     # The rigid motors cost road holding at every speed.
@@ -89,9 +89,10 @@ def test_the_study_sets_each_linear_cases_frequency_domain_rms_beside_its_run(st
     output, summary = study
     spectral = json.loads((output / 'frequency_domain.json').read_text())
     assert set(spectral) == set(CASES) - {'in_wheel_skyhook'}   # semi-active: not linear
-    params = resolve([config_file('fullcar.yaml'), config_file('in_wheel_motor_damped.yaml')],
-                     [], {'profile': 'iso8608', 'road_class': 'C', 'speed': 20.0,
-                          'duration': 20.0})
+    params = RunConfig.load([config_file('fullcar.yaml'),
+                             config_file('in_wheel_motor_damped.yaml')],
+                            [], {'profile': 'iso8608', 'road_class': 'C', 'speed': 20.0,
+                                 'duration': 20.0})
     assert spectral['in_wheel_damped']['rms_body_accel_wk'] == pytest.approx(
         iso8608_rms(params)['rms_body_accel_wk'], rel=1e-12)
     # One 20 s realisation against the expectation: a few percent apart.
@@ -111,8 +112,9 @@ def test_the_handling_part_runs_every_car_through_every_test_on_both_roads(study
     assert list(handling) == list(CASES)
     assert all(list(roads) == list(HANDLING_ROADS) for roads in handling.values())
     # One entry against its own run: the in-wheel car's circle on the rough road.
-    params = resolve([config_file('fullcar.yaml'), config_file('in_wheel_motor.yaml')], [],
-                     {**HANDLING_TESTS['steady_state_circle'], **HANDLING_ROADS['iso8608_C']})
+    params = RunConfig.load([config_file('fullcar.yaml'), config_file('in_wheel_motor.yaml')],
+                            [], {**HANDLING_TESTS['steady_state_circle'],
+                                 **HANDLING_ROADS['iso8608_C']})
     metrics = compute_metrics(samples_from_record(simulate(params), params), None,
                               handling_info(params))
     entry = handling['in_wheel']['iso8608_C']['steady_state_circle']

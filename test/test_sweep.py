@@ -12,12 +12,13 @@ from fullcar_sim.app.cli import grid_from_tokens, main
 from fullcar_sim.app.sweep import chunk_size, grid_sweep
 from fullcar_sim.core.analysis.contract import samples_from_record
 from fullcar_sim.core.analysis.metrics import compute_metrics, step_info
+from fullcar_sim.core.config.run_config import RunConfig
 from fullcar_sim.core.config.schema import ParameterError, validate
 from fullcar_sim.core.explore.batch import SHARED, sweep_metrics
 from fullcar_sim.core.explore.design import Grid, same_road
-from fullcar_sim.core.road.build import build_profile
-from fullcar_sim.core.sim.integrator import road_length, simulate
-from fullcar_sim.core.vehicle.model import vehicle_from_params
+from fullcar_sim.core.road.build import run_profile
+from fullcar_sim.core.sim.integrator import simulate
+from fullcar_sim.core.vehicle.model import vehicle_from_config
 
 ISO = {'profile': 'iso8608', 'duration': 2.0, 'road_rate': 200}
 
@@ -75,7 +76,7 @@ def test_a_two_parameter_sweep_writes_every_variant_and_its_heat_maps(tmp_path):
     assert header[:2] == ['motor_mass', 'damping_front']
     grid = grid_from_tokens(tokens)
     # The same variants, one at a time through the batch core.
-    alone = sweep_metrics([validate({**ISO, 'motor_mass': m, 'damping_front': d})
+    alone = sweep_metrics([RunConfig.from_values({**ISO, 'motor_mass': m, 'damping_front': d})
                            for m, d in grid.rows(0, grid.size)])
     assert [tuple(map(float, r[:2])) for r in rows] == grid.rows(0, grid.size)
     for row, metrics in zip(rows, alone, strict=True):
@@ -87,14 +88,15 @@ def test_a_two_parameter_sweep_writes_every_variant_and_its_heat_maps(tmp_path):
 
 
 def test_the_dynamic_load_coefficient_is_the_dynamic_load_over_the_static_one():
-    params = validate({**ISO, 'motor_mass': 30.0})
+    params = RunConfig.from_values({**ISO, 'motor_mass': 30.0})
     metrics = sweep_metrics([params])[0]
-    g, mass = 9.81, float(params['sprung_mass'])
-    a, b = float(params['cg_to_front_axle']), float(params['cg_to_rear_axle'])
+    car = params.vehicle
+    g, mass = 9.81, car.sprung_mass
+    a, b = car.cg_to_front_axle, car.cg_to_rear_axle
     # Static loads from the free-body diagram, not from the model's code.
-    front = mass * g * b / (a + b) / 2 + (float(params['unsprung_mass_front']) + 30.0) * g
-    rear = mass * g * a / (a + b) / 2 + (float(params['unsprung_mass_rear']) + 30.0) * g
-    model = vehicle_from_params(params).static_tire_load
+    front = mass * g * b / (a + b) / 2 + (car.unsprung_mass_front + 30.0) * g
+    rear = mass * g * a / (a + b) / 2 + (car.unsprung_mass_rear + 30.0) * g
+    model = vehicle_from_config(params).static_tire_load
     assert model[0] == pytest.approx(front, rel=2e-3) and model[2] == pytest.approx(rear,
                                                                                      rel=2e-3)
     assert metrics['dyn_load_coefficient_front'] == pytest.approx(
@@ -191,9 +193,10 @@ SHARED_VALUES = {
 
 
 def alone(params):
-    """The metrics of one car run by itself: the single-car core, no batch."""
-    params = validate(params)
-    return compute_metrics(samples_from_record(simulate(params), params), step_info(params))
+    """The metrics of one car of flat ``params`` run by itself: the single-car core, no
+    batch."""
+    config = RunConfig.from_values(params)
+    return compute_metrics(samples_from_record(simulate(config), config), step_info(config.road))
 
 
 def test_every_name_a_batch_must_share_has_values_here():
@@ -226,12 +229,12 @@ def test_a_speed_sweep_on_an_iso_road_drives_every_speed_on_the_same_road():
     # a second and a metre of margin.
     assert road['road_length'] == math.ceil(35.0 * 3.0 + 1.0)
     distance = np.linspace(0.0, 5.0 * 3.0, 301)
-    heights = [build_profile({**road, 'speed': v}, road_length({**road, 'speed': v}))
-               .heights(distance, 0) for v in grid.values[0]]
+    heights = [run_profile(RunConfig.from_values({**road, 'speed': v})).heights(distance, 0)
+               for v in grid.values[0]]
     assert np.array_equal(heights[0], heights[1]) and np.array_equal(heights[0], heights[2])
     # Without it each speed would get a road of its own length, another realisation.
-    own = [build_profile({**base, 'speed': v}, road_length({**base, 'speed': v}))
-           .heights(distance, 0) for v in (5.0, 35.0)]
+    own = [run_profile(RunConfig.from_values({**base, 'speed': v})).heights(distance, 0)
+           for v in (5.0, 35.0)]
     assert not np.allclose(own[0], own[1])
 
 
@@ -269,6 +272,7 @@ def test_a_sweep_over_the_drivers_settings_gives_each_variant_its_own_drive(name
               else 'understeer_gradient')
     found = [float(r[header.index(metric)]) for r in rows]
     road = same_road(base, grid)
-    expected = [single_metrics({**road, name: value})[metric] for value in values]
+    expected = [single_metrics(RunConfig.from_values({**road, name: value}))[metric]
+                for value in values]
     assert found == pytest.approx(expected, rel=1e-9)
     assert found[0] != found[1]

@@ -8,16 +8,18 @@ import pytest
 from fullcar_sim.core.analysis.contract import samples_from_record
 from fullcar_sim.core.analysis.handling import handling_info
 from fullcar_sim.core.analysis.metrics import compute_metrics
-from fullcar_sim.core.config.schema import ParameterError, defaults, validate
+from fullcar_sim.core.config.schema import ParameterError
 from fullcar_sim.core.sim.integrator import simulate
-from fullcar_sim.core.vehicle.model import vehicle_from_params
+from fullcar_sim.core.vehicle.model import vehicle_from_config
 
 #: The in-wheel car on a flat road.
 IN_WHEEL = {'motor_mass': 30.0, 'profile': 'step', 'step_height': 0.0}
 
 
-def run(**changes):
-    case = validate({**defaults(), **IN_WHEEL, **changes})
+def run(config, **changes):
+    """The in-wheel car with ``changes`` (``config``: the fixture): its configuration,
+    its record and its metrics."""
+    case = config(IN_WHEEL, changes)
     record = simulate(case)
     samples = samples_from_record(record, case)
     return case, record, compute_metrics(samples, None, handling_info(case))
@@ -28,36 +30,38 @@ def caps(case, record):
     limit over the wheel's spin where that is lower."""
     omega = np.abs(record.corners('wheel_speed'))
     with np.errstate(divide='ignore'):
-        return np.minimum(case['motor_torque_max'], case['motor_power_max'] / omega)
+        return np.minimum(case.vehicle.motor_torque_max, case.vehicle.motor_power_max / omega)
 
 
-def test_no_motor_gives_more_than_its_torque_or_power_limit_and_the_clipping_is_counted():
+def test_no_motor_gives_more_than_its_torque_or_power_limit_and_the_clipping_is_counted(config):
     # Asked for 1500 N m per wheel from 15 m/s: the torque limit clips at first,
     # the power limit once the wheel spins faster than P / T_max.
-    case, record, metrics = run(manoeuvre='step_steer', steer_amplitude=0.0, speed=15.0,
-                                drive_torque=1500.0, duration=6.0)
+    case, record, metrics = run(config, manoeuvre='step_steer', steer_amplitude=0.0,
+                                speed=15.0, drive_torque=1500.0, duration=6.0)
     motor, omega = record.corners('motor_torque'), record.corners('wheel_speed')
     limit = caps(case, record)
     assert np.all(np.abs(motor) <= limit * (1.0 + 1e-9))
-    assert np.all(np.abs(motor * omega) <= case['motor_power_max'] * (1.0 + 1e-9))
-    assert np.max(omega) * case['motor_torque_max'] > case['motor_power_max']  # power binds
+    assert np.all(np.abs(motor * omega) <= case.vehicle.motor_power_max * (1.0 + 1e-9))
+    # power binds
+    assert np.max(omega) * case.vehicle.motor_torque_max > case.vehicle.motor_power_max
     assert np.all(record.corners('brake_torque') == 0.0)
     assert metrics['torque_limited_fraction'] == 1.0
-    assert metrics['peak_motor_torque'] == pytest.approx(case['motor_torque_max'])
+    assert metrics['peak_motor_torque'] == pytest.approx(case.vehicle.motor_torque_max)
 
 
-def test_braking_beyond_regeneration_goes_to_the_friction_brakes_and_the_energy_closes():
+def test_braking_beyond_regeneration_goes_to_the_friction_brakes_and_the_energy_closes(config):
     # Front brakes only, 1000 N m each from 30 m/s: more than the motors can take
     # back (60 kW / 82 rad/s = 730 N m), less than the front tires can pass on.
-    case, record, metrics = run(manoeuvre='step_steer', steer_amplitude=0.0, speed=30.0,
-                                drive_torque=-1000.0, driven_axles='front', duration=2.0)
+    case, record, metrics = run(config, manoeuvre='step_steer', steer_amplitude=0.0,
+                                speed=30.0, drive_torque=-1000.0, driven_axles='front',
+                                duration=2.0)
     motor, brake = record.corners('motor_torque'), record.corners('brake_torque')
     request, omega = record.corners('torque_request'), record.corners('wheel_speed')
     front = slice(0, 2)
     np.testing.assert_allclose((motor + brake)[:, front], request[:, front], rtol=1e-12)
     np.testing.assert_allclose(-motor[:, front], caps(case, record)[:, front], rtol=1e-12)
     # The brakes work while the power limit is below the request, and only then.
-    beyond = np.abs(omega[:, front]) * 1000.0 > case['motor_power_max']
+    beyond = np.abs(omega[:, front]) * 1000.0 > case.vehicle.motor_power_max
     assert beyond.any() and not beyond.all()
     assert np.all(brake[:, front][beyond] < 0.0) and np.all(brake[:, front][~beyond] == 0.0)
     assert np.all(record.corners('wheel_torque')[:, 2:] == 0.0)
@@ -72,34 +76,35 @@ def test_braking_beyond_regeneration_goes_to_the_friction_brakes_and_the_energy_
     assert metrics['motor_energy'] < 0.0 < metrics['friction_brake_energy']
 
 
-def test_the_standard_car_cannot_vectorise_and_says_why():
+def test_the_standard_car_cannot_vectorise_and_says_why(config):
     with pytest.raises(ParameterError, match=r"torque_control='torque_vectoring' needs "
                                              r'in-wheel motors .*open differential'):
-        validate({'manoeuvre': 'step_steer', 'torque_control': 'torque_vectoring'})
+        config(manoeuvre='step_steer', torque_control='torque_vectoring')
 
 
-def test_limits_out_of_reach_change_nothing():
+def test_limits_out_of_reach_change_nothing(config):
     base = dict(manoeuvre='double_lane_change', speed_control='hold', speed=15.0,
                 duration=6.0, profile='iso8608')
-    _, far, _ = run(**base, motor_torque_max=15000.0, motor_power_max=5e6)
-    _, farther, _ = run(**base, motor_torque_max=20000.0, motor_power_max=1e7)
+    _, far, _ = run(config, **base, motor_torque_max=15000.0, motor_power_max=5e6)
+    _, farther, _ = run(config, **base, motor_torque_max=20000.0, motor_power_max=1e7)
     np.testing.assert_allclose(far.rows, farther.rows, rtol=1e-12, atol=1e-12)
     np.testing.assert_array_equal(far.corners('motor_torque'), far.corners('torque_request'))
 
 
-def test_a_neutral_yaw_rate_reference_raises_the_gain_by_the_single_track_models_change():
+def test_a_neutral_yaw_rate_reference_raises_the_gain_by_the_single_track_models_change(config):
     # Small steer, low CG: the car is its single-track model, whose steady gain is
     # v / (L + K v^2); torque vectoring toward K = 0 makes it v / L.
     linear = dict(manoeuvre='step_steer', steer_amplitude=0.004, steer_start=0.5, speed=20.0,
                   duration=6.0, cg_height=0.05, drag_area=0.0,
                   rolling_resistance_coefficient=0.0, speed_control='hold')
-    case, _, plain = run(**linear)
-    _, _, vectored = run(**linear, torque_control='torque_vectoring', tv_understeer_ratio=0.0)
-    vehicle = vehicle_from_params(case)
-    length, speed = vehicle.wheelbase, case['speed']
+    case, _, plain = run(config, **linear)
+    _, _, vectored = run(config, **linear, torque_control='torque_vectoring',
+                         tv_understeer_ratio=0.0)
+    vehicle = vehicle_from_config(case)
+    length, speed = vehicle.wheelbase, case.road.speed
     a, b = vehicle.corner_x[0], -vehicle.corner_x[2]
-    stiffness = case['cornering_stiffness_max'] * np.sin(
-        2.0 * np.arctan(vehicle.static_tire_load / case['cornering_stiffness_peak_load']))
+    stiffness = case.tire.cornering_stiffness_max * np.sin(
+        2.0 * np.arctan(vehicle.static_tire_load / case.tire.cornering_stiffness_peak_load))
     understeer = vehicle.total_mass / length * (b / stiffness[:2].sum()
                                                 - a / stiffness[2:].sum())
     predicted = speed / length - speed / (length + understeer * speed ** 2)
@@ -108,18 +113,18 @@ def test_a_neutral_yaw_rate_reference_raises_the_gain_by_the_single_track_models
     assert vectored['yaw_rate_error_rms'] < plain['yaw_rate_error_rms']
 
 
-def test_the_vectoring_moment_is_what_the_longitudinal_forces_give_on_the_circle():
+def test_the_vectoring_moment_is_what_the_longitudinal_forces_give_on_the_circle(config):
     # In the steady turn each wheel's torque less its rolling resistance and
     # spin-up passes to its tire: the moment -sum y F_x of the published forces is
     # the one the published requests make.
-    case, record, _ = run(manoeuvre='steady_state_circle', speed=10.0, speed_end=12.0,
+    case, record, _ = run(config, manoeuvre='steady_state_circle', speed=10.0, speed_end=12.0,
                           duration=20.0, torque_control='torque_vectoring')
-    vehicle = vehicle_from_params(case)
-    r, y = case['wheel_radius'], vehicle.corner_y
+    vehicle = vehicle_from_config(case)
+    r, y = case.vehicle.wheel_radius, vehicle.corner_y
     steady = (record.time > 8.0) & (record.time < 18.0)
     spin_up = vehicle.wheel_inertia * np.gradient(record.corners('wheel_speed'), record.time,
                                                   axis=0)
-    rolling = case['rolling_resistance_coefficient'] * record.corners('tire_load') * r
+    rolling = case.tire.rolling_resistance_coefficient * record.corners('tire_load') * r
     passed = (record.corners('torque_request') - spin_up - rolling) / r
     asked = -(passed * y).sum(axis=1)[steady]
     given = -(record.corners('tire_force_long') * y).sum(axis=1)[steady]
@@ -127,21 +132,22 @@ def test_the_vectoring_moment_is_what_the_longitudinal_forces_give_on_the_circle
     assert np.min(np.abs(asked)) > 100.0        # it does vectorise
     # And no tire passes more than its friction ellipse allows, sample by sample.
     force = np.hypot(record.corners('tire_force_long'), record.corners('tire_force_lat'))
-    assert np.all(force <= case['friction_coefficient'] * record.corners('tire_load')
+    assert np.all(force <= case.tire.friction_coefficient * record.corners('tire_load')
                   * (1.0 + 1e-9) + 1e-9)
 
 
-def test_traction_control_holds_a_spinning_wheel_near_its_slip_limit():
+def test_traction_control_holds_a_spinning_wheel_near_its_slip_limit(config):
     # On mu = 0.3 this tire's longitudinal force peaks near a slip ratio of
     # 0.035 (B kappa = tan(pi / 2C), B = C_kappa / (C mu F_z) = 20 / (1.65 x 0.3)):
     # held near it, the car pulls away faster than with its wheels spinning.
     launch = dict(manoeuvre='step_steer', steer_amplitude=0.0, speed=3.0, duration=2.0,
                   drive_torque=800.0, friction_coefficient=0.3)
-    _, free, _ = run(**launch)
-    case, held, _ = run(**launch, torque_control='traction_control', slip_ratio_max=0.03)
+    _, free, _ = run(config, **launch)
+    case, held, _ = run(config, **launch, torque_control='traction_control',
+                        slip_ratio_max=0.03)
     after = free.time > 0.5
     assert np.max(free.corners('slip_ratio')[after]) > 0.5
-    assert np.max(held.corners('slip_ratio')[after]) < 2.0 * case['slip_ratio_max']
+    assert np.max(held.corners('slip_ratio')[after]) < 2.0 * case.control.slip_ratio_max
     assert held['vx'][-1] > free['vx'][-1]
 
 
@@ -150,32 +156,32 @@ EXTERNAL_TORQUE = dict(manoeuvre='double_lane_change', speed_control='hold', spe
                        duration=4.0, torque_control='external')
 
 
-def test_an_external_torque_vectoring_law_steers_the_yaw_like_the_built_in_one():
+def test_an_external_torque_vectoring_law_steers_the_yaw_like_the_built_in_one(config):
     # The built-in law at the node's sample time, one period late: close to the
     # built-in law in the kernel, far from no law at all.
     from fullcar_sim.core.sim.controllers import torque_vectoring_controller
-    case = validate({**defaults(), **IN_WHEEL, **EXTERNAL_TORQUE})
+    case = config(IN_WHEEL, EXTERNAL_TORQUE)
     outside = simulate(case, torque_controller=torque_vectoring_controller(case))
-    inside = simulate({**case, 'torque_control': 'torque_vectoring'})
-    plain = simulate({**case, 'torque_control': 'none'})
+    inside = simulate(case.replace(torque_control='torque_vectoring'))
+    plain = simulate(case.replace(torque_control='none'))
     gap = np.max(np.abs(outside['yaw_rate'] - inside['yaw_rate']))
     assert gap < 0.2 * np.max(np.abs(plain['yaw_rate'] - inside['yaw_rate']))
     # Before its first command acts, the driver's split drives the wheels.
-    first = outside.time < 1.0 / case['publish_rate']
+    first = outside.time < 1.0 / case.simulator.publish_rate
     np.testing.assert_array_equal(outside.corners('torque_request')[first],
                                   outside.corners('driver_torque')[first])
 
 
-def test_an_external_torque_controller_needs_its_law_and_in_wheel_motors():
+def test_an_external_torque_controller_needs_its_law_and_in_wheel_motors(config):
     from fullcar_sim.core.sim.controllers import torque_vectoring_controller
-    case = validate({**defaults(), **IN_WHEEL, **EXTERNAL_TORQUE, 'torque_control': 'none'})
+    case = config(IN_WHEEL, EXTERNAL_TORQUE, torque_control='none')
     with pytest.raises(ParameterError, match="torque controller needs torque_control='external'"):
         simulate(case, torque_controller=torque_vectoring_controller(case))
     with pytest.raises(ParameterError, match="torque_control='external' needs in-wheel motors"):
-        validate({**EXTERNAL_TORQUE})
+        config(EXTERNAL_TORQUE)
     with pytest.raises(ParameterError, match="torque_control='external' needs publish_rate "
                                              "<= road_rate"):
-        validate({**IN_WHEEL, **EXTERNAL_TORQUE, 'publish_rate': 500, 'road_rate': 250})
+        config(IN_WHEEL, EXTERNAL_TORQUE, publish_rate=500, road_rate=250)
 
 
 def test_a_silent_torque_controller_falls_back_to_the_drivers_split():
@@ -189,19 +195,19 @@ def test_a_silent_torque_controller_falls_back_to_the_drivers_split():
     assert np.all(np.isnan(link.forces(20, 10, wall=1.0))) and link.fallen_back
 
 
-def test_a_torque_controller_is_refused_a_nan_and_clipped_to_the_motor_limit():
-    case = validate({**defaults(), **IN_WHEEL, **EXTERNAL_TORQUE, 'duration': 0.5})
+def test_a_torque_controller_is_refused_a_nan_and_clipped_to_the_motor_limit(config):
+    case = config(IN_WHEEL, EXTERNAL_TORQUE, duration=0.5)
     with pytest.raises(ParameterError, match='not finite'):
         simulate(case, torque_controller=lambda seen: np.array([np.nan, 0.0, 0.0, 0.0]))
     record = simulate(case, torque_controller=lambda seen: np.full(4, 1e6))
-    acting = record.time >= 2.0 / case['publish_rate']     # from the second period on
+    acting = record.time >= 2.0 / case.simulator.publish_rate    # from the second period on
     np.testing.assert_array_equal(record.corners('torque_request')[acting],
-                                  case['motor_torque_max'])
+                                  case.vehicle.motor_torque_max)
 
 
 @pytest.mark.ros
 @pytest.mark.parametrize('suspension', ['external', 'passive'])
-def test_the_example_node_as_torque_controller_gives_the_in_process_run(suspension):
+def test_the_example_node_as_torque_controller_gives_the_in_process_run(config, suspension):
     # 'external': one node answers the suspension and the torques; 'passive':
     # the torques alone (the plan leaves the suspension as the run has it).
     pytest.importorskip('rclpy')
@@ -212,9 +218,9 @@ def test_the_example_node_as_torque_controller_gives_the_in_process_run(suspensi
                  'controller_torque_law': 'torque_vectoring', 'suspension_control': suspension}
     with Pipeline(overrides, controller='suspension_controller') as pipeline:
         result = pipeline.wait(timeout=120)
-    params = result.params
-    assert params['suspension_control'] == suspension
-    forces = (example_controller(params, str(params['controller_law']))
+    params = config(result.params)
+    assert params.control.suspension_control == suspension
+    forces = (example_controller(params, params.control.controller_law)
               if suspension == 'external' else None)
     core = samples_from_record(simulate(
         params, controller=forces, torque_controller=torque_vectoring_controller(params)),
@@ -233,7 +239,7 @@ def test_the_example_node_as_torque_controller_gives_the_in_process_run(suspensi
 
 
 @pytest.mark.ros
-def test_suspension_and_torque_control_from_two_nodes_give_the_in_process_run():
+def test_suspension_and_torque_control_from_two_nodes_give_the_in_process_run(config):
     # The example node answers the suspension, a second one (the example with
     # its own overrides) the torques; the run starts once both publish.
     pytest.importorskip('rclpy')
@@ -246,9 +252,9 @@ def test_suspension_and_torque_control_from_two_nodes_give_the_in_process_run():
     with Pipeline(overrides, controller='suspension_controller') as pipeline:
         pipeline.start(str(Path(__file__).resolve().parent / 'torque_controller.py'))
         result = pipeline.wait(timeout=120)
-    params = result.params
+    params = config(result.params)
     core = samples_from_record(simulate(
-        params, controller=example_controller(params, str(params['controller_law'])),
+        params, controller=example_controller(params, params.control.controller_law),
         torque_controller=torque_vectoring_controller(params)), params)
     for field in ('yaw_rate', 'torque_request', 'actuator_force', 'heave'):
         np.testing.assert_allclose(getattr(result.samples, field), getattr(core, field),

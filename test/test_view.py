@@ -12,13 +12,14 @@ import pytest
 
 from fullcar_sim.core.analysis.scene import primitives, scene
 from fullcar_sim.core.config.schema import defaults, validate
+from fullcar_sim.core.vehicle.model import vehicle_from_config
 
 DAMPED = {'motor_mass': 30.0, 'motor_mount': 'dynamic_damper'}
 
 
-def test_at_rest_the_car_stands_on_the_road_at_its_static_heights():
-    params = validate(defaults())
-    still = scene(params, (2.0, 0.0), 0.0, 0.0, 0.0, 0.0, np.zeros(4), np.zeros(4), np.zeros(4))
+def test_at_rest_the_car_stands_on_the_road_at_its_static_heights(config):
+    still = scene(vehicle_from_config(config()), (2.0, 0.0), 0.0, 0.0, 0.0, 0.0, np.zeros(4),
+                  np.zeros(4), np.zeros(4))
     assert still.body_position.tolist() == [2.0, 0.0, 0.59]
     np.testing.assert_allclose(still.wheel_centres[:, 2], 0.365)
     np.testing.assert_allclose(still.road_points[:, 2], 0.0)
@@ -29,10 +30,10 @@ def test_at_rest_the_car_stands_on_the_road_at_its_static_heights():
     assert still.body_size.tolist() == pytest.approx([2.8 + 0.73, 1.082, 0.5])
 
 
-def test_a_pitched_heaving_car_moves_its_corners_as_the_model_does():
-    params = validate({**defaults(), **DAMPED})
+def test_a_pitched_heaving_car_moves_its_corners_as_the_model_does(config):
     travel, deflection, mount = np.full(4, 0.01), np.full(4, 0.002), np.full(4, 0.003)
-    moved = scene(params, (0.0, 0.0), 0.0, 0.02, np.pi / 2, 0.05, travel, deflection, mount)
+    moved = scene(vehicle_from_config(config(DAMPED)), (0.0, 0.0), 0.0, 0.02, np.pi / 2, 0.05,
+                  travel, deflection, mount)
     # nose down: the front corners 1.15 * 0.02 lower, the rear 1.65 * 0.02 higher
     wheel = 0.05 + np.array([-1.15, -1.15, 1.65, 1.65]) * 0.02 + 0.01
     np.testing.assert_allclose(moved.wheel_centres[:, 2], 0.365 + wheel)

@@ -22,9 +22,10 @@ def analyze_bag(path: Path, output: Path, params_files: Sequence[Path] = (),
                 ) -> dict[str, float]:
     """Metrics and plots of a recorded run, written like the analysis node's."""
     run = read_run(path, params_files, overrides, namespace)
-    metrics = compute_metrics(run.samples, step_info(run.params), handling_info(run.params))
-    expected = int(round(float(run.params['duration']) * int(run.params['publish_rate']))) + 1
-    write_results(Path(output), metrics, run.stamps_ns, run.values, expected, run.params)
+    config = run.config
+    metrics = compute_metrics(run.samples, step_info(config.road), handling_info(config))
+    expected = int(round(config.simulator.duration * config.simulator.publish_rate)) + 1
+    write_results(Path(output), metrics, run.stamps_ns, run.values, expected, config)
     plot_cases({Path(path).name: run.samples}, Path(path).name, Path(output) / 'plots')
     return metrics
 
@@ -38,10 +39,10 @@ def compare_bags(path_a: Path, path_b: Path, output: Path,
         label_a, label_b = f'A: {label_a}', f'B: {label_b}'
     run_a = read_run(path_a, (), overrides, namespace)
     run_b = read_run(path_b, (), overrides, namespace)
-    metrics_a = compute_metrics(run_a.samples, step_info(run_a.params),
-                                handling_info(run_a.params))
-    metrics_b = compute_metrics(run_b.samples, step_info(run_b.params),
-                                handling_info(run_b.params))
+    metrics_a = compute_metrics(run_a.samples, step_info(run_a.config.road),
+                                handling_info(run_a.config))
+    metrics_b = compute_metrics(run_b.samples, step_info(run_b.config.road),
+                                handling_info(run_b.config))
     table = '\n'.join([f'# {label_b} against {label_a}', ''] +
                       change_table({label_a: metrics_a, label_b: metrics_b})) + '\n'
     atomic_write_text(Path(output) / 'compare.md', table)

@@ -230,21 +230,19 @@ def _export_fmu(args: argparse.Namespace) -> int:
 
 
 def _road_export(args: argparse.Namespace) -> int:
-    from ..core.config.schema import resolve
-    from ..core.road.build import build_profile
+    from ..core.config.run_config import RunConfig
+    from ..core.road.build import run_profile
     from ..core.road.crg import road_grid, write_crg
-    from ..core.sim.integrator import road_length
-    params = resolve(args.params_file, args.overrides)
+    config = RunConfig.load(args.params_file, args.overrides)
     # The road a run builds (an ISO realisation depends on its length), written
     # one metre past it, as the car's own ISO road is built.
-    profile = build_profile(params, road_length(params))
-    length = road_length(params) + 1.0
-    path = write_crg(args.output, profile, length,
-                     float(params['track_width']),
-                     comment=f"fullcar_sim road: profile {params['profile']}")
+    profile = run_profile(config)
+    length = config.road_length + 1.0
+    track = config.vehicle.track_width
+    path = write_crg(args.output, profile, length, track,
+                     comment=f'fullcar_sim road: profile {config.road.profile}')
     print(f'wrote {path}: {road_grid(profile, length)[0][-1]:g} m of the '
-          f'{params["profile"]} road, left and right tracks '
-          f'at v = +-{0.5 * float(params["track_width"]):g} m')
+          f'{config.road.profile} road, left and right tracks at v = +-{0.5 * track:g} m')
     return 0
 
 
@@ -266,20 +264,21 @@ def _params(args: argparse.Namespace) -> int:
 
 
 def _modes(args: argparse.Namespace) -> int:
-    from ..core.config.schema import resolve
+    from ..core.config.run_config import RunConfig
     from ..core.vehicle.modes import modes, modes_table
-    print(modes_table(modes(resolve(args.params_file, args.overrides)), shown=args.shares))
+    print(modes_table(modes(RunConfig.load(args.params_file, args.overrides)),
+                      shown=args.shares))
     return 0
 
 
 def _frf(args: argparse.Namespace) -> int:
     from ..core.analysis.frequency import log_frequencies
-    from ..core.config.schema import resolve
+    from ..core.config.run_config import RunConfig
     from .frf import parse_cases, write_frf
     files = parse_cases(args.case)
-    cases = ({name: resolve([*args.params_file, path], args.overrides)
+    cases = ({name: RunConfig.load([*args.params_file, path], args.overrides)
               for name, path in files.items()} if files
-             else {'car': resolve(args.params_file, args.overrides)})
+             else {'car': RunConfig.load(args.params_file, args.overrides)})
     low, high = (float(v) for v in args.band.split(':'))
     if not 0.0 < low < high:
         raise ValueError(f'--band {args.band!r}: need 0 < LOW < HIGH (Hz)')
@@ -292,13 +291,14 @@ def _frf(args: argparse.Namespace) -> int:
 
 
 def _mount_tuning(args: argparse.Namespace) -> int:
+    from ..core.config.run_config import RunConfig
     from ..core.config.schema import resolve
     from ..core.vehicle.model import den_hartog_mount
     params = resolve(args.params_file, args.overrides)
     if float(params['motor_mass']) <= 0.0:
         raise ParameterError([f"motor_mass={params['motor_mass']!r}: there is no motor to "
                               'mount; allowed: (0, 200] kg, e.g. -p motor_mass:=30.0'])
-    tuned = den_hartog_mount(params)
+    tuned = den_hartog_mount(RunConfig.from_values(params).vehicle)
     # A ROS parameter file: `fullcar-sim mount-tuning ... > tuned.yaml` is one
     # more --params-file.
     print(f"# Den Hartog's tuning for a {float(params['motor_mass']):g} kg motor on "

@@ -13,13 +13,14 @@ from __future__ import annotations
 
 import csv
 import io
+import itertools
 from pathlib import Path
 from typing import Mapping, Optional, Sequence
 
 import numpy as np
 
 from ..core.analysis.frequency import frequency_response, iso8608_rms
-from ..core.config.schema import Value
+from ..core.config.run_config import RunConfig
 from ..core.vehicle.modes import modes
 from ..core.vehicle.statespace import check_linear
 from ..io.files import atomic_write_json, atomic_write_text, save_figure
@@ -54,13 +55,13 @@ def by_axle(responses: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
     return found
 
 
-def case_responses(cases: Mapping[str, Mapping[str, Value]], inputs: Sequence[str],
+def case_responses(cases: Mapping[str, RunConfig], inputs: Sequence[str],
                    frequency: np.ndarray) -> dict[str, dict[str, dict[str, np.ndarray]]]:
     """``{case: {input: {output: response}}}``; every case is checked first."""
-    for params in cases.values():
-        check_linear(params)
-    return {case: {kind: by_axle(frequency_response(params, kind, frequency))
-                   for kind in inputs} for case, params in cases.items()}
+    for config in cases.values():
+        check_linear(config.control)
+    return {case: {kind: by_axle(frequency_response(config, kind, frequency))
+                   for kind in inputs} for case, config in cases.items()}
 
 
 def frf_csv(responses: Mapping[str, Mapping[str, Mapping[str, np.ndarray]]],
@@ -97,7 +98,7 @@ def plot_bode(responses: Mapping[str, Mapping[str, np.ndarray]], frequency: np.n
     for k, name in enumerate(shown):
         magnitude = axes[2 * (k // columns), k % columns]
         phase = axes[2 * (k // columns) + 1, k % columns]
-        for colour, (case, outputs) in zip(colours, responses.items(), strict=True):
+        for colour, (case, outputs) in zip(itertools.cycle(colours), responses.items()):
             if name not in outputs:
                 continue
             magnitude.loglog(frequency, np.abs(outputs[name]), color=colour, label=case)
@@ -124,15 +125,15 @@ def plot_bode(responses: Mapping[str, Mapping[str, np.ndarray]], frequency: np.n
     return path
 
 
-def write_frf(cases: Mapping[str, Mapping[str, Value]], inputs: Sequence[str],
+def write_frf(cases: Mapping[str, RunConfig], inputs: Sequence[str],
               frequency: np.ndarray, output: Path) -> list[Path]:
     """The CSV, one Bode figure per input and the ISO 8608 JSON of ``cases``
-    (validated parameters by name); returns the files written."""
+    (configurations by name); returns the files written."""
     responses = case_responses(cases, inputs, frequency)
     output = Path(output)
     written = [atomic_write_text(output / 'frf.csv', frf_csv(responses, frequency))]
-    mode_frequencies = {case: [m.frequency for m in modes(params)]
-                        for case, params in cases.items()}
+    mode_frequencies = {case: [m.frequency for m in modes(config)]
+                        for case, config in cases.items()}
     for kind in inputs:
         written.append(plot_bode({case: r[kind] for case, r in responses.items()}, frequency,
                                  mode_frequencies, output / f'frf_{kind}.png',
@@ -141,11 +142,11 @@ def write_frf(cases: Mapping[str, Mapping[str, Value]], inputs: Sequence[str],
     return written
 
 
-def iso8608_summary(cases: Mapping[str, Mapping[str, Value]]) -> dict:
+def iso8608_summary(cases: Mapping[str, RunConfig]) -> dict:
     """Each case's frequency-domain RMS metrics on its ISO 8608 road, and what is counted."""
     return {'counts': COUNTS,
-            'cases': {case: {'road_class': params['road_class'], 'speed': params['speed'],
-                             'metrics': iso8608_rms(params)} for case, params in cases.items()}}
+            'cases': {case: {'road_class': config.road.road_class, 'speed': config.road.speed,
+                             'metrics': iso8608_rms(config)} for case, config in cases.items()}}
 
 
 def parse_cases(tokens: Optional[Sequence[str]]) -> dict[str, Path]:

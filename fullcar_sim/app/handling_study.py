@@ -29,7 +29,8 @@ from ..core.analysis.handling import (
     steady_mean,
 )
 from ..core.analysis.metrics import METRIC_UNITS, Samples, compute_metrics, handling_limit
-from ..core.config.schema import Value, resolve
+from ..core.config.run_config import RunConfig
+from ..core.config.schema import Value
 from ..core.driver.course import course_of
 from ..core.driver.manoeuvre import SWD_DURATION, SWD_FREQUENCY
 from ..core.sim.integrator import simulate
@@ -83,7 +84,7 @@ PENALTY_METRICS = (('steady_state_circle', 'understeer_gradient'),
                    ('double_lane_change', 'cones_hit'))
 
 #: One run of the handling part: its parameters and samples.
-Run = tuple[Mapping[str, Value], Samples]
+Run = tuple[RunConfig, Samples]
 #: The runs by case, road and test.
 Runs = dict[str, dict[str, dict[str, Run]]]
 
@@ -100,9 +101,9 @@ def handling_runs(base_files: Sequence[Path] = (), overrides: Sequence[str] = ()
         for road, surface in HANDLING_ROADS.items():
             runs[case][road] = {}
             for test, manoeuvre in HANDLING_TESTS.items():
-                params = resolve([], [], {**base, **manoeuvre, **surface})
-                record = simulate(params, progress=ProgressBar(f'{case}/{road}/{test}'))
-                runs[case][road][test] = (params, samples_from_record(record, params))
+                config = RunConfig.load(extra={**base, **manoeuvre, **surface})
+                record = simulate(config, progress=ProgressBar(f'{case}/{road}/{test}'))
+                runs[case][road][test] = (config, samples_from_record(record, config))
     return runs
 
 
@@ -113,8 +114,8 @@ def handling_summary(runs: Runs) -> dict[str, dict[str, dict[str, dict]]]:
         summary[case] = {}
         for road, tests in roads.items():
             summary[case][road] = {}
-            for test, (params, samples) in tests.items():
-                info = handling_info(params)
+            for test, (config, samples) in tests.items():
+                info = handling_info(config)
                 metrics = compute_metrics(samples, None, info)
                 summary[case][road][test] = {
                     'metrics': {name: metrics[name]
@@ -227,11 +228,11 @@ _TITLES = {'understeer_curve': 'Understeer: road-wheel angle against lateral acc
            'lane_change': 'ISO 3888-1 lane change: the CG among the cones'}
 
 
-def _understeer(axis, case: str, params: Mapping[str, Value], samples: Samples) -> None:
+def _understeer(axis, case: str, config: RunConfig, samples: Samples) -> None:
     # Each averaged over a second, so that a rough road's noise does not hide the curve.
     # Up to where the path was lost: beyond it the car no longer drives the circle.
     held, _ = path_held(samples.time, {n: getattr(samples, n) for n in HANDLING_INPUTS},
-                        handling_info(params))
+                        handling_info(config))
     settled = slice(int(np.searchsorted(samples.time, SETTLE_TIME)), held)
     accel = steady_mean(samples.time, samples.lateral_accel)[settled]
     steer = np.degrees(steady_mean(samples.time, samples.steer))[settled]
@@ -240,17 +241,17 @@ def _understeer(axis, case: str, params: Mapping[str, Value], samples: Samples) 
     axis.set_ylabel('road-wheel angle (deg, 1 s mean)')
 
 
-def _step(axis, case: str, params: Mapping[str, Value], samples: Samples) -> None:
+def _step(axis, case: str, config: RunConfig, samples: Samples) -> None:
     axis.plot(samples.time, np.degrees(samples.yaw_rate), linestyle=CASE_STYLES[case],
               label=case)
     axis.set_xlabel('time (s)')
     axis.set_ylabel('yaw rate (deg/s)')
 
 
-def _sine_with_dwell(axis, case: str, params: Mapping[str, Value], samples: Samples) -> None:
+def _sine_with_dwell(axis, case: str, config: RunConfig, samples: Samples) -> None:
     # As FMVSS 126 judges it: the yaw rate over its first peak after the steer
     # reverses, against the limits 1.00 s and 1.75 s after the completion of steer.
-    start = float(params['steer_start'])
+    start = config.manoeuvre.steer_start
     turned = -samples.yaw_rate * np.sign(np.interp(start + 0.25 / SWD_FREQUENCY, samples.time,
                                                    samples.steer))
     after = (samples.time >= start + 0.5 / SWD_FREQUENCY) & (
@@ -266,11 +267,11 @@ def _sine_with_dwell(axis, case: str, params: Mapping[str, Value], samples: Samp
     axis.set_ylabel('yaw rate over its first peak (%)')
 
 
-def _lane_change(axis, case: str, params: Mapping[str, Value], samples: Samples) -> None:
+def _lane_change(axis, case: str, config: RunConfig, samples: Samples) -> None:
     axis.plot(samples.position_x, samples.lateral_position, linestyle=CASE_STYLES[case],
               label=case)
     if case == FIGURE_CASES[0]:
-        cones = course_of(params).cones()
+        cones = course_of(config).cones()
         axis.plot(cones[:, 0], cones[:, 1], '^', color='tab:orange', label='cones')
     axis.set_xlabel('x (m)')
     axis.set_ylabel('y of the CG (m)')

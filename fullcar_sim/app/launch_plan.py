@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Mapping, Optional
 
+from ..core.config.run_config import RunConfig
 from ..core.config.schema import Value, parse_override, resolve, validate
 from ..core.sim.commands import external_kinds
 from ..io.resources import config_file
@@ -65,7 +66,7 @@ def pipeline_plan(params: Mapping[str, Value], record: Optional[Path] = None,
     extra: dict[str, Value] = {} if record is None else {'bag_path': str(Path(record).resolve())}
     if controller:
         extra['controller_in_loop'] = lockstep
-        if not external_kinds(params):
+        if not external_kinds(RunConfig.from_values(params)):
             extra['suspension_control'] = 'external'
     shared = validate({**params, **extra,
                        'ack_consumers': max(consumers, int(params.get('ack_consumers', 0)))})

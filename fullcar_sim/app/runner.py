@@ -11,14 +11,16 @@ even when the runner itself is killed (Linux parent-death signal).
 from __future__ import annotations
 
 import ctypes
+import fcntl
 import os
 import re
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
-from typing import Callable, Mapping, Optional, Sequence
+from typing import IO, Callable, Mapping, Optional, Sequence
 
 import yaml
 
@@ -42,6 +44,29 @@ def _die_with_parent() -> None:
         ctypes.CDLL('libc.so.6', use_errno=True).prctl(1, signal.SIGTERM)
     except OSError:  # not Linux: Ctrl-C and normal exits still stop the children
         pass
+
+
+#: The ROS domain ids a run may claim: Fast DDS on Linux supports 0..101 (its port
+#: arithmetic); 0 is left to the user's own ROS graph.
+CLAIMABLE_DOMAINS = range(1, 102)
+
+
+def claim_domain() -> tuple[int, IO[str]]:
+    """A ROS domain id no other run on this machine holds, and the open lock file
+    that holds it until it is closed (or the process ends).
+
+    Parallel runs (two checkouts, CI beside a developer, a benchmark beside the
+    tests) then never share a domain and never hear each other.
+    """
+    for domain in CLAIMABLE_DOMAINS:
+        handle = open(Path(tempfile.gettempdir()) / f'fullcar_sim_domain_{domain}.lock', 'w')
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            handle.close()
+            continue
+        return domain, handle
+    raise RuntimeError(f'no free ROS domain id: {len(CLAIMABLE_DOMAINS)} runs already hold one')
 
 
 def node_environment(extra: Optional[Mapping[str, str]] = None) -> dict[str, str]:

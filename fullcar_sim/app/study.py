@@ -19,6 +19,7 @@ from ..core.analysis.contract import samples_from_record
 from ..core.analysis.frequency import frequency_response, iso8608_rms, log_frequencies
 from ..core.analysis.handling import handling_info
 from ..core.analysis.metrics import METRIC_UNITS, Samples, compute_metrics, step_info
+from ..core.config.run_config import RunConfig
 from ..core.config.schema import SPECS, Value, resolve, validate
 from ..core.explore.batch import sweep_metrics
 from ..core.explore.design import Grid, evaluate, same_road
@@ -71,7 +72,8 @@ Runner = Callable[[Mapping[str, Value], str], Samples]
 
 def in_process(params: Mapping[str, Value], label: str) -> Samples:
     """Run ``params`` with the in-process core, showing progress."""
-    return samples_from_record(simulate(params, progress=ProgressBar(label)), params)
+    config = RunConfig.from_values(params)
+    return samples_from_record(simulate(config, progress=ProgressBar(label)), config)
 
 
 def through_pipeline(output: Path) -> Runner:
@@ -82,7 +84,7 @@ def through_pipeline(output: Path) -> Runner:
     def run(params: Mapping[str, Value], label: str) -> Samples:
         directory = Path(output) / 'runs' / label.replace('/', '_')
         run_pipeline(params, directory, progress=ProgressBar(f'{label} (ROS)'))
-        return read_samples(directory, params)
+        return read_samples(directory, RunConfig.from_values(params))
     return run
 
 
@@ -275,8 +277,10 @@ def motor_mass_sweep(base: Mapping[str, Value], masses: Sequence[float] = SWEEP_
         'rigid': [{**scenario, 'motor_mass': m, 'motor_mount': 'rigid'} for m in masses],
         'dynamic_damper': [
             {**scenario, 'motor_mass': m, 'motor_mount': 'dynamic_damper',
-             **den_hartog_mount({**scenario, 'motor_mass': m})} for m in masses]}
-    rows = sweep_metrics([v for group in variants.values() for v in group])
+             **den_hartog_mount(RunConfig.from_values({**scenario, 'motor_mass': m}).vehicle)}
+            for m in masses]}
+    rows = sweep_metrics([RunConfig.from_values(v) for group in variants.values()
+                          for v in group])
     count = len(masses)
     return {mount: _table('motor_mass', masses, rows[k * count:(k + 1) * count])
             for k, mount in enumerate(variants)}
@@ -307,17 +311,17 @@ def frequency_domain(output: Path, base_files: Sequence[Path] = (),
     """The transmissibility figure of the cases whose law is linear (the road's
     pitch input: one track, the rear delayed) and their RMS on the ISO 8608
     scenario in the frequency domain (:func:`fullcar_sim.core.analysis.frequency.iso8608_rms`)."""
-    cases = {case: validate({**case_params(case, base_files, overrides, retuned),
-                             **SCENARIOS['iso8608']}) for case in CASES}
-    linear = {case: params for case, params in cases.items()
-              if params['suspension_control'] in LINEAR_LAWS}
+    cases = {case: RunConfig.from_values({**case_params(case, base_files, overrides, retuned),
+                                          **SCENARIOS['iso8608']}) for case in CASES}
+    linear = {case: config for case, config in cases.items()
+              if config.control.suspension_control in LINEAR_LAWS}
     frequency = log_frequencies()
-    plot_bode({case: by_axle(frequency_response(params, 'pitch', frequency))
-               for case, params in linear.items()}, frequency,
-              {case: [m.frequency for m in modes(params)] for case, params in linear.items()},
+    plot_bode({case: by_axle(frequency_response(config, 'pitch', frequency))
+               for case, config in linear.items()}, frequency,
+              {case: [m.frequency for m in modes(config)] for case, config in linear.items()},
               output / 'plots' / 'transmissibility.png',
-              f'{road_title(next(iter(linear.values())))}, road (pitch) input')
-    return {case: iso8608_rms(params) for case, params in linear.items()}
+              f'{road_title(next(iter(linear.values())).to_values())}, road (pitch) input')
+    return {case: iso8608_rms(config) for case, config in linear.items()}
 
 
 def speed_sweep(base_files: Sequence[Path] = (), overrides: Sequence[str] = (),
@@ -387,8 +391,9 @@ def run_study(output: Path, runner: Runner = in_process, base_files: Sequence[Pa
             params = resolve([], [], {**case_params(case, base_files, overrides, retuned),
                                       **extra})
             samples[case] = runner(params, f'{case}/{scenario}')
-            summary[case][scenario] = compute_metrics(samples[case], step_info(params),
-                                                       handling_info(params))
+            config = RunConfig.from_values(params)
+            summary[case][scenario] = compute_metrics(samples[case], step_info(config.road),
+                                                       handling_info(config))
         plot_cases(samples, scenario, output / 'plots' / scenario)
     atomic_write_json(output / 'summary.json', summary)
     spectral = frequency_domain(output, base_files, overrides, retuned)

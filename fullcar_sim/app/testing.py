@@ -26,6 +26,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from ..core.analysis.metrics import Samples
+from ..core.config.run_config import RunConfig
 from ..core.config.schema import Value, resolve
 from ..core.sim.commands import external_kinds
 from ..io.results import SAMPLE_FIELDS, read_metrics, samples_from_table
@@ -54,6 +55,11 @@ class RunResult:
     road_stamps_ns: np.ndarray
     metrics: dict
     output_dir: Path
+
+    @property
+    def config(self) -> RunConfig:
+        """The run's configuration (of ``params``)."""
+        return RunConfig.from_values(self.params)
 
 
 class Collector(ConsumerNode):
@@ -154,7 +160,8 @@ class Pipeline:
         """The command topics the controller answers: those of the external laws."""
         if not self.controller:
             return ()
-        return tuple(COMMAND_TOPICS[kind] for kind in external_kinds(self.params))
+        return tuple(COMMAND_TOPICS[kind]
+                     for kind in external_kinds(RunConfig.from_values(self.params)))
 
     @property
     def children(self) -> dict:
@@ -241,7 +248,8 @@ class Pipeline:
         columns['arrival'] = np.array(self.collector.arrivals)
         road_stamps = np.array(sorted(self.collector.road), dtype=np.int64)
         return RunResult(
-            params=dict(self.params), samples=samples_from_table(stamps, values, self.params),
+            params=dict(self.params),
+            samples=samples_from_table(stamps, values, RunConfig.from_values(self.params)),
             columns=columns, road=np.array([self.collector.road[s] for s in road_stamps]),
             road_stamps_ns=road_stamps, metrics=read_metrics(self.output_dir),
             output_dir=self.output_dir)

@@ -19,7 +19,8 @@ import numpy as np
 import yaml
 
 from ..core.analysis.metrics import Samples
-from ..core.config.schema import Value, load_yaml, parse_override, validate
+from ..core.config.run_config import RunConfig
+from ..core.config.schema import load_yaml, parse_override
 from .results import (
     OUTPUT_TOPIC_NAMES,
     SAMPLE_FIELDS,
@@ -69,9 +70,9 @@ class BagError(ValueError):
 
 @dataclass
 class RecordedRun:
-    """A bag's samples, parameters and message counts per topic."""
+    """A bag's samples, its run's configuration and message counts per topic."""
 
-    params: dict[str, Value]
+    config: RunConfig
     samples: Samples
     stamps_ns: np.ndarray
     values: np.ndarray
@@ -145,8 +146,8 @@ def read_run(path: Path, params_files: Sequence[Path] = (),
     for file in params_files:
         values.update(load_yaml(file))
     values.update(parse_override(text) for text in overrides)
-    params = validate(values)
-    topics = output_topic_names(params)
+    config = RunConfig.from_values(values)
+    topics = output_topic_names(config)
     counts: Counter[str] = Counter()
     pending: dict[int, dict] = {}
     rows: list[tuple[int, list[float]]] = []
@@ -172,5 +173,5 @@ def read_run(path: Path, params_files: Sequence[Path] = (),
     rows.sort(key=lambda row: row[0])
     stamps = np.array([r[0] for r in rows], dtype=np.int64)
     values = np.array([r[1] for r in rows]).reshape(-1, len(SAMPLE_FIELDS))
-    return RecordedRun(params, samples_from_table(stamps, values, params), stamps, values,
+    return RecordedRun(config, samples_from_table(stamps, values, config), stamps, values,
                        dict(counts))

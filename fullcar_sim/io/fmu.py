@@ -27,7 +27,8 @@ from pathlib import Path
 from typing import Mapping
 from xml.etree import ElementTree
 
-from ..core.config.schema import ParameterError, Value, validate
+from ..core.config.run_config import RunConfig
+from ..core.config.schema import ParameterError, Value
 from ..core.sim.cosim import COSIM_PARAMETERS, INPUT_PORTS, OUTPUT_PORTS, check_cosim
 from .files import atomic_write_bytes
 
@@ -115,8 +116,9 @@ def export_fmu(params: Mapping[str, Value], output: Path, road_input: bool = Fal
     except ImportError as error:
         raise ParameterError([f'export-fmu needs pythonfmu ({error}): pip install '
                               "'fullcar_sim[fmu]'"]) from error
-    params = validate(params)
-    check_cosim(params)
+    config = RunConfig.from_values(params)
+    check_cosim(config)
+    params = config.to_values()
     start = {spec.name: params[spec.name] for spec in COSIM_PARAMETERS}
     output = Path(output)
     with tempfile.TemporaryDirectory(prefix='fullcar_fmu_') as temp:

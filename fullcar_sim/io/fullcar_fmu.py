@@ -20,8 +20,11 @@ import numpy as np
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Status
 
-from ..core.config.schema import ParameterError
-from ..core.sim.cosim import (
+# Absolute imports: pythonfmu runs this file as the FMU's top-level script, beside
+# the copy of the package in its resources.
+from fullcar_sim.core.config.run_config import RunConfig
+from fullcar_sim.core.config.schema import ParameterError
+from fullcar_sim.core.sim.cosim import (
     COSIM_PARAMETERS,
     INPUT_PORTS,
     OUTPUT_PORTS,
@@ -29,7 +32,7 @@ from ..core.sim.cosim import (
     check_values,
     tunable,
 )
-from ..core.sim.integrator import DivergenceError
+from fullcar_sim.core.sim.integrator import DivergenceError
 
 #: The file of start values in the FMU's resources.
 PARAMETERS_FILE = 'parameters.json'
@@ -126,8 +129,8 @@ class FullCar(Fmi2Slave):
         try:
             if self.refusals:
                 raise ParameterError(self.refusals)
-            self.cosim = CoSimulation(self.values, self.road_input, self.duration,
-                                      self.inputs)
+            self.cosim = CoSimulation(RunConfig.from_values(self.values), self.road_input,
+                                      self.duration, self.inputs)
         except ParameterError as error:
             self.log(str(error), Fmi2Status.error)
             raise

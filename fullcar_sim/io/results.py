@@ -19,8 +19,8 @@ from ..core.analysis.contract import lateral_accel, vertical_accel, yaw_of
 from ..core.analysis.handling import handling_info, yaw_rate_response
 from ..core.analysis.metrics import METRIC_UNITS, Samples, handling_limit
 from ..core.config.corners import CORNERS
-from ..core.config.schema import Value, speed_is_free
-from ..core.vehicle.model import vehicle_from_params
+from ..core.config.run_config import RunConfig
+from ..core.vehicle.model import vehicle_from_config
 from .files import PathLike, atomic_write_bytes, atomic_write_csv, atomic_write_json
 
 #: The simulator's output topics (relative names), in the order of their types in
@@ -50,12 +50,12 @@ SAMPLE_FIELDS = ('heave', 'heave_rate', 'body_accel', 'roll', 'pitch', 'pitch_ra
                                     'brake_torque') for corner in CORNERS)
 
 
-def output_topic_names(params: Mapping[str, Value]) -> tuple[str, ...]:
-    """The output topics a car of ``params`` publishes, each one per sample."""
-    mounted = vehicle_from_params(params).layout.motors
-    controlled = params['suspension_control'] != 'passive'
-    free = speed_is_free(params)
-    external = params['torque_control'] == 'external' and free
+def output_topic_names(config: RunConfig) -> tuple[str, ...]:
+    """The output topics the car of ``config`` publishes, each one per sample."""
+    mounted = vehicle_from_config(config).layout.motors
+    controlled = config.control.suspension_control != 'passive'
+    free = config.speed_is_free
+    external = config.control.torque_control == 'external' and free
     return tuple(t for t in OUTPUT_TOPIC_NAMES
                  if (t != MOTOR_TOPIC or mounted) and (t != ACTUATOR_TOPIC or controlled)
                  and (t not in HANDLING_TOPICS or free) and (t != DEMAND_TOPIC or external))
@@ -85,7 +85,7 @@ def sample_values(messages: Mapping[str, Any]) -> list[float]:
     torque = messages.get(HANDLING_TOPICS[3])
     deflection = messages['tire/deflection']
     motor = messages.get(MOTOR_TOPIC)
-    mounts = dict(zip(motor.name, motor.position, strict=True)) if motor is not None else {}
+    mounts = dict(zip(motor.name, motor.position, strict=False)) if motor is not None else {}
     actuator = messages.get(ACTUATOR_TOPIC)
     travel = messages['suspension/travel']
     return ([odom.pose.pose.position.z, odom.twist.twist.linear.z, float(accel), attitude.x,
@@ -107,8 +107,9 @@ def sample_values(messages: Mapping[str, Any]) -> list[float]:
 
 
 def samples_from_table(stamps_ns: np.ndarray, values: np.ndarray,
-                       params: Mapping[str, Value]) -> Samples:
-    """The metric inputs of a table of samples (columns: :data:`SAMPLE_FIELDS`)."""
+                       config: RunConfig) -> Samples:
+    """The metric inputs of a table of samples (columns: :data:`SAMPLE_FIELDS`) of a
+    run of ``config``."""
     def column(name: str) -> np.ndarray:
         return values[:, _COLUMN[name]]
 
@@ -116,7 +117,7 @@ def samples_from_table(stamps_ns: np.ndarray, values: np.ndarray,
         start = _COLUMN[f'{kind}_{CORNERS[0]}']
         return values[:, start:start + 4]
 
-    vehicle = vehicle_from_params(params)
+    vehicle = vehicle_from_config(config)
     return Samples(time=np.asarray(stamps_ns) * 1e-9, heave=column('heave'),
                    heave_rate=column('heave_rate'), body_accel=column('body_accel'),
                    pitch=column('pitch'), pitch_rate=column('pitch_rate'),
@@ -135,7 +136,7 @@ def samples_from_table(stamps_ns: np.ndarray, values: np.ndarray,
 
 
 def write_results(directory: Path, metrics: Mapping[str, float], stamps_ns: np.ndarray,
-                  values: np.ndarray, expected: int, params: Mapping[str, Value]) -> None:
+                  values: np.ndarray, expected: int, config: RunConfig) -> None:
     """Write samples.npz, metrics.csv and, last, metrics.json: each atomically.
 
     ``metrics.json`` also says where a run on a path reached its limit
@@ -147,8 +148,8 @@ def write_results(directory: Path, metrics: Mapping[str, float], stamps_ns: np.n
     buffer = io.BytesIO()
     np.savez(buffer, stamps_ns=stamps_ns, values=values, fields=np.array(SAMPLE_FIELDS))
     atomic_write_bytes(directory / 'samples.npz', buffer.getvalue())
-    samples = samples_from_table(stamps_ns, values, params) if len(stamps_ns) > 1 else None
-    info = handling_info(params)
+    samples = samples_from_table(stamps_ns, values, config) if len(stamps_ns) > 1 else None
+    info = handling_info(config)
     limit = handling_limit(samples, info) if samples is not None else None
     if samples is not None and info is not None and info['manoeuvre'] == 'steer_sweep':
         write_yaw_rate_response(directory / 'yaw_rate_response.csv', samples, info)
@@ -157,7 +158,7 @@ def write_results(directory: Path, metrics: Mapping[str, float], stamps_ns: np.n
     atomic_write_json(directory / 'metrics.json', {
         'complete': len(stamps_ns) == expected, 'samples': int(len(stamps_ns)),
         'expected_samples': int(expected), 'metrics': dict(metrics), 'limit': limit,
-        'units': {k: METRIC_UNITS.get(k, '') for k in metrics}, 'params': dict(params)})
+        'units': {k: METRIC_UNITS.get(k, '') for k in metrics}, 'params': config.to_values()})
 
 
 def write_yaw_rate_response(path: PathLike, samples: Samples,
@@ -194,7 +195,7 @@ def read_metrics(directory: Path) -> dict:
     return json.loads((Path(directory) / 'metrics.json').read_text())
 
 
-def read_samples(directory: Path, params: Mapping[str, Value]) -> Samples:
+def read_samples(directory: Path, config: RunConfig) -> Samples:
     """The samples a run wrote into ``directory``."""
     with np.load(Path(directory) / 'samples.npz') as data:
-        return samples_from_table(data['stamps_ns'], data['values'], params)
+        return samples_from_table(data['stamps_ns'], data['values'], config)

@@ -71,8 +71,8 @@ class AnalysisNode(ConsumerNode):
         """The metrics of the samples received so far."""
         if self.count < 2:
             return {}
-        samples = samples_from_table(self.stamps, self.values, self.params)
-        return compute_metrics(samples, step_info(self.params), handling_info(self.params))
+        samples = samples_from_table(self.stamps, self.values, self.config)
+        return compute_metrics(samples, step_info(self.config.road), handling_info(self.config))
 
     def _publish(self, metrics: dict[str, float], final: bool) -> None:
         status = DiagnosticStatus(
@@ -91,7 +91,7 @@ class AnalysisNode(ConsumerNode):
         self.written = True
         metrics = self.metrics()
         write_results(self.output_dir, metrics, self.stamps, self.values, self.expected,
-                      self.params)
+                      self.config)
         self._publish(metrics, final=True)
         flush((self.diagnostics, self.ack))
 

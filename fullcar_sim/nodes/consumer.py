@@ -17,6 +17,7 @@ from rclpy.node import Node
 from rclpy.task import Future
 from sensor_msgs.msg import JointState, TimeReference
 
+from ..core.config.run_config import RunConfig
 from ..core.config.schema import ParameterError
 from ..io.results import SAMPLE_FIELDS, output_topic_names, sample_values
 from .messages import ACK_TOPIC, OUTPUT_TOPICS, ROAD_TOPIC
@@ -41,6 +42,7 @@ class ConsumerNode(Node):
         super().__init__(name, **with_sim_time(node_options))
         self.done = Future()
         self.params = declare_schema(self)
+        self.config = RunConfig.from_values(self.params)
         self.expected = int(round(float(self.params['duration'])
                                   * int(self.params['publish_rate']))) + 1
         self.final_ns = int(round(float(self.params['duration']) * 1e9))
@@ -64,7 +66,7 @@ class ConsumerNode(Node):
         # than a history behind on road/heights while keeping up on outputs.
         self._road_stamp: Optional[int] = -1 if track_road else None
         self.ack = self.create_publisher(TimeReference, ACK_TOPIC, ACK_QOS)
-        self.output_topics = output_topic_names(self.params)
+        self.output_topics = output_topic_names(self.config)
         self._data = [self.create_subscription(OUTPUT_TOPICS[topic], topic,
                                                self._receiver(topic), DATA_QOS)
                       for topic in self.output_topics]

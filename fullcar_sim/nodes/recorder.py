@@ -75,7 +75,7 @@ class RecorderNode(ConsumerNode):
         if unknown:
             raise ParameterError([f'topics: {unknown} are not topics of the contract; '
                                   f'allowed: {", ".join(CONTRACT_TOPICS)}'])
-        published = output_topic_names(self.params)
+        published = output_topic_names(self.config)
         self.topics = wanted or [t for t in CONTRACT_TOPICS
                                  if t not in OUTPUT_TOPICS or t in published]
         self.path.parent.mkdir(parents=True, exist_ok=True)

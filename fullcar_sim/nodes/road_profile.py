@@ -17,10 +17,10 @@ from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
+from ..core.config.run_config import RunConfig
 from ..core.config.schema import ParameterError
-from ..core.road.build import build_profile
-from ..core.sim.integrator import road_length, road_samples
-from ..core.vehicle.model import vehicle_from_params
+from ..core.road.build import road_samples, run_profile
+from ..core.vehicle.model import vehicle_from_config
 from .messages import CREDIT_TOPIC, ROAD_TOPIC, road_message
 from .ros_common import (
     DATA_QOS,
@@ -40,12 +40,12 @@ class RoadProfileNode(Node):
     def __init__(self, **node_options: Any) -> None:
         super().__init__('road_profile', **with_sim_time(node_options))
         self.done = Future()
-        self.params = declare_schema(self)
-        self.rate = int(self.params['road_rate'])
-        self.last = int(round(float(self.params['duration']) * self.rate))
-        self.wheelbase = vehicle_from_params(self.params).wheelbase
+        self.config = RunConfig.from_values(declare_schema(self))
+        self.rate = self.config.road.road_rate
+        self.last = int(round(self.config.simulator.duration * self.rate))
+        self.wheelbase = vehicle_from_config(self.config).wheelbase
         try:
-            self.profile = build_profile(self.params, road_length(self.params))
+            self.profile = run_profile(self.config)
         except ValueError as error:
             raise ParameterError([str(error)]) from error
         self.next_index: Optional[int] = None
@@ -61,7 +61,7 @@ class RoadProfileNode(Node):
         if end >= self.next_index:
             count = end - self.next_index + 1
             # One sample more than published: the rate is the slope to the next.
-            heights = road_samples(self.profile, self.params, self.next_index, count + 1,
+            heights = road_samples(self.profile, self.config.road, self.next_index, count + 1,
                                    self.wheelbase)
             rates = (heights[1:] - heights[:-1]) * self.rate
             for offset in range(count):

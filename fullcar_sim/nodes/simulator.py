@@ -24,12 +24,13 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState, TimeReference
 
 from ..core.config.corners import CORNERS
+from ..core.config.run_config import RunConfig
 from ..core.config.schema import Value
 from ..core.road.road_input import RoadInput
 from ..core.runtime.sampler import StallSampler
 from ..core.runtime.timing import LATE_PERIODS, StageTimes, Stall, ThreadTimes, period_errors_ms
 from ..core.sim.commands import COMMAND_KINDS, ControllerLink, external_kinds
-from ..core.sim.integrator import DivergenceError, Simulation, stamp_ns
+from ..core.sim.integrator import DivergenceError, Simulation, stamp_ns, with_reference_angle
 from ..io.realtime import CpuLatencyHold
 from ..io.results import DEMAND_TOPIC, HANDLING_TOPICS, output_topic_names, write_timing
 from .messages import (
@@ -70,9 +71,9 @@ class SimulatorNode(Node):
     def __init__(self, **node_options: Any) -> None:
         super().__init__('simulator', **node_options)
         self.done = Future()
-        self.sim = Simulation(declare_schema(self))
+        self.sim = Simulation(with_reference_angle(RunConfig.from_values(declare_schema(self))))
         self.sim.warm_up()
-        params = self.sim.params
+        params = self.sim.config.to_values()
         self.cpu_latency: Optional[CpuLatencyHold] = None
         if int(params['cpu_latency_limit']) >= 0:
             self.cpu_latency = CpuLatencyHold(int(params['cpu_latency_limit']))
@@ -111,7 +112,7 @@ class SimulatorNode(Node):
         self.publish_stamps: deque[int] = deque(maxlen=PERIOD_WINDOW)
         self.publish_starts: deque[float] = deque(maxlen=PERIOD_WINDOW)
         self.outputs = {topic: self.create_publisher(OUTPUT_TOPICS[topic], topic, DATA_QOS)
-                        for topic in output_topic_names(params)}
+                        for topic in output_topic_names(self.sim.config)}
         self.motors = self.sim.vehicle.layout.motors
         self.controlled = params['suspension_control'] != 'passive'
         # Fixed with the publishers: a manoeuvre changed during the run keeps them.
@@ -126,7 +127,7 @@ class SimulatorNode(Node):
         # The external controllers, by what they command: each a link with its
         # own commands, lockstep and fallback.
         self.links: dict[str, ControllerLink] = {}
-        for kind in external_kinds(params):
+        for kind in external_kinds(self.sim.config):
             spec = COMMAND_KINDS[kind]
             self.links[kind] = ControllerLink(
                 self.sim.out_every, self.sim.physics_rate, float(params[spec.limit]),
@@ -155,15 +156,16 @@ class SimulatorNode(Node):
         self._pump()
 
     def _on_command(self, message: JointState) -> None:
-        named = dict(zip(message.name, message.position, strict=True))
-        torques = dict(zip(message.name, message.effort, strict=True))
+        # A JointState's fields may be empty or shorter than its names (its definition).
+        named = dict(zip(message.name, message.position, strict=False))
+        torques = dict(zip(message.name, message.effort, strict=False))
         values = [named.get(c, 0.0) for c in CORNERS[:2]] + [torques.get(c, 0.0)
                                                               for c in CORNERS]
         if not all(math.isfinite(v) for v in values):
             self.get_logger().warning(f'rejected command with a non-finite value: {values}',
                                       throttle_duration_sec=1.0)
             return
-        if self.command is None and self.sim.params['speed_control'] == 'hold':
+        if self.command is None and self.sim.config.manoeuvre.speed_control == 'hold':
             # The command is the driver now: its torques replace the speed hold's too.
             self.sim.update({'speed_control': 'off'})
             self.get_logger().info('control/command drives the car: the speed hold is off')
@@ -203,7 +205,7 @@ class SimulatorNode(Node):
     @property
     def _period(self) -> float:
         """The wall time (s) of one publish period in real time."""
-        return 1.0 / int(self.sim.params['publish_rate']) / self._rtf
+        return 1.0 / self.sim.config.simulator.publish_rate / self._rtf
 
     def _consumers_allow(self, end_step: int) -> bool:
         """Whether every consumer is there and keeps up to within the window."""
@@ -435,8 +437,8 @@ class SimulatorNode(Node):
                     f'{k} {v:.3f}' for k, v in latency.items()))
         self._publish_diagnostics()
         flush((*self.outputs.values(), self.clock, self.credit, self.diagnostics))
-        if self.sim.params['timing_file']:
-            self._write_timing(str(self.sim.params['timing_file']))
+        if self.sim.config.simulator.timing_file:
+            self._write_timing(self.sim.config.simulator.timing_file)
 
     def destroy_node(self) -> None:
         """Release the CPU latency limit and the stall sampler with the node."""

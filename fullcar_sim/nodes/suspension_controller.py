@@ -31,6 +31,7 @@ from rclpy.task import Future
 from sensor_msgs.msg import JointState
 
 from ..core.config.corners import CORNERS
+from ..core.config.run_config import RunConfig
 from ..core.config.schema import ParameterError
 from ..core.sim.controllers import (
     Controller,
@@ -77,7 +78,7 @@ def _by_corner(message: Optional[Any], field: str) -> np.ndarray:
     """A JointState's ``field`` in corner order; 0 for a corner it does not name."""
     if message is None:
         return np.zeros(4)
-    values = dict(zip(message.name, getattr(message, field), strict=True))
+    values = dict(zip(message.name, getattr(message, field), strict=False))
     return np.array([float(values.get(corner, 0.0)) for corner in CORNERS])
 
 
@@ -88,18 +89,19 @@ class SuspensionControllerNode(Node):
         super().__init__('suspension_controller', **with_sim_time(node_options))
         self.done = Future()
         self.params = declare_schema(self)
+        config = RunConfig.from_values(self.params)
         self.final_ns = int(round(float(self.params['duration']) * 1e9))
         self.pending: dict[int, dict[str, Any]] = {}
         self.answered = -1
         # Each law the simulator takes from outside, with its publisher and reads.
         self.laws: list[tuple[Controller, Publisher]] = []
         read: tuple[str, ...] = ()
-        force_law = example_controller(self.params, str(self.params['controller_law']))
+        force_law = example_controller(config, config.control.controller_law)
         if self.params['suspension_control'] == 'external' and force_law is not None:
             self.laws.append((force_law, self.create_publisher(JointState, SUSPENSION_TOPIC,
                                                                CONTROL_QOS)))
             read += SUSPENSION_READS[str(self.params['controller_law'])]
-        torque_law = example_torque_controller(self.params)
+        torque_law = example_torque_controller(config)
         if self.params['torque_control'] == 'external' and torque_law is not None:
             self.laws.append((torque_law, self.create_publisher(JointState, WHEEL_TORQUE_TOPIC,
                                                                 CONTROL_QOS)))
@@ -110,7 +112,7 @@ class SuspensionControllerNode(Node):
                                   "than 'none', or torque_control='external' with "
                                   "controller_torque_law='torque_vectoring'"])
         # Only the topics its laws read: each one more is a message to take per sample.
-        self.topics = tuple(t for t in output_topic_names(self.params) if t in read)
+        self.topics = tuple(t for t in output_topic_names(config) if t in read)
         for topic in self.topics:
             self.create_subscription(OUTPUT_TOPICS[topic], topic, self._receiver(topic),
                                      DATA_QOS)

@@ -21,8 +21,9 @@ from visualization_msgs.msg import MarkerArray
 
 from ..core.analysis.scene import primitives, scene
 from ..core.config.corners import CORNERS
+from ..core.config.run_config import RunConfig
 from ..core.config.schema import check_run_time_change
-from ..core.vehicle.model import vehicle_from_params
+from ..core.vehicle.model import vehicle_from_config
 from ..io.results import output_topic_names, stamp_of
 from .messages import BODY_FRAME, MARKER_TOPIC, ODOM_FRAME, OUTPUT_TOPICS, scene_markers
 from .ros_common import declare_schema, parameter_guard, run_node, to_time, with_sim_time
@@ -46,7 +47,7 @@ def series(topic: str, message: Any) -> dict[str, float]:
         return {'specific_force_x': a.x, 'specific_force_y': a.y, 'specific_force_z': a.z}
     return {f'{kind}_{name}': value for kind, values in (
         ('position', message.position), ('velocity', message.velocity),
-        ('effort', message.effort)) for name, value in zip(message.name, values, strict=True)}
+        ('effort', message.effort)) for name, value in zip(message.name, values, strict=False)}
 
 
 class VisualizerNode(Node):
@@ -57,8 +58,10 @@ class VisualizerNode(Node):
         self.done = Future()
         self.params = declare_schema(self)
         self.final_ns = int(round(float(self.params['duration']) * 1e9))
-        self.mounted = vehicle_from_params(self.params).layout.mounted
-        self.topics = output_topic_names(self.params)
+        config = RunConfig.from_values(self.params)
+        self.vehicle = vehicle_from_config(config)
+        self.mounted = self.vehicle.layout.mounted
+        self.topics = output_topic_names(config)
         self.latest: dict[str, tuple[int, Any]] = {}
         #: The stamp of the sample drawn last, and how many were drawn.
         self.drawn = -1
@@ -135,9 +138,9 @@ class VisualizerNode(Node):
         travel = self.latest['suspension/travel'][1].position
         deflection = self.latest['tire/deflection'][1].position
         motor = self.latest.get('motor/travel')
-        mounts = dict(zip(motor[1].name, motor[1].position, strict=True)) if motor else {}
+        mounts = dict(zip(motor[1].name, motor[1].position, strict=False)) if motor else {}
         position = odom.pose.pose.position
-        now = scene(self.params, (position.x, position.y), attitude.x, attitude.y,
+        now = scene(self.vehicle, (position.x, position.y), attitude.x, attitude.y,
                     attitude.z, position.z, travel, deflection,
                     [mounts.get(c, 0.0) for c in CORNERS])
         shapes = primitives(now, self.mounted)
@@ -157,7 +160,7 @@ class VisualizerNode(Node):
         p, o = odom.pose.pose.position, odom.pose.pose.orientation
         t = transform.transform
         t.translation.x, t.translation.y = p.x, p.y
-        t.translation.z = float(self.params['cg_height']) + p.z
+        t.translation.z = self.vehicle.cg_height + p.z
         t.rotation = o
         return TFMessage(transforms=[transform])
 

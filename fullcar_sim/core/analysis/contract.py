@@ -8,13 +8,14 @@ roll-pitch-yaw (ZYX) convention of ``tf2``.
 
 from __future__ import annotations
 
-from typing import Mapping, Sequence
+from typing import Sequence
 
 import numpy as np
 
 from ..config.corners import CORNERS
+from ..config.run_config import RunConfig
 from ..sim.integrator import Record
-from ..vehicle.model import GRAVITY, OUTPUT_FIELDS, vehicle_from_params
+from ..vehicle.model import GRAVITY, OUTPUT_FIELDS, vehicle_from_config
 from .metrics import Samples
 
 
@@ -108,8 +109,8 @@ def samples_from_rows(time: np.ndarray, rows: np.ndarray, columns: Sequence[str]
         motor_torque=corners('motor_torque'), brake_torque=corners('brake_torque'))
 
 
-def samples_from_record(record: Record, params: Mapping[str, object]) -> Samples:
-    """The metric inputs of an in-process run."""
-    vehicle = vehicle_from_params(params)
+def samples_from_record(record: Record, config: RunConfig) -> Samples:
+    """The metric inputs of an in-process run of ``config``."""
+    vehicle = vehicle_from_config(config)
     return samples_from_rows(record.time, record.rows, OUTPUT_FIELDS, vehicle.static_tire_load,
                              vehicle.layout.mounted)

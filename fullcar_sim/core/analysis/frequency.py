@@ -37,9 +37,9 @@ from typing import Mapping, Optional, Sequence
 import numpy as np
 
 from ..config.corners import CORNERS
-from ..config.schema import Value
+from ..config.run_config import RunConfig
 from ..road.profiles import ISO8608_BAND, iso8608_psd
-from ..vehicle.model import vehicle_from_params
+from ..vehicle.model import vehicle_from_config
 from ..vehicle.statespace import StateSpace, state_space
 from .metrics import wk_response
 
@@ -77,14 +77,14 @@ def corner_responses(model: StateSpace, frequency: np.ndarray) -> np.ndarray:
     return model.c @ states + model.d[:, :4] + s * model.d[:, 4:8]
 
 
-def frequency_response(params: Mapping[str, Value], kind: str,
+def frequency_response(config: RunConfig, kind: str,
                        frequency: np.ndarray) -> dict[str, np.ndarray]:
     """Each output's complex response to the road input ``kind`` per metre of road
-    height, at ``frequency`` (Hz), for the car of validated ``params``; with
+    height, at ``frequency`` (Hz), for the car of ``config``; with
     ``body_accel_wk``, the body acceleration weighted by ISO 2631-1 Wk."""
-    model = state_space(params)
+    model = state_space(config)
     frequency = np.asarray(frequency, float)
-    delay = vehicle_from_params(params).wheelbase / float(params['speed'])
+    delay = vehicle_from_config(config).wheelbase / config.road.speed
     responses = np.einsum('nok,nk->no', corner_responses(model, frequency),
                           road_shape(kind, frequency, delay))
     result = {name: responses[:, k] for k, name in enumerate(model.outputs)}
@@ -107,14 +107,15 @@ def _image_bands(image: int, rate: float, low: float, high: float
     return bands
 
 
-def iso8608_rms(params: Mapping[str, Value], images: int = ROAD_IMAGES,
+def iso8608_rms(config: RunConfig, images: int = ROAD_IMAGES,
                 points: tuple[int, int] = INTEGRATION_POINTS) -> dict[str, Optional[float]]:
-    """The RMS metrics of the car of validated ``params`` on its ISO 8608 road at
+    """The RMS metrics of the car of ``config`` on its ISO 8608 road at
     ``speed`` (see the module for what is counted); None where a metric does not
     apply (the motor travel of an axle without damper-mounted motors)."""
-    model = state_space(params)
-    speed, rate = float(params['speed']), float(params['road_rate'])
-    delay = vehicle_from_params(params).wheelbase / speed
+    model = state_space(config)
+    road = config.road
+    speed, rate = road.speed, float(road.road_rate)
+    delay = vehicle_from_config(config).wheelbase / speed
     low, high = (n * speed for n in ISO8608_BAND)
     wanted = ['body_accel', 'pitch', 'pitch_rate'] + [
         name for name in model.outputs if name.startswith(
@@ -129,13 +130,13 @@ def iso8608_rms(params: Mapping[str, Value], images: int = ROAD_IMAGES,
             # The rear wheels see the road of the front ones, later: the
             # delay of the continuous road, before sampling.
             late = np.exp(-2j * np.pi * sign * road_frequency * delay)[:, None]
-            if params['tracks_correlated']:
+            if road.tracks_correlated:
                 power = np.abs(response[..., :2].sum(axis=2)
                                + response[..., 2:].sum(axis=2) * late) ** 2
             else:
                 power = (np.abs(response[..., 0] + response[..., 2] * late) ** 2
                          + np.abs(response[..., 1] + response[..., 3] * late) ** 2)
-            two_sided = iso8608_psd(road_frequency / speed, str(params['road_class'])) / (
+            two_sided = iso8608_psd(road_frequency / speed, road.road_class) / (
                 2.0 * speed)
             weight = two_sided * np.sinc(frequency / rate) ** 4
             # Twice the positive frequencies: the images of -image mirror these.
@@ -145,17 +146,17 @@ def iso8608_rms(params: Mapping[str, Value], images: int = ROAD_IMAGES,
             accel = power[:, wanted.index('body_accel')]
             variance['body_accel_wk'] += 2.0 * _integral(
                 accel * np.abs(wk_response(frequency)) ** 2 * weight, step)
-    return _metrics(params, variance)
+    return _metrics(config, variance)
 
 
 def _integral(values: np.ndarray, step: np.ndarray) -> float:
     return float(np.sum(0.5 * (values[1:] + values[:-1]) * step))
 
 
-def _metrics(params: Mapping[str, Value], variance: Mapping[str, float]
+def _metrics(config: RunConfig, variance: Mapping[str, float]
              ) -> dict[str, Optional[float]]:
     """The metrics' names and values from each output's variance."""
-    static = vehicle_from_params(params).static_tire_load
+    static = vehicle_from_config(config).static_tire_load
     metrics: dict[str, Optional[float]] = {
         'rms_body_accel': math.sqrt(variance['body_accel']),
         'rms_body_accel_wk': math.sqrt(variance['body_accel_wk']),

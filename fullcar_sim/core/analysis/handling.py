@@ -107,11 +107,12 @@ from typing import Mapping, Optional
 
 import numpy as np
 
-from ..config.schema import GRAVITY, SWEEP_BAND, speed_is_free
+from ..config.run_config import RunConfig
+from ..config.schema import GRAVITY, SWEEP_BAND
 from ..driver.course import body_outline, cones_hit, course_of
 from ..driver.manoeuvre import SWD_DURATION, SWD_FREQUENCY
 from ..sim.kernel import SLOW_SPEED, lane_centre, lateral_force, yaw_rate_reference
-from ..vehicle.model import vehicle_from_params
+from ..vehicle.model import vehicle_from_config
 
 #: Handling metric names, in report order, with units.
 HANDLING_UNITS: dict[str, str] = {
@@ -170,21 +171,21 @@ STEADY_SHARE = 0.25
 STEADY_SECONDS = 0.5
 
 
-def handling_info(params: Mapping[str, object]) -> Optional[dict[str, object]]:
+def handling_info(config: RunConfig) -> Optional[dict[str, object]]:
     """What the handling metrics need to know of a run: its manoeuvre, or None
     where the speed is imposed (``straight``: no handling metric applies)."""
-    if not speed_is_free(params):
+    if not config.speed_is_free:
         return None
-    vehicle = vehicle_from_params(params)
-    return {'manoeuvre': str(params['manoeuvre']), 'start': float(params['steer_start']),
-            'tire': tuple(float(params[name]) for name in (
-                'friction_coefficient', 'cornering_stiffness_max',
-                'cornering_stiffness_peak_load', 'tire_shape_factor')),
+    vehicle = vehicle_from_config(config)
+    tire = config.tire
+    return {'manoeuvre': config.manoeuvre.manoeuvre, 'start': config.manoeuvre.steer_start,
+            'tire': (tire.friction_coefficient, tire.cornering_stiffness_max,
+                     tire.cornering_stiffness_peak_load, tire.tire_shape_factor),
             'wheelbase': vehicle.wheelbase,
-            'radius': float(params['circle_radius']), 'course': course_of(params),
-            'outline': body_outline(params),
-            'reference': (float(params['tv_understeer_ratio']) * vehicle.understeer_gradient,
-                          float(params['friction_coefficient']) * GRAVITY),
+            'radius': config.manoeuvre.circle_radius, 'course': course_of(config),
+            'outline': body_outline(config.vehicle),
+            'reference': (config.control.tv_understeer_ratio * vehicle.understeer_gradient,
+                          tire.friction_coefficient * GRAVITY),
             'motored': vehicle.motor_torque_limit >= 0.0}
 
 

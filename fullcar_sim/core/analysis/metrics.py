@@ -16,6 +16,7 @@ from typing import Any, Mapping, Optional, Sequence, Union
 import numpy as np
 from scipy import signal
 
+from ..config.run_config import RoadSection
 from .handling import HANDLING_INPUTS, HANDLING_UNITS, handling_metrics, path_limit, sample_rate
 
 #: Metric names, in report order, with units.
@@ -375,9 +376,8 @@ def handling_limit(samples: Samples, handling: Optional[Mapping[str, object]]
     return path_limit(samples.time, run, handling)
 
 
-def step_info(params: Mapping[str, object]) -> Optional[dict[str, float]]:
+def step_info(road: RoadSection) -> Optional[dict[str, float]]:
     """Height and arrival time of the step for a step road at constant speed."""
-    if params['profile'] != 'step':
+    if road.profile != 'step':
         return None
-    return {'height': float(params['step_height']),
-            'time': float(params['step_distance']) / float(params['speed'])}
+    return {'height': road.step_height, 'time': road.step_distance / road.speed}

@@ -8,12 +8,11 @@ centre ``wheel_radius`` above it; the outputs' deviations from static are added.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Mapping, Sequence
+from typing import Sequence
 
 import numpy as np
 
-from ..config.schema import Value
-from ..vehicle.model import vehicle_from_params
+from ..vehicle.model import Vehicle
 from .contract import quaternion
 
 #: Height of the body's box (m): a drawing size, not a model parameter.
@@ -42,15 +41,14 @@ class Scene:
     wheel_radius: float
 
 
-def scene(params: Mapping[str, Value], position: Sequence[float], roll: float, pitch: float,
+def scene(vehicle: Vehicle, position: Sequence[float], roll: float, pitch: float,
           yaw: float, heave: float, susp_travel: Sequence[float],
           tire_defl: Sequence[float], motor_travel: Sequence[float]) -> Scene:
     """The :class:`Scene` of one output sample: ``position`` is odom's x, y;
     ``heave``, the angles and the corner arrays (front_left ... rear_right) are
     the outputs' (``motor_travel`` 0 where no motor hangs on a mount)."""
-    vehicle = vehicle_from_params(params)
-    radius = float(params['wheel_radius'])
-    cg_height = float(params['cg_height'])
+    radius = vehicle.wheel_radius
+    cg_height = vehicle.cg_height
     # the body's corner heights and the wheels' displacements, as the model has them
     body_corner = heave + vehicle.corner_y * roll - vehicle.corner_x * pitch
     wheel = body_corner + np.asarray(susp_travel, float)
@@ -64,7 +62,7 @@ def scene(params: Mapping[str, Value], position: Sequence[float], roll: float, p
     return Scene(
         body_position=np.array([position[0], position[1], cg_height + heave]),
         body_orientation=quaternion(roll, pitch, yaw),
-        body_size=np.array([vehicle.wheelbase + 2.0 * radius, float(params['track_width']),
+        body_size=np.array([vehicle.wheelbase + 2.0 * radius, vehicle.track_width,
                             BODY_HEIGHT]),
         axle_orientation=axle,
         level_orientation=quaternion(0.0, 0.0, yaw),

@@ -27,9 +27,10 @@ overhang, passes over it (the cones' base radius is neglected).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Mapping
 
 import numpy as np
+
+from ..config.run_config import RunConfig, VehicleSection
 
 #: The courses by their ``lane_change_course`` name.
 COURSES = ('iso3888_1', 'iso3888_2')
@@ -98,17 +99,16 @@ def lane_change_course(kind: str, vehicle_width: float) -> Course:
     return Course(lanes)  # type: ignore[arg-type]
 
 
-def course_of(params: Mapping[str, object]) -> Course:
-    """The lane-change course of validated parameters."""
-    return lane_change_course(str(params['lane_change_course']), float(params['vehicle_width']))
+def course_of(config: RunConfig) -> Course:
+    """The lane-change course of a run: its manoeuvre's course for its car's width."""
+    return lane_change_course(config.manoeuvre.lane_change_course, config.vehicle.vehicle_width)
 
 
-def body_outline(params: Mapping[str, object]) -> tuple[float, float, float]:
+def body_outline(vehicle: VehicleSection) -> tuple[float, float, float]:
     """The body's outline from the CG (m): how far it reaches forward, rearward
     and to each side."""
-    return (float(params['cg_to_front_axle']) + float(params['front_overhang']),
-            float(params['cg_to_rear_axle']) + float(params['rear_overhang']),
-            0.5 * float(params['vehicle_width']))
+    return (vehicle.cg_to_front_axle + vehicle.front_overhang,
+            vehicle.cg_to_rear_axle + vehicle.rear_overhang, 0.5 * vehicle.vehicle_width)
 
 
 def cones_hit(course: Course, outline: tuple[float, float, float], x: np.ndarray,

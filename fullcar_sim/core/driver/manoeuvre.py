@@ -7,11 +7,11 @@ wheels.  Torques (N m) act per wheel: positive drives, negative brakes.
 from __future__ import annotations
 
 import math
-from typing import Mapping
 
 import numpy as np
 
 from ..config.corners import axle_mask
+from ..config.run_config import ManoeuvreSection, RunConfig
 from ..config.schema import GRAVITY, SWEEP_BAND
 
 #: Rise time (s) of the step steer, a fast ramp as in ISO 7401.
@@ -26,9 +26,8 @@ SWD_DWELL = 0.5
 SWD_DURATION = 0.75 / SWD_FREQUENCY + SWD_DWELL + 0.25 / SWD_FREQUENCY
 
 
-def steering_angle(params: Mapping[str, object], time: np.ndarray,
-                   wheelbase: float) -> np.ndarray:
-    """Road-wheel steering angle (rad) at ``time`` (s) for the chosen manoeuvre.
+def steering_angle(config: RunConfig, time: np.ndarray, wheelbase: float) -> np.ndarray:
+    """Road-wheel steering angle (rad) at ``time`` (s) for the run's manoeuvre.
 
     The FMVSS 126 manoeuvres (``slowly_increasing_steer``, ``sine_with_dwell``)
     are stated in steering-wheel angle, divided here by ``steering_ratio``.  The
@@ -37,29 +36,28 @@ def steering_angle(params: Mapping[str, object], time: np.ndarray,
     (doc/model.md, "The driver's path follower"); an angle given instead
     (``control/command``) replaces it.
     """
-    kind = params['manoeuvre']
-    since = np.asarray(time, dtype=float) - float(params['steer_start'])
-    amplitude = float(params['steer_amplitude'])
+    m = config.manoeuvre
+    kind = m.manoeuvre
+    since = np.asarray(time, dtype=float) - m.steer_start
+    amplitude = m.steer_amplitude
     if kind == 'straight':
         return np.zeros_like(since)
     if kind == 'step_steer':
         return amplitude * np.clip(since / STEP_STEER_RISE, 0.0, 1.0)
     if kind == 'sine_steer':
-        wave = np.sin(2.0 * np.pi * float(params['steer_frequency']) * since)
+        wave = np.sin(2.0 * np.pi * m.steer_frequency * since)
         return np.where(since >= 0.0, amplitude * wave, 0.0)
     if kind == 'steer_sweep':
-        return amplitude * steer_sweep(since, float(params['duration'])
-                                       - float(params['steer_start']))
-    ratio = float(params['steering_ratio'])
+        return amplitude * steer_sweep(since, config.simulator.duration - m.steer_start)
+    ratio = config.vehicle.steering_ratio
     if kind == 'slowly_increasing_steer':
         return np.radians(SIS_RATE * np.clip(since, 0.0, None)) / ratio
     if kind == 'sine_with_dwell':
-        reference = float(params['swd_reference_angle'])
+        reference = m.swd_reference_angle
         if reference <= 0.0:
             raise ValueError('sine_with_dwell needs its swd_reference_angle: '
                              'fullcar_sim.core.sim.integrator.with_reference_angle finds it')
-        return np.radians(float(params['swd_amplitude']) * reference) / ratio * sine_with_dwell(
-            since)
+        return np.radians(m.swd_amplitude * reference) / ratio * sine_with_dwell(since)
     # A path manoeuvre: the kernel's path follower steers (NaN: no input).
     return np.full_like(since, np.nan)
 
@@ -86,9 +84,9 @@ def sine_with_dwell(since: np.ndarray) -> np.ndarray:
                      [0.0, np.sin(omega * since), -1.0, -np.cos(omega * (since - back))], 0.0)
 
 
-def wheel_torques(params: Mapping[str, object]) -> np.ndarray:
+def wheel_torques(manoeuvre: ManoeuvreSection) -> np.ndarray:
     """Torque (N m) on each wheel: ``drive_torque`` on the driven axles."""
-    return float(params['drive_torque']) * axle_mask(str(params['driven_axles'])).astype(float)
+    return manoeuvre.drive_torque * axle_mask(manoeuvre.driven_axles).astype(float)
 
 
 #: FMVSS 126's reference lateral acceleration for A (m/s^2): 0.3 g.

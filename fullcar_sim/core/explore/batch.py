@@ -12,15 +12,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Mapping, Optional, Sequence
+from typing import Optional, Sequence
 
 import numpy as np
 
 from ..analysis.contract import METRIC_COLUMNS, samples_from_rows
 from ..analysis.handling import handling_info
 from ..analysis.metrics import compute_metrics, step_info
-from ..config.schema import SCHEMA, ParameterError, Value, validate
-from ..road.build import build_profile
+from ..config.run_config import RunConfig
+from ..config.schema import ParameterError
+from ..road.build import road_samples, run_profile
 from ..road.profiles import RoadProfile
 from ..sim import kernel, linear
 from ..sim.commands import kernel_commands
@@ -32,26 +33,34 @@ from ..sim.integrator import (
     check_stability,
     discretize,
     interpolate_road,
-    road_length,
-    road_samples,
     stamp_ns,
     with_reference_angle,
 )
-from ..vehicle.model import COL, N_OUT, XH_ACT, Vehicle, vehicle_from_params
+from ..vehicle.model import COL, N_OUT, XH_ACT, Vehicle, vehicle_from_config
 
 #: Parameters every variant of a batch must share.
 SHARED = ('physics_rate', 'road_rate', 'publish_rate', 'duration', 'manoeuvre',
           'road_speed_source', 'drive_torque', 'driven_axles', 'steer_amplitude',
           'steer_start', 'steer_frequency', 'speed', 'suspension_control', 'speed_control',
           'steering_ratio', 'swd_amplitude')
-#: What a vehicle's discretisation and packed parameters (the driver's among
-#: them) depend on: variants equal in these share them.
-_VEHICLE_KEY = tuple(s.name for s in SCHEMA
-                     if s.group in ('vehicle', 'control', 'tire', 'manoeuvre')) + (
-    'physics_rate', 'road_rate', 'speed', 'duration')
-#: What a road depends on, and the wheelbase that places the rear wheels on it.
-_ROAD_KEY = tuple(s.name for s in SCHEMA if s.group == 'road') + (
-    'duration', 'cg_to_front_axle', 'cg_to_rear_axle')
+
+
+def _vehicle_key(config: RunConfig) -> tuple:
+    """What a vehicle's discretisation and packed parameters (the driver's among
+    them) depend on: variants equal in these share them."""
+    return (config.vehicle, config.control, config.tire, config.manoeuvre,
+            config.simulator.physics_rate, config.road.road_rate, config.road.speed,
+            config.simulator.duration)
+
+
+def _road_key(config: RunConfig) -> tuple:
+    """What a road depends on, with the wheelbase that places the rear wheels on
+    it and the track that places the wheels on a CRG surface."""
+    v = config.vehicle
+    return (config.road, config.simulator.duration, v.cg_to_front_axle, v.cg_to_rear_axle,
+            v.track_width)
+
+
 #: Variants advanced together by :func:`sweep_metrics`.
 CHUNK = 64
 
@@ -64,7 +73,7 @@ class Batch:
     ``roads[road_of[i]]`` (one row per road interval boundary, 4 corners).
     """
 
-    params: list[dict[str, Value]]
+    configs: list[RunConfig]
     vehicles: list[Vehicle]
     discretizations: list[Discretization]
     vehicle_of: np.ndarray
@@ -72,9 +81,9 @@ class Batch:
     road_of: np.ndarray
 
     @property
-    def first(self) -> dict[str, Value]:
-        """The first variant's parameters, which hold every shared value."""
-        return self.params[0]
+    def first(self) -> RunConfig:
+        """The first variant, which holds every shared value."""
+        return self.configs[0]
 
     @property
     def linear_applies(self) -> bool:
@@ -84,14 +93,14 @@ class Batch:
     @cached_property
     def instants(self) -> np.ndarray:
         """Physics step of each output row."""
-        ratio = int(self.first['physics_rate']) // int(self.first['road_rate'])
-        every = int(self.first['physics_rate']) // int(self.first['publish_rate'])
+        ratio = self.first.simulator.physics_rate // self.first.road.road_rate
+        every = self.first.simulator.physics_rate // self.first.simulator.publish_rate
         return linear.output_instants(self.roads.shape[1] - 1, ratio, every)
 
     @cached_property
     def stamps_ns(self) -> np.ndarray:
         """Sim time of each output row (ns)."""
-        rate = int(self.first['physics_rate'])
+        rate = self.first.simulator.physics_rate
         return np.array([stamp_ns(int(i), rate) for i in self.instants], dtype=np.int64)
 
     @property
@@ -103,60 +112,62 @@ class Batch:
         """The variants by state layout (a sweep of the motor mass from 0 has
         two) and by steering input (a sine with dwell's amplitude is its own
         car's A): the kernels advance one layout and one input at a time."""
-        keys = [(self.vehicles[v].layout, p['swd_reference_angle'])
-                for v, p in zip(self.vehicle_of, self.params, strict=True)]
+        keys = [(self.vehicles[v].layout, c.manoeuvre.swd_reference_angle)
+                for v, c in zip(self.vehicle_of, self.configs, strict=True)]
         return [np.array([i for i, other in enumerate(keys) if other == key])
                 for key in dict.fromkeys(keys)]
 
 
-def prepare(variants: Sequence[Mapping[str, Value]],
+def prepare(variants: Sequence[RunConfig],
             profiles: Optional[Sequence[RoadProfile]] = None) -> Batch:
-    """Validate ``variants`` and prepare each distinct vehicle and road once.
+    """Check that ``variants`` may run together and prepare each distinct vehicle
+    and road once.
 
     ``profiles`` replaces the roads the parameters describe, one per variant.
     """
     if not variants:
         raise ParameterError(['a batch needs at least one variant'])
     # Each car's own A for a sine with dwell (FMVSS 126 defines it per vehicle).
-    params = [with_reference_angle(validate(v)) for v in variants]
-    first = params[0]
-    for other in params[1:]:
-        differing = [n for n in SHARED if other[n] != first[n]]
+    configs = [with_reference_angle(v) for v in variants]
+    first = configs[0]
+    for other in configs[1:]:
+        differing = [n for n in SHARED if other.value(n) != first.value(n)]
         if differing:
             raise ParameterError([f'batch variants must share {n} (first variant: '
-                                  f'{first[n]!r}, another: {other[n]!r})'
+                                  f'{first.value(n)!r}, another: {other.value(n)!r})'
                                   for n in differing])
-    if first['road_speed_source'] != 'constant':
+    if first.road.road_speed_source != 'constant':
         raise ParameterError(["a batch needs road_speed_source='constant'"])
     vehicle_index: dict[tuple, int] = {}
     vehicles, discretizations, vehicle_of = [], [], []
-    for p in params:
-        key = tuple(p[n] for n in _VEHICLE_KEY)
+    for config in configs:
+        key = _vehicle_key(config)
         if key not in vehicle_index:
-            check_stability(p)
+            vehicle = vehicle_from_config(config)
+            check_stability(vehicle, config)
             vehicle_index[key] = len(vehicles)
-            vehicles.append(vehicle_from_params(p))
-            discretizations.append(discretize(vehicles[-1], int(p['physics_rate'])))
+            vehicles.append(vehicle)
+            discretizations.append(discretize(vehicle, config.simulator.physics_rate))
         vehicle_of.append(vehicle_index[key])
-    intervals = int(round(float(first['duration']) * int(first['road_rate'])))
+    intervals = int(round(first.simulator.duration * first.road.road_rate))
     road_index: dict[tuple, int] = {}
     roads, road_of = [], []
-    for i, p in enumerate(params):
-        key = (i,) if profiles is not None else tuple(p[n] for n in _ROAD_KEY)
+    for i, config in enumerate(configs):
+        key = (i,) if profiles is not None else _road_key(config)
         if key not in road_index:
-            profile = profiles[i] if profiles is not None else build_profile(p, road_length(p))
+            profile = profiles[i] if profiles is not None else run_profile(config)
             road_index[key] = len(roads)
-            roads.append(road_samples(profile, p, 0, intervals + 1,
+            roads.append(road_samples(profile, config.road, 0, intervals + 1,
                                       vehicles[vehicle_of[i]].wheelbase))
         road_of.append(road_index[key])
-    return Batch(params, vehicles, discretizations, np.array(vehicle_of),
+    return Batch(configs, vehicles, discretizations, np.array(vehicle_of),
                  np.stack(roads), np.array(road_of))
 
 
 def _kernel_rows(batch: Batch, which: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Every output row (len(which), n, N_OUT) and off-road time of the variants
     ``which`` (of one layout), run by the nonlinear kernel."""
-    first = Simulation(batch.params[which[0]])
+    first = Simulation(batch.configs[which[0]])
     ratio = first.road_ratio
     roads = np.stack([interpolate_road(batch.roads[batch.road_of[i]], ratio) for i in which])
     steer, torque = first.inputs(roads.shape[1] - 1)
@@ -185,18 +196,18 @@ def _linear_rows(batch: Batch, which: np.ndarray, columns: np.ndarray,
     """:func:`fullcar_sim.core.sim.linear.run_linear` for the variants ``which``; ``maps``
     caches each vehicle's interval maps, ``out`` is a buffer for the rows."""
     first = batch.first
-    ratio = int(first['physics_rate']) // int(first['road_rate'])
+    ratio = first.simulator.physics_rate // first.road.road_rate
     for v in set(batch.vehicle_of[which].tolist()) - set(maps):
-        maps[v] = linear.interval_maps(batch.discretizations[v], ratio, float(first['speed']))
+        maps[v] = linear.interval_maps(batch.discretizations[v], ratio, first.road.speed)
     vehicles = batch.vehicle_of[which]
     return linear.run_linear(
         [maps[v] for v in vehicles], [batch.discretizations[v] for v in vehicles],
         batch.roads, batch.road_of[which],
-        int(first['physics_rate']) // int(first['publish_rate']), float(first['speed']),
+        first.simulator.physics_rate // first.simulator.publish_rate, first.road.speed,
         columns, out)
 
 
-def simulate_batch(variants: Sequence[Mapping[str, Value]],
+def simulate_batch(variants: Sequence[RunConfig],
                    profiles: Optional[Sequence[RoadProfile]] = None) -> list[Record]:
     """Run every variant and return each one's :class:`~fullcar_sim.core.sim.integrator.Record`.
 
@@ -204,7 +215,7 @@ def simulate_batch(variants: Sequence[Mapping[str, Value]],
     variant, to rounding.
     """
     batch = prepare(variants, profiles)
-    records: list[Optional[Record]] = [None] * len(batch.params)
+    records: list[Optional[Record]] = [None] * len(batch.configs)
     for which in batch.groups():
         if batch.linear_applies:
             rows, off = _linear_rows(batch, which, np.arange(N_OUT), {})
@@ -215,7 +226,7 @@ def simulate_batch(variants: Sequence[Mapping[str, Value]],
     return records
 
 
-def sweep_metrics(variants: Sequence[Mapping[str, Value]],
+def sweep_metrics(variants: Sequence[RunConfig],
                   profiles: Optional[Sequence[RoadProfile]] = None,
                   progress: Optional[Progress] = None) -> list[dict[str, float]]:
     """The metrics (:data:`fullcar_sim.core.analysis.metrics.METRIC_UNITS`) of every variant.
@@ -224,15 +235,15 @@ def sweep_metrics(variants: Sequence[Mapping[str, Value]],
     read are kept, so memory stays small for any number of variants.
     """
     batch = prepare(variants, profiles)
-    steps = [step_info(p) for p in batch.params]
+    steps = [step_info(c.road) for c in batch.configs]
     if any(s is None for s in steps) and not all(s is None for s in steps):
         raise ParameterError(["a sweep's variants must be all step roads or none "
                               '(the step metrics exist only for step roads)'])
     columns = np.array([COL[name] for name in METRIC_COLUMNS])
     static = np.stack([v.static_tire_load for v in batch.vehicles])
     maps: dict[int, linear.IntervalMaps] = {}
-    results: list[dict[str, float]] = [{} for _ in batch.params]
-    count = len(batch.params)
+    results: list[dict[str, float]] = [{} for _ in batch.configs]
+    count = len(batch.configs)
     buffer = np.empty((min(CHUNK, count), batch.instants.size, columns.size))
     done = 0
     for group in batch.groups():
@@ -247,7 +258,7 @@ def sweep_metrics(variants: Sequence[Mapping[str, Value]],
                 samples_from_rows(batch.time, rows, METRIC_COLUMNS,
                                   static[batch.vehicle_of[which]], mounted),
                 None if steps[0] is None else [steps[i] for i in which],
-                [handling_info(batch.params[i]) for i in which])
+                [handling_info(batch.configs[i]) for i in which])
             for k, i in enumerate(which):
                 results[i] = {name: float(value[k]) for name, value in metrics.items()}
             done += which.size

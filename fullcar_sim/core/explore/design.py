@@ -20,6 +20,7 @@ import numpy as np
 from ..analysis.contract import samples_from_record
 from ..analysis.handling import handling_info
 from ..analysis.metrics import METRIC_UNITS, compute_metrics, step_info
+from ..config.run_config import RunConfig
 from ..config.schema import (
     SPECS,
     ParameterError,
@@ -30,6 +31,7 @@ from ..config.schema import (
     validate,
 )
 from ..sim.integrator import check_stability, simulate
+from ..vehicle.model import vehicle_from_config
 from .batch import SHARED, sweep_metrics
 
 #: Schema groups whose double parameters a search may set free.
@@ -155,7 +157,8 @@ def check_bounds(bounds: Sequence[Bound], base: Mapping[str, Value]) -> None:
     if not problems and len(bounds) <= CORNERS_CHECKED:
         for corner in itertools.product(*[(b.low, b.high) for b in bounds]):
             try:
-                check_stability(validate({**base, **dict(zip(names, corner, strict=True))}))
+                config = RunConfig.from_values({**base, **dict(zip(names, corner, strict=True))})
+                check_stability(vehicle_from_config(config), config)
             except ParameterError as error:
                 at = dict(zip(names, corner, strict=True))
                 problems += [f'at the corner {at} of the bounds: {p}'
@@ -188,23 +191,22 @@ def evaluate(base: Mapping[str, Value], names: Sequence[str],
         groups.setdefault(batch_key(variant), []).append(index)
     result = {name: np.full(len(rows), np.nan) for name in METRIC_UNITS}
     for group in groups.values():
-        first = variants[group[0]]
-        if first['road_speed_source'] == 'constant':
-            found = sweep_metrics([variants[i] for i in group])
+        configs = [RunConfig.from_values(variants[i]) for i in group]
+        if configs[0].road.road_speed_source == 'constant':
+            found = sweep_metrics(configs)
         else:
-            found = [single_metrics(variants[i]) for i in group]
+            found = [single_metrics(config) for config in configs]
         for k, metrics in zip(group, found, strict=True):
             for name, value in metrics.items():
                 result[name][k] = value
     return result
 
 
-def single_metrics(params: Mapping[str, Value]) -> dict[str, float]:
+def single_metrics(config: RunConfig) -> dict[str, float]:
     """The metrics of one car run alone in process."""
-    params = validate(params)
-    samples = samples_from_record(simulate(params), params)
+    samples = samples_from_record(simulate(config), config)
     return {name: float(value) for name, value in
-            compute_metrics(samples, step_info(params), handling_info(params)).items()}
+            compute_metrics(samples, step_info(config.road), handling_info(config)).items()}
 
 
 def same_road(base: Mapping[str, Value], grid: Grid) -> dict[str, Value]:

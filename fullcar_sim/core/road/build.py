@@ -3,36 +3,60 @@ CSV table.  Kept apart from the profiles, which the CRG reader builds on."""
 
 from __future__ import annotations
 
-from typing import Mapping
+import numpy as np
 
+from ..config.run_config import RoadSection, RunConfig
 from .crg import read_crg
-from .profiles import BumpRoad, RoadProfile, SineRoad, StepRoad, random_road, read_profile_csv
+from .profiles import (
+    BumpRoad,
+    RoadProfile,
+    SineRoad,
+    StepRoad,
+    corner_heights,
+    random_road,
+    read_profile_csv,
+)
 
 
-def build_profile(params: Mapping[str, object], length: float) -> RoadProfile:
-    """The profile the parameters describe, defined at least up to ``length`` m."""
-    kind = params['profile']
+def build_profile(road: RoadSection, length: float, track_width: float) -> RoadProfile:
+    """The profile of a run's ``road`` section, defined at least up to ``length`` m;
+    ``track_width`` (m) places the wheels' tracks on a CRG road's surface."""
+    kind = road.profile
     if kind == 'step':
-        return StepRoad(float(params['step_height']), float(params['step_distance']))
+        return StepRoad(road.step_height, road.step_distance)
     if kind == 'bump':
-        return BumpRoad(float(params['bump_height']), float(params['bump_length']),
-                        float(params['bump_distance']))
+        return BumpRoad(road.bump_height, road.bump_length, road.bump_distance)
     if kind == 'sine':
-        return SineRoad(float(params['sine_amplitude']), float(params['sine_wavelength']))
+        return SineRoad(road.sine_amplitude, road.sine_wavelength)
     if kind == 'iso8608':
-        return random_road(length + 1.0, str(params['road_class']), int(params['seed']),
-                           bool(params['tracks_correlated']))
+        return random_road(length + 1.0, road.road_class, road.seed, road.tracks_correlated)
     if kind == 'crg':
-        road = read_crg(str(params['profile_file']), float(params['track_width']),
-                        float(params['crg_lateral_offset']))
-        if road.length < length:
-            raise ValueError(f'profile_file {params["profile_file"]!r} covers 0 to '
-                             f'{road.length:g} m, but the run needs up to {length:g} m '
+        crg = read_crg(road.profile_file, track_width, road.crg_lateral_offset)
+        if crg.length < length:
+            raise ValueError(f'profile_file {road.profile_file!r} covers 0 to '
+                             f'{crg.length:g} m, but the run needs up to {length:g} m '
                              '(speed x duration)')
-        return road
-    table = read_profile_csv(str(params['profile_file']))
+        return crg
+    table = read_profile_csv(road.profile_file)
     if table.distance[-1] < length:
-        raise ValueError(f'profile_file {params["profile_file"]!r} covers '
+        raise ValueError(f'profile_file {road.profile_file!r} covers '
                          f'{table.distance[0]:g} to {table.distance[-1]:g} m, but the run '
                          f'needs up to {length:g} m (speed x duration)')
     return table
+
+
+def run_profile(config: RunConfig) -> RoadProfile:
+    """The road a run is built on: its road section over the run's
+    :attr:`~fullcar_sim.core.config.run_config.RunConfig.road_length`."""
+    return build_profile(config.road, config.road_length, config.vehicle.track_width)
+
+
+def road_samples(profile: RoadProfile, road: RoadSection, first: int, count: int,
+                 wheelbase: float) -> np.ndarray:
+    """Road samples ``first`` .. ``first+count-1`` (count, 4) at constant ``speed``.
+
+    Sample k is the road under each wheel at sim time ``k / road_rate``; the
+    road node publishes exactly these values.
+    """
+    time = (first + np.arange(count)) / float(road.road_rate)
+    return corner_heights(profile, road.speed * time, wheelbase)

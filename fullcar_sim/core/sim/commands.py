@@ -12,15 +12,16 @@ physics steps, with ``E`` steps per output sample, command ``k`` acts from step
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections import Counter
 from dataclasses import dataclass
-from typing import Mapping, Optional, Sequence
+from typing import Optional, Sequence
 
 import numpy as np
 
 from ..config.corners import CORNERS
-from ..config.schema import Value
+from ..config.run_config import RunConfig
 from ..vehicle.model import CMD_FORCE, CMD_TORQUE, N_COMMAND
 
 
@@ -42,10 +43,10 @@ COMMAND_KINDS: dict[str, CommandKind] = {
     'torque': CommandKind('torque_control', 'motor_torque_max', math.nan)}
 
 
-def external_kinds(params: Mapping[str, Value]) -> tuple[str, ...]:
-    """The kinds of :data:`COMMAND_KINDS` that ``params`` take from outside."""
+def external_kinds(config: RunConfig) -> tuple[str, ...]:
+    """The kinds of :data:`COMMAND_KINDS` that ``config`` takes from outside."""
     return tuple(kind for kind, spec in COMMAND_KINDS.items()
-                 if params.get(spec.setting) == 'external')
+                 if config.value(spec.setting) == 'external')
 
 
 class CommandInput:
@@ -77,7 +78,9 @@ class CommandInput:
               published_ns: int) -> Optional[str]:
         """Take a command answering the sample stamped ``stamp_ns``; return why it is
         refused, or None.  ``published_ns`` is the stamp of the newest sample out."""
-        forces = dict(zip(names, efforts, strict=True))
+        # A JointState's arrays may be shorter than its names: a corner left without
+        # a value is refused below as missing.
+        forces = dict(zip(names, efforts, strict=False))
         missing = [c for c in CORNERS if c not in forces]
         reason = None
         if missing:
@@ -150,7 +153,7 @@ def schedule(commands: dict[int, np.ndarray], first_step: int, steps: int,
     first (0: no force; NaN: no torque, the driver's split acts)."""
     forces = np.full((steps, 4), before)
     order = sorted(commands)
-    for k, following in zip(order, order[1:] + [None], strict=True):
+    for k, following in itertools.zip_longest(order, order[1:]):
         start = max((k + 1) * out_every - first_step, 0)
         stop = steps if following is None else min((following + 1) * out_every - first_step,
                                                    steps)

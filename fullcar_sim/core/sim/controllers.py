@@ -10,14 +10,15 @@ its :class:`Observation` from the topics alone; both see exactly the same number
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable, Mapping, Optional
+from typing import Callable, Optional
 
 import numpy as np
 
 from ..config.corners import CORNERS
-from ..config.schema import GRAVITY, SPECS, Value
+from ..config.run_config import RunConfig
+from ..config.schema import GRAVITY, SPECS
 from ..vehicle.lqr import delayed_lqr_gain
-from ..vehicle.model import COL, Vehicle, vehicle_from_params
+from ..vehicle.model import COL, Vehicle, vehicle_from_config
 from .kernel import SLOW_SPEED, TV_GAIN_I, TV_GAIN_P, yaw_rate_reference
 
 #: The example controller's laws (parameter ``controller_law``).
@@ -87,15 +88,15 @@ def observation_from_row(stamp_ns: int, row: np.ndarray) -> Observation:
 Controller = Callable[[Observation], np.ndarray]
 
 
-def example_controller(params: Mapping[str, Value], law: str) -> Optional[Controller]:
+def example_controller(config: RunConfig, law: str) -> Optional[Controller]:
     """The example controller's law ``law`` (one of :data:`EXAMPLE_LAWS`), or None
     (``none``: the node sends no forces)."""
     if law == 'none':
         return None
     if law == 'lqr':
-        return lqr_controller(params)
+        return lqr_controller(config)
     if law in EXAMPLE_LAWS:
-        return skyhook_controller(params, law)
+        return skyhook_controller(config, law)
     raise ValueError(f'controller law {law!r} is not one of {", ".join(EXAMPLE_LAWS)}')
 
 
@@ -117,14 +118,14 @@ def design_state(vehicle: Vehicle, seen: Observation) -> np.ndarray:
     return np.concatenate((q, q_rate, wheel + seen.tire_defl, seen.actuator_force))
 
 
-def lqr_controller(params: Mapping[str, Value]) -> Controller:
+def lqr_controller(config: RunConfig) -> Controller:
     """The LQR of ``suspension_control: lqr`` (its weights, lag and limit), designed
     for a controller that samples at ``publish_rate`` and whose command acts one
     period later (:func:`fullcar_sim.core.vehicle.lqr.delayed_lqr_gain`).  It keeps the
     command it gave last, which is still acting: call it once per sample, in order.
     """
-    vehicle = vehicle_from_params({**params, 'suspension_control': 'lqr'})
-    gain = delayed_lqr_gain(vehicle, 1.0 / int(params['publish_rate']))
+    vehicle = vehicle_from_config(config.replace(suspension_control='lqr'))
+    gain = delayed_lqr_gain(vehicle, 1.0 / config.simulator.publish_rate)
     limit = vehicle.force_limit
     acting = np.zeros(4)
 
@@ -135,7 +136,7 @@ def lqr_controller(params: Mapping[str, Value]) -> Controller:
     return control
 
 
-def skyhook_controller(params: Mapping[str, Value], law: str) -> Controller:
+def skyhook_controller(config: RunConfig, law: str) -> Controller:
     """The example controller's logic, with the built-in laws' gains and bounds.
 
     ``active_skyhook``: ``u = -c_sky * (body velocity at the corner)``.
@@ -143,9 +144,9 @@ def skyhook_controller(params: Mapping[str, Value], law: str) -> Controller:
     the semi-active skyhook damper: ``u = (c - c_passive) * ds/dt``, with ``c``
     the clipped continuous skyhook coefficient.  The limit is the simulator's.
     """
-    vehicle = vehicle_from_params({**params, 'suspension_control': 'passive'})
+    vehicle = vehicle_from_config(config.replace(suspension_control='passive'))
     x, y = vehicle.corner_x, vehicle.corner_y
-    gain = float(params['skyhook_damping'])
+    gain = config.control.skyhook_damping
     low, high = vehicle.damping_min, vehicle.damping_max
     passive = vehicle.damping
 
@@ -162,15 +163,15 @@ def skyhook_controller(params: Mapping[str, Value], law: str) -> Controller:
     return control
 
 
-def torque_vectoring_controller(params: Mapping[str, Value]) -> Controller:
+def torque_vectoring_controller(config: RunConfig) -> Controller:
     """The built-in torque vectoring (doc/model.md, "Per-wheel torque") as an
     external torque controller at the node's sample time: the same reference and
     PI gains, its integral summed once per sample, the moment distributed left and
     right on the axles with motors and added to the driver's split.  It keeps its
     integral: call it once per sample, in order."""
-    vehicle = vehicle_from_params({**params, 'torque_control': 'torque_vectoring'})
-    period = 1.0 / int(params['publish_rate'])
-    understeer = float(params['tv_understeer_ratio']) * vehicle.understeer_gradient
+    vehicle = vehicle_from_config(config.replace(torque_control='torque_vectoring'))
+    period = 1.0 / config.simulator.publish_rate
+    understeer = config.control.tv_understeer_ratio * vehicle.understeer_gradient
     accel_limit = vehicle.friction * GRAVITY
     share = vehicle.vectoring_share
     limit = np.where(vehicle.motor_torque_limit >= 0.0, vehicle.motor_torque_limit, np.inf)
@@ -188,7 +189,7 @@ def torque_vectoring_controller(params: Mapping[str, Value]) -> Controller:
     return control
 
 
-def example_torque_controller(params: Mapping[str, Value]) -> Optional[Controller]:
+def example_torque_controller(config: RunConfig) -> Optional[Controller]:
     """The example node's torque law (``controller_torque_law``), or None (none)."""
-    law = str(params['controller_torque_law'])
-    return torque_vectoring_controller(params) if law == 'torque_vectoring' else None
+    law = config.control.controller_torque_law
+    return torque_vectoring_controller(config) if law == 'torque_vectoring' else None

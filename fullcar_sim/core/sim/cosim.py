@@ -34,10 +34,11 @@ from typing import Mapping, Optional
 import numpy as np
 
 from ..config.corners import CORNERS
+from ..config.run_config import RunConfig
 from ..config.schema import SCHEMA, ParameterError, ParamSpec, Value, validate
-from ..road.build import build_profile
+from ..road.build import road_samples, run_profile
 from ..vehicle.model import COL
-from .integrator import Simulation, road_length, road_samples
+from .integrator import Simulation, with_reference_angle
 
 
 @dataclass(frozen=True)
@@ -100,9 +101,9 @@ COSIM_PARAMETERS: tuple[ParamSpec, ...] = tuple(
     if spec.group not in _NODE_GROUPS and spec.name not in _NODE_PARAMETERS)
 
 
-def check_cosim(params: Mapping[str, Value]) -> None:
+def check_cosim(config: RunConfig) -> None:
     """Refuse what a co-simulation cannot run, with the reason."""
-    if params.get('road_speed_source', 'constant') != 'constant':
+    if config.road.road_speed_source != 'constant':
         raise ParameterError(["road_speed_source='vehicle' is not offered by the FMU: its "
                               'road moves at speed (or comes from the road.height inputs)'])
 
@@ -116,37 +117,40 @@ def tunable(spec: ParamSpec) -> bool:
 class CoSimulation:
     """One car stepped by a master, each step a whole number of road intervals.
 
-    ``params`` are the schema's; ``road_input`` makes the car take its road
+    ``config`` is the car's run; ``road_input`` makes the car take its road
     from the inputs.  ``duration`` (s) overrides the parameter of that name: the
     length of the car's own ISO road follows it.  Every refusal is a
     :class:`~fullcar_sim.core.config.schema.ParameterError` that names the value and
     changes nothing.
     """
 
-    def __init__(self, params: Mapping[str, Value], road_input: bool = False,
+    def __init__(self, config: RunConfig, road_input: bool = False,
                  duration: Optional[float] = None,
                  inputs: Optional[np.ndarray] = None) -> None:
-        check_cosim(params)
-        merged = dict(params)
+        check_cosim(config)
+        changes: dict[str, Value] = {'publish_rate': config.road.road_rate}
         if duration is not None:
-            merged['duration'] = float(duration)
-        merged['publish_rate'] = int(merged['road_rate'])
-        self.sim = Simulation(merged)
-        self.params = self.sim.params
+            changes['duration'] = float(duration)
+        self.sim = Simulation(with_reference_angle(config.replace(**changes)))
         self.road_input = bool(road_input)
-        self.road_rate = int(self.params['road_rate'])
+        self.road_rate = self.config.road.road_rate
         self.intervals = 0
         self._profile = None
         if self.road_input:
             self._road_now = self._checked(inputs)[None, _ROAD]
         else:
-            self._profile = build_profile(self.params, road_length(self.params))
-            self._road_now = road_samples(self._profile, self.params, 0, 1,
+            self._profile = run_profile(self.config)
+            self._road_now = road_samples(self._profile, self.config.road, 0, 1,
                                           self.sim.vehicle.wheelbase)
         # The outputs at the start (a sample reads its road's rate over the first
         # interval): the first row of an interval stepped on a copy of the car.
         first = copy.deepcopy(self.sim).advance(*self._held(0, 1, inputs))
         self.outputs = self._read(first.rows[0])
+
+    @property
+    def config(self) -> RunConfig:
+        """The car's run as it is now (changes included)."""
+        return self.sim.config
 
     @property
     def time(self) -> float:
@@ -159,7 +163,6 @@ class CoSimulation:
     def update(self, changes: Mapping[str, Value]) -> None:
         """Change tunable parameters between steps, or refuse all of them."""
         self.sim.update(changes)
-        self.params = self.sim.params
 
     @staticmethod
     def _checked(inputs: Optional[np.ndarray]) -> np.ndarray:
@@ -185,10 +188,10 @@ class CoSimulation:
         if self.road_input:
             road = np.tile(inputs[_ROAD], (intervals + 1, 1))
         else:
-            ahead = road_samples(self._profile, self.params, first + 1, intervals,
+            ahead = road_samples(self._profile, self.config.road, first + 1, intervals,
                                  self.sim.vehicle.wheelbase)
             road = np.vstack((self._road_now, ahead))
-        limit = float(self.params['actuator_force_limit'])
+        limit = self.config.control.actuator_force_limit
         command = np.tile(np.clip(inputs[_COMMAND], -limit, limit), (steps, 1))
         return road, steer + inputs[_STEER], torque + inputs[_TORQUE], command
 
@@ -206,10 +209,11 @@ class CoSimulation:
                                   f'of road intervals (1/road_rate = {1.0 / self.road_rate!r} '
                                   f's): use a multiple of it'])
         command = inputs[_COMMAND]
-        if np.any(command != 0.0) and self.params['suspension_control'] != 'external':
+        law = self.config.control.suspension_control
+        if np.any(command != 0.0) and law != 'external':
             raise ParameterError([f'actuator.command inputs {command.tolist()} act only with '
                                   "suspension_control='external' (it is "
-                                  f"{self.params['suspension_control']!r})"])
+                                  f"{law!r})"])
         road, steer, torque, commands = self._held(self.intervals, intervals, inputs)
         record = self.sim.advance(road, steer, torque, commands)
         self._road_now = road[-1:]

@@ -11,17 +11,19 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Callable, Mapping, Optional
 
 import numpy as np
 from scipy.linalg import expm
 
 from ..config.corners import CORNERS
-from ..config.schema import ParameterError, Value, check_run_time_change, distance_covered, validate
+from ..config.run_config import RunConfig
+from ..config.schema import ParameterError, Value, check_run_time_change
 from ..driver.manoeuvre import reference_angle, steering_angle, wheel_torques
-from ..road.build import build_profile
+from ..road.build import road_samples, run_profile
 from ..road.profiles import RoadProfile, corner_heights
-from ..vehicle.model import COL, LAW_LQR, LAW_PASSIVE, N_OUT, Vehicle, vehicle_from_params
+from ..vehicle.model import COL, LAW_LQR, LAW_PASSIVE, N_OUT, Vehicle, vehicle_from_config
 from ..vehicle.statespace import vehicle_state_space
 from . import kernel
 from .commands import COMMAND_KINDS, CommandInput, kernel_commands
@@ -138,20 +140,20 @@ class Simulation:
     the last good state in place.
     """
 
-    def __init__(self, params: Mapping[str, Value]) -> None:
-        self.params = with_reference_angle(validate(params))
-        self.physics_rate = int(self.params['physics_rate'])
-        self.road_ratio = self.physics_rate // int(self.params['road_rate'])
-        self.out_every = self.physics_rate // int(self.params['publish_rate'])
-        self.vehicle = vehicle_from_params(self.params)
+    def __init__(self, config: RunConfig) -> None:
+        missing_reference_angle(config)
+        self.config = config
+        self.physics_rate = config.simulator.physics_rate
+        self.road_ratio = self.physics_rate // config.road.road_rate
+        self.out_every = self.physics_rate // config.simulator.publish_rate
+        self.vehicle = vehicle_from_config(config)
         self.discretization = discretize(self.vehicle, self.physics_rate)
-        check_stability(self.params)
+        check_stability(self.vehicle, config)
         self.xv = np.zeros(self.vehicle.layout.n_xv)
-        self.xh = kernel.initial_horizontal(float(self.params['speed']),
-                                            self.vehicle.initial_lag)
+        self.xh = kernel.initial_horizontal(config.road.speed, self.vehicle.initial_lag)
         self.off_time = np.zeros(4)
         self.step_index = 0
-        self._torque = wheel_torques(self.params)
+        self._torque = wheel_torques(config.manoeuvre)
 
     @property
     def stamp_ns(self) -> int:
@@ -165,12 +167,12 @@ class Simulation:
         refusal changes nothing.
         """
         check_run_time_change(changes)
-        params = with_reference_angle(validate({**self.params, **changes}))
-        vehicle = vehicle_from_params(params)
+        config = self.config.replace(**changes)
+        vehicle = vehicle_from_config(config)
         discretization = discretize(vehicle, self.physics_rate)
-        check_stability(params)
-        self.params, self.vehicle, self.discretization = params, vehicle, discretization
-        self._torque = wheel_torques(params)
+        check_stability(vehicle, config)
+        self.config, self.vehicle, self.discretization = config, vehicle, discretization
+        self._torque = wheel_torques(config.manoeuvre)
 
     def inputs(self, steps: int) -> tuple[np.ndarray, np.ndarray]:
         """The built-in manoeuvre's steering angle and wheel torques for ``steps``.
@@ -179,7 +181,7 @@ class Simulation:
         keeps the scheme second-order in a smooth manoeuvre.
         """
         time = (self.step_index + np.arange(steps) + 0.5) / self.physics_rate
-        steer = steering_angle(self.params, time, self.vehicle.wheelbase)
+        steer = steering_angle(self.config, time, self.vehicle.wheelbase)
         return steer, np.tile(self._torque, (steps, 1))
 
     def warm_up(self) -> None:
@@ -232,7 +234,8 @@ class Simulation:
                                 kernel.workspace(xv.size))
         out = out[:rows]
         if not (np.all(np.isfinite(out)) and np.all(np.isfinite(xv))):
-            raise DivergenceError(self.step_index, stable_rate(self.params))
+            raise DivergenceError(self.step_index,
+                                  stable_rate(self.vehicle, self.config.road.speed))
         indices = np.arange(self.step_index + 1, self.step_index + steps + 1)
         due = indices[indices % self.out_every == 0]
         if first:
@@ -258,7 +261,7 @@ class DivergenceError(RuntimeError):
 SPIN_LOAD_MARGIN = 2.0
 
 
-def stable_rate(params: Mapping[str, Value]) -> float:
+def stable_rate(vehicle: Vehicle, speed: float) -> float:
     """The lowest physics rate (Hz) at which the explicit part stays well inside
     its stability limit: 4x the fastest natural frequency in rad/s, rounded up.
 
@@ -273,7 +276,6 @@ def stable_rate(params: Mapping[str, Value]) -> float:
     ``|lambda| h = 2`` in the directions of that mode's damping, so this keeps
     a margin of two.
     """
-    vehicle = vehicle_from_params(params)
     fastest = float(vehicle.natural_frequencies()[-1]) * 2.0 * np.pi
     if vehicle.control_law == LAW_LQR:
         a = vehicle_state_space(vehicle).a
@@ -285,19 +287,20 @@ def stable_rate(params: Mapping[str, Value]) -> float:
         fastest = max(fastest, float(np.max(np.abs(np.linalg.eigvals(a)))))
     load = SPIN_LOAD_MARGIN * vehicle.static_tire_load
     spin = max(float(np.max(np.abs(vehicle.spin_eigenvalues(speed, load))))
-               for speed in (0.0, float(params['speed'])))
+               for speed in (0.0, speed))
     return max(4.0 * fastest, spin, 10.0)
 
 
-def check_stability(params: Mapping[str, Value]) -> None:
-    """Refuse a physics rate too low for the fastest mode of the vehicle.
+def check_stability(vehicle: Vehicle, config: RunConfig) -> None:
+    """Refuse a physics rate too low for the fastest mode of ``vehicle``, the car of
+    ``config``.
 
     The linear part is exact at any step, but the lift-off correction and the
     load transfer are explicit: a step longer than about 1/4 of the fastest
     mode's period (rad) makes them unstable, so such a rate is refused up front.
     """
-    needed = stable_rate(params)
-    rate = float(params['physics_rate'])
+    needed = stable_rate(vehicle, config.road.speed)
+    rate = float(config.simulator.physics_rate)
     if rate < needed:
         raise ParameterError([f'physics_rate={int(rate)} is too low for this vehicle: its '
                               f'fastest mode needs at least {needed:.0f} Hz '
@@ -310,46 +313,47 @@ def check_stability(params: Mapping[str, Value]) -> None:
 REFERENCE_STEER_SECONDS = 6.0
 
 
-def with_reference_angle(params: Mapping[str, Value]) -> dict[str, Value]:
-    """``params``, with a sine with dwell's ``swd_reference_angle`` found where it is
+def needs_reference_angle(config: RunConfig) -> bool:
+    """Whether ``config`` is a sine with dwell still without its reference angle."""
+    m = config.manoeuvre
+    return m.manoeuvre == 'sine_with_dwell' and m.swd_reference_angle <= 0.0
+
+
+def missing_reference_angle(config: RunConfig) -> None:
+    """Refuse to run a sine with dwell whose reference angle was not found first."""
+    if needs_reference_angle(config):
+        raise ParameterError(['sine_with_dwell needs its swd_reference_angle (deg): give it, '
+                              'or find it first with fullcar_sim.core.sim.integrator.'
+                              'with_reference_angle(config)'])
+
+
+@lru_cache(maxsize=16)
+def with_reference_angle(config: RunConfig) -> RunConfig:
+    """``config``, with a sine with dwell's ``swd_reference_angle`` found where it is
     0: FMVSS 126's A, the steering-wheel angle (deg) at which this car, held at
     its ``speed`` on a flat road, reaches 0.3 g in a slowly increasing steer
-    (:func:`fullcar_sim.core.analysis.handling.reference_angle`)."""
-    params = dict(params)
-    if params['manoeuvre'] != 'sine_with_dwell' or float(params['swd_reference_angle']) > 0.0:
-        return params
-    test = validate({**params, 'manoeuvre': 'slowly_increasing_steer', 'speed_control': 'hold',
-                     'profile': 'step', 'step_height': 0.0, 'steer_start': 0.5,
-                     'duration': 0.5 + REFERENCE_STEER_SECONDS})
+    (:func:`fullcar_sim.core.driver.manoeuvre.reference_angle`).
+
+    It is a run of its own, so it is an explicit step before the run (and
+    cached: a sweep of one car's sine with dwell finds it once).  Any other
+    configuration is returned as it is.
+    """
+    if not needs_reference_angle(config):
+        return config
+    test = config.replace(manoeuvre='slowly_increasing_steer', speed_control='hold',
+                          profile='step', step_height=0.0, steer_start=0.5,
+                          duration=0.5 + REFERENCE_STEER_SECONDS)
     record = simulate(test)
-    wheel = np.degrees(record['steer_angle']) * float(params['steering_ratio'])
+    wheel = np.degrees(record['steer_angle']) * config.vehicle.steering_ratio
     angle = reference_angle(wheel, record['ay'])
     if not np.isfinite(angle):
         raise ParameterError([f'sine_with_dwell: this car does not reach 0.3 g in a slowly '
-                              f'increasing steer at speed={params["speed"]} m/s, so it has '
+                              f'increasing steer at speed={config.road.speed} m/s, so it has '
                               'no reference angle A; give swd_reference_angle (deg)'])
-    params['swd_reference_angle'] = angle
-    return params
+    return config.replace(swd_reference_angle=angle)
 
 
-def road_length(params: Mapping[str, Value]) -> float:
-    """Length (m) of the road a run is built on: ``road_length``, or where it is 0
-    the distance the run covers (:func:`fullcar_sim.core.config.schema.distance_covered`)."""
-    return float(params['road_length']) or distance_covered(params)
-
-
-def road_samples(profile: RoadProfile, params: Mapping[str, Value], first: int, count: int,
-                 wheelbase: float) -> np.ndarray:
-    """Road samples ``first`` .. ``first+count-1`` (count, 4) at constant ``speed``.
-
-    Sample k is the road under each wheel at sim time ``k / road_rate``; the
-    road node publishes exactly these values.
-    """
-    time = (first + np.arange(count)) / float(params['road_rate'])
-    return corner_heights(profile, float(params['speed']) * time, wheelbase)
-
-
-def simulate(params: Mapping[str, Value], profile: Optional[RoadProfile] = None,
+def simulate(config: RunConfig, profile: Optional[RoadProfile] = None,
              progress: Optional[Progress] = None,
              controller: Optional[Controller] = None,
              torque_controller: Optional[Controller] = None) -> Record:
@@ -361,38 +365,41 @@ def simulate(params: Mapping[str, Value], profile: Optional[RoadProfile] = None,
     (:mod:`fullcar_sim.core.sim.commands`): one publish period later, clipped to
     the limit.  ``torque_controller`` (with ``torque_control: external``) returns
     the four wheel torques in the same way, clipped to ``motor_torque_max``; the
-    driver's split acts until its first.
+    driver's split acts until its first.  A sine with dwell's reference angle
+    is found first (:func:`with_reference_angle`).
     """
-    sim = Simulation(params)
-    params = sim.params
+    config = with_reference_angle(config)
+    sim = Simulation(config)
     # Each external controller, by what it commands: its call and its commands.
     links: dict[str, tuple[Controller, CommandInput]] = {}
     for kind, given in (('suspension', controller), ('torque', torque_controller)):
         if given is None:
             continue
         spec = COMMAND_KINDS[kind]
-        if params[spec.setting] != 'external':
+        setting = config.value(spec.setting)
+        if setting != 'external':
             raise ParameterError([f"a {kind} controller needs {spec.setting}='external' "
-                                  f"(it is {params[spec.setting]!r})"])
+                                  f"(it is {setting!r})"])
         links[kind] = (given, CommandInput(sim.out_every, sim.physics_rate,
-                                           float(params[spec.limit])))
-    profile = profile or build_profile(params, road_length(params))
-    intervals = int(round(float(params['duration']) * int(params['road_rate'])))
+                                           float(config.value(spec.limit))))
+    road = config.road
+    profile = profile or run_profile(config)
+    intervals = int(round(config.simulator.duration * road.road_rate))
     wheelbase = sim.vehicle.wheelbase
-    vehicle_speed = params['road_speed_source'] == 'vehicle'
-    chunk = 1 if vehicle_speed or links else max(1, int(params['road_rate']))
+    vehicle_speed = road.road_speed_source == 'vehicle'
+    chunk = 1 if vehicle_speed or links else max(1, road.road_rate)
     parts = []
     done = 0
-    road_now = road_samples(profile, params, 0, 1, wheelbase)
+    road_now = road_samples(profile, road, 0, 1, wheelbase)
     while done < intervals:
         count = min(chunk, intervals - done)
         if vehicle_speed:
             # The road ahead depends on how far the car gets: predict it from
             # the current speed, the hold the horizontal model implies.
-            ahead = sim.xh[6] + np.hypot(sim.xh[3], sim.xh[4]) / float(params['road_rate'])
+            ahead = sim.xh[6] + np.hypot(sim.xh[3], sim.xh[4]) / float(road.road_rate)
             road_next = corner_heights(profile, np.array([ahead]), wheelbase)
         else:
-            road_next = road_samples(profile, params, done + 1, count, wheelbase)
+            road_next = road_samples(profile, road, done + 1, count, wheelbase)
         scheduled = {kind: commands.schedule(sim.step_index, count * sim.road_ratio,
                                              COMMAND_KINDS[kind].fallback)
                      for kind, (_, commands) in links.items()}

@@ -20,10 +20,11 @@ than the linear recursion where the wheels leave the road only now and then.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Mapping, Optional, Sequence
+from typing import Optional, Sequence
 
 import numpy as np
 
+from ..config.run_config import RunConfig
 from ..driver.manoeuvre import wheel_torques
 from ..vehicle.model import COL, N_OUT, O_LOAD
 from . import kernel
@@ -35,15 +36,17 @@ from .integrator import Discretization
 _PROBE = 1e-3
 
 
-def applies(params: Mapping[str, object]) -> bool:
+def applies(config: RunConfig) -> bool:
     """True when the nonlinear terms vanish while the tires are loaded.
 
     That is a straight run at constant speed with no drive or brake torque, and
     a passive suspension (a control law is nonlinear: its variants go through
     the kernel).
     """
-    return (params['manoeuvre'] == 'straight' and params['road_speed_source'] == 'constant'
-            and not np.any(wheel_torques(params)) and params['suspension_control'] == 'passive')
+    return (config.manoeuvre.manoeuvre == 'straight'
+            and config.road.road_speed_source == 'constant'
+            and not np.any(wheel_torques(config.manoeuvre))
+            and config.control.suspension_control == 'passive')
 
 
 def arguments(discretization: Discretization) -> tuple[int, slice, slice]:

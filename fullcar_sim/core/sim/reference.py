@@ -10,34 +10,31 @@ input has a kink at every sample.
 
 from __future__ import annotations
 
-from typing import Mapping
-
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from ..config.schema import Value, validate
+from ..config.run_config import RunConfig
 from ..driver.manoeuvre import steering_angle, wheel_torques
-from ..road.build import build_profile
-from ..vehicle.model import N_NL, N_TIRE, N_XH, vehicle_from_params
+from ..road.build import road_samples, run_profile
+from ..vehicle.model import N_NL, N_TIRE, N_XH, vehicle_from_config
 from .commands import kernel_commands
-from .integrator import road_length, road_samples, with_reference_angle
+from .integrator import with_reference_angle
 from .kernel import initial_horizontal, nonlinear_forces
 
 
 class ContinuousModel:
     """``dstate/dt`` of the full model; state = ``[xv (the layout's), xh]``."""
 
-    def __init__(self, params: Mapping[str, Value]) -> None:
-        self.params = with_reference_angle(validate(params))
-        self.vehicle = vehicle_from_params(self.params)
+    def __init__(self, config: RunConfig) -> None:
+        self.config = with_reference_angle(config)
+        self.vehicle = vehicle_from_config(self.config)
         self.a, self.b_height, self.b_rate, self.b_force = self.vehicle.state_space()
         self.packed = self.vehicle.packed()
         self.n_xv = self.vehicle.layout.n_xv
-        self.torque = wheel_torques(self.params)
-        self.rate = int(self.params['road_rate'])
-        self.intervals = int(round(float(self.params['duration']) * self.rate))
-        profile = build_profile(self.params, road_length(self.params))
-        self.road = road_samples(profile, self.params, 0, self.intervals + 1,
+        self.torque = wheel_torques(self.config.manoeuvre)
+        self.rate = self.config.road.road_rate
+        self.intervals = int(round(self.config.simulator.duration * self.rate))
+        self.road = road_samples(run_profile(self.config), self.config.road, 0, self.intervals + 1,
                                  self.vehicle.wheelbase)
         self._forces = np.empty(N_NL)
         self._horizontal = np.empty(N_XH)
@@ -50,7 +47,7 @@ class ContinuousModel:
     def initial_state(self) -> np.ndarray:
         """Static equilibrium, moving at ``speed``."""
         return np.concatenate((np.zeros(self.n_xv), initial_horizontal(
-            float(self.params['speed']), self.vehicle.initial_lag)))
+            self.config.road.speed, self.vehicle.initial_lag)))
 
     def road_at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """Road heights and their rate under the wheels at time ``t`` (s)."""
@@ -61,7 +58,7 @@ class ContinuousModel:
     def derivative(self, t: float, state: np.ndarray) -> np.ndarray:
         """``dstate/dt`` at time ``t``."""
         heights, slope = self.road_at(t)
-        steer = float(steering_angle(self.params, np.array([t]), self.vehicle.wheelbase)[0])
+        steer = float(steering_angle(self.config, np.array([t]), self.vehicle.wheelbase)[0])
         xv, xh = state[:self.n_xv], state[self.n_xv:]
         nonlinear_forces(xv, xh, heights, slope, steer, self.torque, self._command, self.packed,
                          self._forces, self._horizontal, self._tires, self._accel, self._act,
@@ -70,10 +67,10 @@ class ContinuousModel:
                                + self.b_force @ self._forces, self._horizontal))
 
 
-def reference_states(params: Mapping[str, Value], method: str = 'DOP853',
+def reference_states(config: RunConfig, method: str = 'DOP853',
                      rtol: float = 1e-10, atol: float = 1e-12) -> tuple[np.ndarray, np.ndarray]:
     """States ``[xv, xh]`` (n, n_xv + 7) at every road sample time (n,) of the run."""
-    model = ContinuousModel(params)
+    model = ContinuousModel(config)
     state = model.initial_state()
     states = [state.copy()]
     for k in range(model.intervals):

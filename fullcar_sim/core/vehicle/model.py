@@ -28,13 +28,13 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from functools import cached_property
-from typing import Mapping
+from functools import cached_property, lru_cache
 
 import numpy as np
 
 from ..config.corners import CORNERS, axle_mask
-from ..config.schema import GRAVITY, speed_is_free, speed_is_held, target_speeds
+from ..config.run_config import RunConfig, VehicleSection
+from ..config.schema import GRAVITY
 from ..driver.course import course_of
 from ..road.profiles import ISO8608_BAND
 from .lqr import lqr_gain
@@ -308,6 +308,11 @@ class Vehicle:
         return float(self.corner_x[0] - self.corner_x[2])
 
     @property
+    def track_width(self) -> float:
+        """Left to right wheel (m)."""
+        return float(self.corner_y[0] - self.corner_y[1])
+
+    @property
     def static_spring_force(self) -> np.ndarray:
         """Static force in each corner's spring (N): the sprung weight split."""
         lf, lr = self.corner_x[0], -self.corner_x[2]
@@ -527,85 +532,86 @@ class Vehicle:
                      + 0.5 * np.sum(self.mount_stiffness[motors] * (self.mount_map() @ q) ** 2))
 
 
-def vehicle_from_params(params: Mapping[str, object]) -> Vehicle:
-    """Build the :class:`Vehicle` of validated schema parameters."""
-    p = params
-    lf, lr, half_track = float(p['cg_to_front_axle']), float(p['cg_to_rear_axle']), \
-        0.5 * float(p['track_width'])
+@lru_cache(maxsize=8)
+def vehicle_from_config(config: RunConfig) -> Vehicle:
+    """Build the :class:`Vehicle` of a run: its car, its control laws, its tires
+    and what its driver asks of the car (the speed hold, the path).
+
+    Cached: the simulation, its stability check and the analysis of its
+    outputs share one Vehicle (with the LQR, one solution of its Riccati
+    equation).  A Vehicle is frozen; its arrays must not be changed in place.
+    """
+    v, c, t, m = config.vehicle, config.control, config.tire, config.manoeuvre
+    lf, lr, half_track = v.cg_to_front_axle, v.cg_to_rear_axle, 0.5 * v.track_width
     front = np.array([1.0, 1.0, 0.0, 0.0])
     rear = 1.0 - front
 
-    def per_axle(front_value: object, rear_value: object) -> np.ndarray:
-        return float(front_value) * front + float(rear_value) * rear
+    def per_axle(front_value: float, rear_value: float) -> np.ndarray:
+        return front_value * front + rear_value * rear
 
-    motors = float(p['motor_mass']) * axle_mask(str(p['motor_axles']))
+    motors = v.motor_mass * axle_mask(v.motor_axles)
     # The ride literature's constant speed: where it is imposed, nothing slows the car.
-    free = speed_is_free(p)
-    start, end = target_speeds(p)
-    driven = axle_mask(str(p['driven_axles'])).astype(float)
-    hung = p['motor_mount'] == 'dynamic_damper'
-    unsprung = per_axle(p['unsprung_mass_front'], p['unsprung_mass_rear'])
-    law = CONTROL_LAWS.index(str(p['suspension_control']))
-    damping_min = per_axle(p['damping_min_front'], p['damping_min_rear'])
+    free = config.speed_is_free
+    start, end = config.target_speeds
+    driven = axle_mask(m.driven_axles).astype(float)
+    hung = v.motor_mount == 'dynamic_damper'
+    unsprung = per_axle(v.unsprung_mass_front, v.unsprung_mass_rear)
+    law = CONTROL_LAWS.index(c.suspension_control)
+    damping_min = per_axle(c.damping_min_front, c.damping_min_rear)
     semi_active = law in (LAW_SKYHOOK, LAW_GROUNDHOOK)
     vehicle = Vehicle(
-        lqr_weights=(float(p['lqr_weight_comfort']), float(p['lqr_weight_road_holding']),
-                     float(p['lqr_weight_travel']), float(p['lqr_weight_force'])),
-        road_corner=2.0 * np.pi * ISO8608_BAND[0] * float(p['speed']),
+        lqr_weights=(c.lqr_weight_comfort, c.lqr_weight_road_holding, c.lqr_weight_travel,
+                     c.lqr_weight_force),
+        road_corner=2.0 * np.pi * ISO8608_BAND[0] * config.road.speed,
         feedback_gain=np.zeros((4, 0)),
-        control_law=law, skyhook_gain=float(p['skyhook_damping']),
-        groundhook_gain=float(p['groundhook_damping']),
-        force_limit=float(p['actuator_force_limit']),
-        time_constant=float(p['actuator_time_constant']), damping_min=damping_min,
-        damping_max=per_axle(p['damping_max_front'], p['damping_max_rear']),
+        control_law=law, skyhook_gain=c.skyhook_damping, groundhook_gain=c.groundhook_damping,
+        force_limit=c.actuator_force_limit, time_constant=c.actuator_time_constant,
+        damping_min=damping_min, damping_max=per_axle(c.damping_max_front, c.damping_max_rear),
         motor_body_mass=motors if hung else np.zeros(4),
-        mount_stiffness=per_axle(p['motor_mount_stiffness_front'],
-                                 p['motor_mount_stiffness_rear']),
-        mount_damping=per_axle(p['motor_mount_damping_front'], p['motor_mount_damping_rear']),
-        sprung_mass=float(p['sprung_mass']),
-        inertia_roll=float(p['roll_inertia']),
-        inertia_pitch=float(p['pitch_inertia']),
-        inertia_yaw=float(p['yaw_inertia']),
+        mount_stiffness=per_axle(v.motor_mount_stiffness_front, v.motor_mount_stiffness_rear),
+        mount_damping=per_axle(v.motor_mount_damping_front, v.motor_mount_damping_rear),
+        sprung_mass=v.sprung_mass,
+        inertia_roll=v.roll_inertia,
+        inertia_pitch=v.pitch_inertia,
+        inertia_yaw=v.yaw_inertia,
         corner_x=np.array([lf, lf, -lr, -lr]),
         corner_y=np.array([half_track, -half_track, half_track, -half_track]),
         unsprung_mass=unsprung if hung else unsprung + motors,
-        spring_rate=per_axle(p['spring_rate_front'], p['spring_rate_rear']),
-        damping=damping_min if semi_active else per_axle(p['damping_front'], p['damping_rear']),
-        tire_stiffness=per_axle(p['tire_stiffness_front'], p['tire_stiffness_rear']),
-        tire_damping=np.full(4, float(p['tire_damping'])),
-        cg_height=float(p['cg_height']),
-        wheel_radius=float(p['wheel_radius']),
-        friction=float(p['friction_coefficient']),
-        cornering_c1=float(p['cornering_stiffness_max']),
-        cornering_c2=float(p['cornering_stiffness_peak_load']),
-        shape_factor=float(p['tire_shape_factor']),
-        wheel_inertia=float(p['wheel_inertia'])
-        + float(p['motor_rotor_inertia']) * (motors > 0.0),
-        speed_hold=start if speed_is_held(p) else 0.0,
-        speed_ramp=(end ** 2 - start ** 2) / (0.5 * (start + end) * float(p['duration'])),
+        spring_rate=per_axle(v.spring_rate_front, v.spring_rate_rear),
+        damping=damping_min if semi_active else per_axle(v.damping_front, v.damping_rear),
+        tire_stiffness=per_axle(v.tire_stiffness_front, v.tire_stiffness_rear),
+        tire_damping=np.full(4, v.tire_damping),
+        cg_height=v.cg_height,
+        wheel_radius=v.wheel_radius,
+        friction=t.friction_coefficient,
+        cornering_c1=t.cornering_stiffness_max,
+        cornering_c2=t.cornering_stiffness_peak_load,
+        shape_factor=t.tire_shape_factor,
+        wheel_inertia=v.wheel_inertia + v.motor_rotor_inertia * (motors > 0.0),
+        speed_hold=start if config.speed_is_held else 0.0,
+        speed_ramp=(end ** 2 - start ** 2) / (0.5 * (start + end) * config.simulator.duration),
         drive_share=driven / driven.sum(),
-        preview_time=float(p['driver_preview_time']),
-        lane_centre_line=course_of(p).packed(),
-        circle_radius=float(p['circle_radius']) if p['manoeuvre'] == 'steady_state_circle'
-        else 0.0,
-        relaxation_length=float(p['tire_relaxation_length']),
-        slip_stiffness=float(p['longitudinal_slip_stiffness']),
-        shape_factor_long=float(p['tire_shape_factor_longitudinal']),
-        rolling_resistance=float(p['rolling_resistance_coefficient']) if free else 0.0,
-        drag_factor=0.5 * AIR_DENSITY * float(p['drag_area']) if free else 0.0,
-        drag_height=float(p['drag_height_above_cg']),
-        motor_torque_limit=np.where(motors > 0.0, float(p['motor_torque_max']), -1.0),
-        motor_power_limit=float(p['motor_power_max']),
-        torque_law=TORQUE_LAWS.index(str(p['torque_control'])),
-        target_understeer_ratio=float(p['tv_understeer_ratio']),
-        slip_ratio_limit=float(p['slip_ratio_max']),
+        preview_time=m.driver_preview_time,
+        lane_centre_line=course_of(config).packed(),
+        circle_radius=m.circle_radius if m.manoeuvre == 'steady_state_circle' else 0.0,
+        relaxation_length=t.tire_relaxation_length,
+        slip_stiffness=t.longitudinal_slip_stiffness,
+        shape_factor_long=t.tire_shape_factor_longitudinal,
+        rolling_resistance=t.rolling_resistance_coefficient if free else 0.0,
+        drag_factor=0.5 * AIR_DENSITY * v.drag_area if free else 0.0,
+        drag_height=v.drag_height_above_cg,
+        motor_torque_limit=np.where(motors > 0.0, v.motor_torque_max, -1.0),
+        motor_power_limit=v.motor_power_max,
+        torque_law=TORQUE_LAWS.index(c.torque_control),
+        target_understeer_ratio=c.tv_understeer_ratio,
+        slip_ratio_limit=c.slip_ratio_max,
     )
     if law == LAW_LQR:
         vehicle = dataclasses.replace(vehicle, feedback_gain=lqr_gain(vehicle))
     return vehicle
 
 
-def den_hartog_mount(params: Mapping[str, object]) -> dict[str, float]:
+def den_hartog_mount(vehicle: VehicleSection) -> dict[str, float]:
     """The motor mount tuned by Den Hartog's rule for a damped vibration absorber.
 
     The primary system is each axle's wheel without its motor, on its
@@ -614,19 +620,20 @@ def den_hartog_mount(params: Mapping[str, object]) -> dict[str, float]:
     its damping is Den Hartog's optimum ``sqrt(3 mu / (8 (1 + mu)^3))`` of
     ``2 m_motor w``.  The rule minimises the wheel's displacement response, not
     the dynamic tire load.  Returns the four ``motor_mount_*`` parameters (N/m,
-    N s/m); an axle without a motor keeps the values of ``params``.
+    N s/m); an axle without a motor keeps the car's values.
     """
-    motor = float(params['motor_mass'])
+    motor = vehicle.motor_mass
     tuned: dict[str, float] = {}
     for axle in ('front', 'rear'):
-        carries = axle_mask(str(params['motor_axles']))[0 if axle == 'front' else 2]
+        carries = axle_mask(vehicle.motor_axles)[0 if axle == 'front' else 2]
         if motor <= 0.0 or not carries:
             for kind in ('stiffness', 'damping'):
-                tuned[f'motor_mount_{kind}_{axle}'] = float(params[f'motor_mount_{kind}_{axle}'])
+                name = f'motor_mount_{kind}_{axle}'
+                tuned[name] = float(getattr(vehicle, name))
             continue
-        wheel = float(params[f'unsprung_mass_{axle}'])
-        primary = np.sqrt((float(params[f'spring_rate_{axle}'])
-                           + float(params[f'tire_stiffness_{axle}'])) / wheel)
+        wheel = float(getattr(vehicle, f'unsprung_mass_{axle}'))
+        primary = np.sqrt((float(getattr(vehicle, f'spring_rate_{axle}'))
+                           + float(getattr(vehicle, f'tire_stiffness_{axle}'))) / wheel)
         ratio = motor / wheel
         tuned[f'motor_mount_stiffness_{axle}'] = float(motor * (primary / (1.0 + ratio)) ** 2)
         tuned[f'motor_mount_damping_{axle}'] = float(

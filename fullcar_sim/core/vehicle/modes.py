@@ -14,11 +14,11 @@ name says so.  No ROS.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Mapping
 
 import numpy as np
 
-from .model import WHEEL_Q, Vehicle, vehicle_from_params
+from ..config.run_config import RunConfig
+from .model import WHEEL_Q, Vehicle, vehicle_from_config
 
 #: Eigenvalues with an imaginary part below this (rad/s) are real: an overdamped mode.
 _REAL = 1e-9
@@ -75,9 +75,9 @@ def vehicle_modes(vehicle: Vehicle) -> list[Mode]:
     return sorted(modes, key=lambda m: m.frequency)
 
 
-def modes(params: Mapping[str, object]) -> list[Mode]:
-    """The modes of the car of validated ``params``, by ascending frequency."""
-    return vehicle_modes(vehicle_from_params(params))
+def modes(config: RunConfig) -> list[Mode]:
+    """The modes of a run's car, by ascending frequency."""
+    return vehicle_modes(vehicle_from_config(config))
 
 
 def modes_table(found: list[Mode], shown: int = 3) -> str:

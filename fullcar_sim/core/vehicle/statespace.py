@@ -6,7 +6,7 @@ that this leaves out), with names for every state, input and output, so
 that a control library takes it as it is::
 
     import control
-    model = state_space(params)
+    model = state_space(RunConfig.from_values(params))
     system = control.ss(model.a, model.b, model.c, model.d)
 
 States are the vehicle's :class:`~fullcar_sim.core.vehicle.model.Layout` coordinates,
@@ -26,13 +26,13 @@ model is not part of it.  No ROS.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Mapping
 
 import numpy as np
 
 from ..config.corners import CORNERS
-from ..config.schema import ParameterError, Value
-from .model import LAW_ACTIVE_SKYHOOK, LAW_LQR, LAW_PASSIVE, Vehicle, vehicle_from_params
+from ..config.run_config import ControlSection, RunConfig
+from ..config.schema import ParameterError
+from .model import LAW_ACTIVE_SKYHOOK, LAW_LQR, LAW_PASSIVE, Vehicle, vehicle_from_config
 
 #: The body's outputs and their units, each at the CG; the corners' follow them.
 BODY_OUTPUTS = {'body_accel': 'm/s^2', 'roll_accel': 'rad/s^2', 'pitch_accel': 'rad/s^2',
@@ -63,9 +63,9 @@ class StateSpace:
         return names.index(name)
 
 
-def check_linear(params: Mapping[str, Value]) -> None:
+def check_linear(control: ControlSection) -> None:
     """Refuse a car whose vertical model is not linear, with the reason."""
-    law = params['suspension_control']
+    law = control.suspension_control
     if law not in LINEAR_LAWS:
         why = ('an external controller\'s law is not known to the model'
                if law == 'external' else
@@ -74,10 +74,10 @@ def check_linear(params: Mapping[str, Value]) -> None:
                               f'(allowed: {", ".join(repr(v) for v in LINEAR_LAWS)})'])
 
 
-def state_space(params: Mapping[str, Value]) -> StateSpace:
-    """The named state space of the car of validated ``params`` (see the module)."""
-    check_linear(params)
-    return vehicle_state_space(vehicle_from_params(params))
+def state_space(config: RunConfig) -> StateSpace:
+    """The named state space of a run's car (see the module)."""
+    check_linear(config.control)
+    return vehicle_state_space(vehicle_from_config(config))
 
 
 def vehicle_state_space(vehicle: Vehicle) -> StateSpace:
