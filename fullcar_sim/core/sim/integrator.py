@@ -21,7 +21,17 @@ from ..config.schema import ParameterError, Value, check_run_time_change, distan
 from ..driver.manoeuvre import reference_angle, steering_angle, wheel_torques
 from ..road.build import build_profile
 from ..road.profiles import RoadProfile, corner_heights
-from ..vehicle.model import COL, LAW_LQR, LAW_PASSIVE, N_OUT, Vehicle, vehicle_from_params
+from ..vehicle.model import (
+    COL,
+    LAW_LQR,
+    LAW_PASSIVE,
+    N_OUT,
+    XH_DISTANCE,
+    XH_VX,
+    XH_VY,
+    Vehicle,
+    vehicle_from_params,
+)
 from ..vehicle.statespace import vehicle_state_space
 from . import kernel
 from .commands import COMMAND_KINDS, CommandInput, kernel_commands
@@ -389,7 +399,8 @@ def simulate(params: Mapping[str, Value], profile: Optional[RoadProfile] = None,
         if vehicle_speed:
             # The road ahead depends on how far the car gets: predict it from
             # the current speed, the hold the horizontal model implies.
-            ahead = sim.xh[6] + np.hypot(sim.xh[3], sim.xh[4]) / float(params['road_rate'])
+            ahead = (sim.xh[XH_DISTANCE] + np.hypot(sim.xh[XH_VX], sim.xh[XH_VY])
+                     / float(params['road_rate']))
             road_next = corner_heights(profile, np.array([ahead]), wheelbase)
         else:
             road_next = road_samples(profile, params, done + 1, count, wheelbase)

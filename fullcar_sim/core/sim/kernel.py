@@ -119,10 +119,17 @@ from ..vehicle.model import (
     TRACTION_CONTROL,
     WHEEL_Q,
     XH_ACT,
+    XH_DISTANCE,
     XH_DRIVE,
     XH_SLIP,
     XH_SPIN,
+    XH_VX,
+    XH_VY,
+    XH_X,
+    XH_Y,
     XH_YAW,
+    XH_YAW_INTEGRAL,
+    XH_YAW_RATE,
 )
 from ._jit import dot_njit, inline_njit, njit, parallel_njit, prange
 
@@ -188,17 +195,17 @@ def _path_steer(xh, p):
     The path is the circle of radius ``p[P_RADIUS]`` about (0, radius), on which
     the car starts, or else the lane change's centre line."""
     wheelbase = p[P_X] - p[P_X + 2]
-    ahead = max(p[P_PREVIEW] * abs(xh[3]), 2.0)
+    ahead = max(p[P_PREVIEW] * abs(xh[XH_VX]), 2.0)
     radius = p[P_RADIUS]
     if radius > 0.0:
-        around = math.atan2(xh[1] - radius, xh[0]) + ahead / radius
-        dx = radius * math.cos(around) - xh[0]
-        dy = radius + radius * math.sin(around) - xh[1]
+        around = math.atan2(xh[XH_Y] - radius, xh[XH_X]) + ahead / radius
+        dx = radius * math.cos(around) - xh[XH_X]
+        dy = radius + radius * math.sin(around) - xh[XH_Y]
     else:
         dx = ahead
-        dy = lane_centre(xh[0] + ahead, p[P_LANE], p[P_LANE + 1], p[P_LANE + 2],
-                         p[P_LANE + 3], p[P_LANE + 4], p[P_LANE + 5]) - xh[1]
-    angle = math.atan2(dy, dx) - xh[2]
+        dy = lane_centre(xh[XH_X] + ahead, p[P_LANE], p[P_LANE + 1], p[P_LANE + 2],
+                         p[P_LANE + 3], p[P_LANE + 4], p[P_LANE + 5]) - xh[XH_Y]
+    angle = math.atan2(dy, dx) - xh[XH_YAW]
     return math.atan(2.0 * wheelbase * math.sin(angle) / math.sqrt(dx * dx + dy * dy))
 
 
@@ -208,14 +215,14 @@ def free_rolling(xh, speed):
     each wheel's circumferential speed is the car's, its carcass undeflected,
     the speed hold without error.  Position, heading and the actuator lags are
     left as they are."""
-    xh[3] = speed
-    xh[4] = 0.0
-    xh[5] = 0.0
+    xh[XH_VX] = speed
+    xh[XH_VY] = 0.0
+    xh[XH_YAW_RATE] = 0.0
     for i in range(4):
         xh[XH_SPIN + i] = speed
         xh[XH_SLIP + i] = 0.0
     xh[XH_DRIVE] = 0.0
-    xh[XH_YAW] = 0.0
+    xh[XH_YAW_INTEGRAL] = 0.0
 
 
 def initial_horizontal(speed: float, lag: np.ndarray) -> np.ndarray:
@@ -301,18 +308,19 @@ def _actuators(xv, xh, road, command, p, law, forces, rates, act, coef):
 @inline_njit
 def _yaw_moment(xh, steer, p, rates):
     """Torque vectoring's yaw moment (N m, + turns left): a PI on the error from
-    :func:`yaw_rate_reference`, whose integral (``rates[XH_YAW]``) stops while the
-    moment is at what the motors can give (doc/model.md, "Per-wheel torque")."""
-    vx = xh[3]
+    :func:`yaw_rate_reference`, whose integral (``rates[XH_YAW_INTEGRAL]``) stops
+    while the moment is at what the motors can give (doc/model.md, "Per-wheel torque")."""
+    vx = xh[XH_VX]
     if vx < SLOW_SPEED:
         return 0.0
     wheelbase = p[P_X] - p[P_X + 2]
-    error = yaw_rate_reference(steer, vx, wheelbase, p[P_UTARGET], p[P_MU] * GRAVITY) - xh[5]
-    moment = p[P_IZ] * (TV_GAIN_P * error + TV_GAIN_I * xh[XH_YAW])
+    reference = yaw_rate_reference(steer, vx, wheelbase, p[P_UTARGET], p[P_MU] * GRAVITY)
+    error = reference - xh[XH_YAW_RATE]
+    moment = p[P_IZ] * (TV_GAIN_P * error + TV_GAIN_I * xh[XH_YAW_INTEGRAL])
     most = p[P_MMAX]
     if abs(moment) >= most and moment * error > 0.0:
         return math.copysign(most, moment)
-    rates[XH_YAW] = error
+    rates[XH_YAW_INTEGRAL] = error
     return min(max(moment, -most), most)
 
 
@@ -360,9 +368,9 @@ def nonlinear_forces(xv, xh, road, road_rate, steer, torque, command, p, forces,
     yaw_moment = 0.0
     cos_steer = math.cos(steer)
     sin_steer = math.sin(steer)
-    vx = xh[3]
-    vy = xh[4]
-    yaw_rate = xh[5]
+    vx = xh[XH_VX]
+    vy = xh[XH_VY]
+    yaw_rate = xh[XH_YAW_RATE]
     mu = p[P_MU]
     shape = p[P_SHAPE]
     radius = p[P_RW]
@@ -371,13 +379,13 @@ def nonlinear_forces(xv, xh, road, road_rate, steer, torque, command, p, forces,
     drive = 0.0
     rates[XH_DRIVE] = 0.0
     torque_law = int(p[P_TLAW])
-    rates[XH_YAW] = 0.0
+    rates[XH_YAW_INTEGRAL] = 0.0
     moment = _yaw_moment(xh, steer, p, rates) if torque_law & TORQUE_VECTORING else 0.0
     if hold > 0.0:
         # The driver's speed hold: the resistance it expects, the ramp's
         # acceleration, and a PI on the error.  The target's square rises with
         # the distance travelled, which makes a constant acceleration in time.
-        error = math.sqrt(hold * hold + p[P_VRAMP] * xh[6]) - vx
+        error = math.sqrt(hold * hold + p[P_VRAMP] * xh[XH_DISTANCE]) - vx
         rates[XH_DRIVE] = error
         drive = radius * (p[P_DRAG] * vx * abs(vx) + p[P_ROLL] * p[P_MASS] * GRAVITY
                           + p[P_MROLL] * (0.5 * p[P_VRAMP] + SPEED_GAIN_P * error
@@ -462,14 +470,14 @@ def nonlinear_forces(xv, xh, road, road_rate, steer, torque, command, p, forces,
     ay = sum_fy / p[P_MASS]
     accel[0] = ax
     accel[1] = ay
-    yaw = xh[2]
-    rates[0] = vx * math.cos(yaw) - vy * math.sin(yaw)
-    rates[1] = vx * math.sin(yaw) + vy * math.cos(yaw)
-    rates[2] = yaw_rate
-    rates[3] = ax + vy * yaw_rate
-    rates[4] = ay - vx * yaw_rate
-    rates[5] = yaw_moment / p[P_IZ]
-    rates[6] = math.sqrt(vx * vx + vy * vy)
+    yaw = xh[XH_YAW]
+    rates[XH_X] = vx * math.cos(yaw) - vy * math.sin(yaw)
+    rates[XH_Y] = vx * math.sin(yaw) + vy * math.cos(yaw)
+    rates[XH_YAW] = yaw_rate
+    rates[XH_VX] = ax + vy * yaw_rate
+    rates[XH_VY] = ay - vx * yaw_rate
+    rates[XH_YAW_RATE] = yaw_moment / p[P_IZ]
+    rates[XH_DISTANCE] = math.sqrt(vx * vx + vy * vy)
     law = int(p[P_LAW])
     if law == LAW_PASSIVE:
         for i in range(4):
@@ -813,8 +821,8 @@ def linear_batch(step_map, state_maps, load_maps, load_slack, load_values, load_
                 for r in range(n_x):
                     xv[r] = z[r]
                 free_rolling(xh, speed)
-                xh[0] = speed * step * (m * ratio)
-                xh[6] = xh[0]
+                xh[XH_X] = speed * step * (m * ratio)
+                xh[XH_DISTANCE] = xh[XH_X]
                 written = integrate(xv, xh, off_c, m * ratio, road_block, no_steer, no_torque,
                                     no_command, phi[c], g_road0[c], g_road1[c], g_force0[c],
                                     g_force1[c],

@@ -72,7 +72,7 @@ class ContinuousModel:
 
 def reference_states(params: Mapping[str, Value], method: str = 'DOP853',
                      rtol: float = 1e-10, atol: float = 1e-12) -> tuple[np.ndarray, np.ndarray]:
-    """States ``[xv, xh]`` (n, n_xv + 7) at every road sample time (n,) of the run."""
+    """States ``[xv, xh]`` (n, n_xv + N_XH) at every road sample time (n,) of the run."""
     model = ContinuousModel(params)
     state = model.initial_state()
     states = [state.copy()]

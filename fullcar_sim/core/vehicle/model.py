@@ -13,15 +13,20 @@ coordinate is a deviation from the static equilibrium under gravity.
 Vertical state ``xv``: the coordinates ``q`` of the vehicle's :class:`Layout`
 (``heave, roll, pitch``, the four wheels, then one motor body per corner whose
 motor hangs on a dynamic-damper mount), then ``dq/dt``.  Explicit state
-``xh`` (:data:`N_XH`), integrated by Heun's method: the horizontal model
-``[x, y, yaw, vx, vy, yaw_rate, distance]`` with x, y, yaw in the ``odom``
-frame, vx, vy in the body frame and ``distance`` the path length travelled;
-then each wheel's circumferential speed ``r_eff ω`` (m/s, so that a free-rolling
-wheel's slip is exactly zero) and its tire's longitudinal carcass deflection
-``u`` (m, the transient slip ``κ' = u / σ``); then the speed hold's integral
-of its speed error (m); then the torque vectoring's integral of its yaw-rate
-error (rad); then each corner's actuator lag (the semi-active coefficient or
-the active force).
+``xh`` (:data:`XH_LAYOUT`, :data:`N_XH` values), integrated by Heun's method:
+the horizontal model ``XH_X, XH_Y, XH_YAW, XH_VX, XH_VY, XH_YAW_RATE,
+XH_DISTANCE`` with x, y, yaw in the ``odom`` frame, vx, vy in the body frame
+and ``distance`` the path length travelled; then ``XH_SPIN``, each wheel's
+circumferential speed ``r_eff ω`` (m/s, so that a free-rolling wheel's slip
+is exactly zero), and ``XH_SLIP``, its tire's longitudinal carcass deflection
+``u`` (m, the transient slip ``κ' = u / σ``); then ``XH_DRIVE``, the speed
+hold's integral of its speed error (m); then ``XH_YAW_INTEGRAL``, the torque
+vectoring's integral of its yaw-rate error (rad); then ``XH_ACT``, each
+corner's actuator lag (the semi-active coefficient or the active force).
+
+The packed parameters (:data:`PACKED_LAYOUT`) and ``xh`` are laid out by
+:class:`SlotTable`: each ``P_*`` and ``XH_*`` index is the sum of the widths
+of the slots before it.
 """
 
 from __future__ import annotations
@@ -29,9 +34,10 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Mapping
+from typing import Callable, Mapping, Union
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..config.corners import CORNERS, axle_mask
 from ..config.schema import GRAVITY, speed_is_free, speed_is_held, target_speeds
@@ -49,15 +55,81 @@ BASE_COORDINATES = ('heave', 'roll', 'pitch') + tuple(f'wheel_{c}' for c in CORN
 N_BASE_Q = len(BASE_COORDINATES)
 #: Index of the first wheel coordinate.
 WHEEL_Q = 3
-#: The horizontal model's states, then per wheel its spin and its tire's
-#: carcass deflection, then one actuator lag per corner.
-N_HORIZONTAL = 7
-XH_SPIN = N_HORIZONTAL
-XH_SLIP = XH_SPIN + 4
-XH_DRIVE = XH_SLIP + 4
-XH_YAW = XH_DRIVE + 1
-XH_ACT = XH_YAW + 1
-N_XH = XH_ACT + 4
+
+#: Where a :class:`Slot` of the packed parameters takes its values from on a
+#: :class:`Vehicle`: the name of an attribute, or a function of the vehicle.
+Source = Union[str, Callable[['Vehicle'], ArrayLike], None]
+
+
+@dataclass(frozen=True)
+class Slot:
+    """One row of a flat vector's layout: the name of its index constant, where
+    it starts, how many values it holds and, for the packed parameters, where
+    they come from on a :class:`Vehicle`."""
+
+    name: str
+    offset: int
+    width: int
+    source: Source = None
+
+    @property
+    def stop(self) -> int:
+        """One past the slot's last index."""
+        return self.offset + self.width
+
+    def value(self, vehicle: Vehicle) -> np.ndarray:
+        """The slot's ``width`` values on ``vehicle``."""
+        value = (getattr(vehicle, self.source) if isinstance(self.source, str)
+                 else self.source(vehicle))
+        # A value of another size is an error in the table, not a broadcast.
+        return np.reshape(np.asarray(value, dtype=float), self.width)
+
+
+class SlotTable:
+    """A flat vector's layout, built row by row: :meth:`add` appends a slot
+    right after the last one, so that the offsets are the widths summed and
+    no index is ever numbered by hand."""
+
+    def __init__(self) -> None:
+        self._slots: list[Slot] = []
+
+    def add(self, name: str, width: int, source: Source = None) -> int:
+        """Append the slot ``name`` of ``width`` values; return its offset."""
+        offset = self.size
+        self._slots.append(Slot(name, offset, width, source))
+        return offset
+
+    @property
+    def slots(self) -> tuple[Slot, ...]:
+        """The rows so far, in vector order."""
+        return tuple(self._slots)
+
+    @property
+    def size(self) -> int:
+        """Length of the vector so far."""
+        return self._slots[-1].stop if self._slots else 0
+
+
+# The explicit state xh (the module's docstring says what each slot holds).
+_xh = SlotTable()
+XH_X = _xh.add('XH_X', 1)
+XH_Y = _xh.add('XH_Y', 1)
+XH_YAW = _xh.add('XH_YAW', 1)
+XH_VX = _xh.add('XH_VX', 1)
+XH_VY = _xh.add('XH_VY', 1)
+XH_YAW_RATE = _xh.add('XH_YAW_RATE', 1)
+XH_DISTANCE = _xh.add('XH_DISTANCE', 1)
+XH_SPIN = _xh.add('XH_SPIN', 4)
+XH_SLIP = _xh.add('XH_SLIP', 4)
+XH_DRIVE = _xh.add('XH_DRIVE', 1)
+XH_YAW_INTEGRAL = _xh.add('XH_YAW_INTEGRAL', 1)
+XH_ACT = _xh.add('XH_ACT', 4)
+#: The layout of ``xh``, its slots in order.
+XH_LAYOUT = _xh.slots
+N_XH = _xh.size
+#: The horizontal model's states come first: the output row's ``x`` ... ``distance``.
+N_HORIZONTAL = XH_SPIN
+
 #: What the kernel reports of each tire, four values (one per corner) each: the
 #: normal load (N), the longitudinal and lateral forces in the wheel's frame (N),
 #: the slip angle (rad), the slip ratio, the torque that acts on the wheel (N m),
@@ -89,43 +161,91 @@ N_COMMAND = 8
 #: pitch moment, then the four tire lift-off corrections (on the wheels).
 N_NL = 7
 
-# Layout of the packed parameter vector read by the kernels.
-P_X, P_Y, P_FT0, P_KT, P_CT, P_FS0, P_K, P_C = (4 * i for i in range(8))
-P_MU, P_C1, P_C2, P_SHAPE, P_RW, P_HCG, P_MASS, P_IZ = range(32, 40)
-#: Per corner: the motor mount's stiffness, damping and static force (the
-#: motor's weight), and the coordinate of the motor body (-1: none).
-P_KM, P_CM, P_FM0, P_MOTOR = (40 + 4 * i for i in range(4))
-#: The control law's code, its gains, force limit and lag, and the semi-active
-#: damper's bounds per corner.
-P_LAW, P_SKY, P_GND, P_FMAX, P_TAU = range(56, 61)
-P_CMIN, P_CMAX = 61, 65
-#: Wheel spin (doc/model.md, "Wheel spin and combined slip"): per corner the
-#: wheel's inertia and its carcass damping; the relaxation length, the slip
-#: stiffness per unit load, the longitudinal shape factor, the rolling
-#: resistance coefficient, the drag factor 0.5 rho C_d A and the drag's height
-#: above the CG.
-P_J, P_DX = 69, 73
-P_SIGMA, P_KX, P_SHAPE_X, P_ROLL, P_DRAG, P_DRAG_H = range(77, 83)
-#: The speed hold (doc/model.md, "The driver's speed hold"): its target speed
-#: at the start (m/s; 0 is off), the rolling mass m + sum J / r^2 it
-#: accelerates, and each wheel's share of the drive torque.
-P_VHOLD, P_MROLL, P_SHARE = 83, 84, 85
-#: The driver's path (doc/model.md, "The driver's path follower"): its preview
-#: time (s); the lane change's centre line
-#: (:meth:`fullcar_sim.core.driver.course.Course.packed`, six values); the circle's
-#: radius (m; 0: the lane change); and the speed ramp's rate
-#: ``(v_end^2 - v^2) / s_end`` (m/s^2), the target's square rising with the
-#: distance travelled.
-P_PREVIEW, P_LANE, P_RADIUS, P_VRAMP = 89, 90, 96, 97
-#: Torque control (doc/model.md, "Per-wheel torque"): per corner its motor's
-#: torque limit (N m; negative: no in-wheel motor) and the torque it takes per
-#: N m of yaw moment asked; then the motors' power limit (W), the torque law's
-#: code, the yaw-rate reference's understeer gradient (rad per m/s^2) and the
-#: traction control's slip-ratio limit, and the most yaw moment (N m) the
-#: motors' torque limits let vectoring ask for.
-P_TMAX, P_TV = 98, 102
-P_PMAX, P_TLAW, P_UTARGET, P_KAPPA, P_MMAX = 106, 107, 108, 109, 110
-N_P = 111
+# The packed parameter vector the kernels read (p[P_MU] ...): one row per
+# slot, in vector order, with where its value comes from on the Vehicle.
+# numba compiles these offsets into the kernels as constants; the kernels'
+# cache is keyed on them (fullcar_sim.core.sim._jit).
+_packed = SlotTable()
+# Per corner: its position from the CG (m), the tire's static load (N),
+# stiffness and damping, the spring's static force, rate and the damper.
+P_X = _packed.add('P_X', 4, 'corner_x')
+P_Y = _packed.add('P_Y', 4, 'corner_y')
+P_FT0 = _packed.add('P_FT0', 4, 'static_tire_load')
+P_KT = _packed.add('P_KT', 4, 'tire_stiffness')
+P_CT = _packed.add('P_CT', 4, 'tire_damping')
+P_FS0 = _packed.add('P_FS0', 4, 'static_spring_force')
+P_K = _packed.add('P_K', 4, 'spring_rate')
+P_C = _packed.add('P_C', 4, 'damping')
+# The tire's friction, Pacejka's c1, c2 and shape factor, the wheel radius, the
+# CG height, the horizontal model's mass and yaw inertia.
+P_MU = _packed.add('P_MU', 1, 'friction')
+P_C1 = _packed.add('P_C1', 1, 'cornering_c1')
+P_C2 = _packed.add('P_C2', 1, 'cornering_c2')
+P_SHAPE = _packed.add('P_SHAPE', 1, 'shape_factor')
+P_RW = _packed.add('P_RW', 1, 'wheel_radius')
+P_HCG = _packed.add('P_HCG', 1, 'cg_height')
+P_MASS = _packed.add('P_MASS', 1, 'total_mass')
+P_IZ = _packed.add('P_IZ', 1, 'inertia_yaw')
+# Per corner: the motor mount's stiffness, damping and static force (the
+# motor's weight), and the coordinate of the motor body (-1: none).
+P_KM = _packed.add('P_KM', 4, 'mount_stiffness')
+P_CM = _packed.add('P_CM', 4, 'mount_damping')
+P_FM0 = _packed.add('P_FM0', 4, lambda v: v.motor_body_mass * GRAVITY)
+P_MOTOR = _packed.add('P_MOTOR', 4, lambda v: [v.layout.motor_coordinate(i) for i in range(4)])
+# The control law's code, its gains, force limit and lag, and the semi-active
+# damper's bounds per corner.
+P_LAW = _packed.add('P_LAW', 1, 'control_law')
+P_SKY = _packed.add('P_SKY', 1, 'skyhook_gain')
+P_GND = _packed.add('P_GND', 1, 'groundhook_gain')
+P_FMAX = _packed.add('P_FMAX', 1, 'force_limit')
+P_TAU = _packed.add('P_TAU', 1, 'time_constant')
+P_CMIN = _packed.add('P_CMIN', 4, 'damping_min')
+P_CMAX = _packed.add('P_CMAX', 4, 'damping_max')
+# Wheel spin (doc/model.md, "Wheel spin and combined slip"): per corner the
+# wheel's inertia and its carcass damping; the relaxation length, the slip
+# stiffness per unit load, the longitudinal shape factor, the rolling
+# resistance coefficient, the drag factor 0.5 rho C_d A and the drag's height
+# above the CG.
+P_J = _packed.add('P_J', 4, 'wheel_inertia')
+P_DX = _packed.add('P_DX', 4, 'carcass_damping')
+P_SIGMA = _packed.add('P_SIGMA', 1, 'relaxation_length')
+P_KX = _packed.add('P_KX', 1, 'slip_stiffness')
+P_SHAPE_X = _packed.add('P_SHAPE_X', 1, 'shape_factor_long')
+P_ROLL = _packed.add('P_ROLL', 1, 'rolling_resistance')
+P_DRAG = _packed.add('P_DRAG', 1, 'drag_factor')
+P_DRAG_H = _packed.add('P_DRAG_H', 1, 'drag_height')
+# The speed hold (doc/model.md, "The driver's speed hold"): its target speed
+# at the start (m/s; 0 is off), the rolling mass m + sum J / r^2 it
+# accelerates, and each wheel's share of the drive torque.
+P_VHOLD = _packed.add('P_VHOLD', 1, 'speed_hold')
+P_MROLL = _packed.add('P_MROLL', 1, 'rolling_mass')
+P_SHARE = _packed.add('P_SHARE', 4, 'drive_share')
+# The driver's path (doc/model.md, "The driver's path follower"): its preview
+# time (s); the lane change's centre line
+# (fullcar_sim.core.driver.course.Course.packed); the circle's radius (m; 0:
+# the lane change); and the speed ramp's rate (v_end^2 - v^2) / s_end (m/s^2),
+# the target's square rising with the distance travelled.
+P_PREVIEW = _packed.add('P_PREVIEW', 1, 'preview_time')
+P_LANE = _packed.add('P_LANE', 6, 'lane_centre_line')
+P_RADIUS = _packed.add('P_RADIUS', 1, 'circle_radius')
+P_VRAMP = _packed.add('P_VRAMP', 1, 'speed_ramp')
+# Torque control (doc/model.md, "Per-wheel torque"): per corner its motor's
+# torque limit (N m; negative: no in-wheel motor) and the torque it takes per
+# N m of yaw moment asked; then the motors' power limit (W), the torque law's
+# code, the yaw-rate reference's understeer gradient (rad per m/s^2) and the
+# traction control's slip-ratio limit, and the most yaw moment (N m) the
+# motors' torque limits let vectoring ask for.
+P_TMAX = _packed.add('P_TMAX', 4, 'motor_torque_limit')
+P_TV = _packed.add('P_TV', 4, 'vectoring_share')
+P_PMAX = _packed.add('P_PMAX', 1, 'motor_power_limit')
+P_TLAW = _packed.add('P_TLAW', 1, 'torque_law')
+P_UTARGET = _packed.add('P_UTARGET', 1,
+                        lambda v: v.target_understeer_ratio * v.understeer_gradient)
+P_KAPPA = _packed.add('P_KAPPA', 1, 'slip_ratio_limit')
+P_MMAX = _packed.add('P_MMAX', 1, 'vectoring_moment_max')
+#: The layout of the packed parameters, their slots in order (:meth:`Vehicle.packed`).
+PACKED_LAYOUT = _packed.slots
+N_P = _packed.size
 #: Then, for the LQR, its feedback gains column by column (the design state of
 #: :func:`fullcar_sim.core.vehicle.lqr.lqr_gain`, 2 n_q + 8, x 4 corners): the four corners'
 #: sums then run side by side on one vector of the core; none for the other laws.
@@ -460,51 +580,11 @@ class Vehicle:
                 lower @ wheels @ np.diag(self.tire_damping), lower @ self.force_map())
 
     def packed(self) -> np.ndarray:
-        """The parameter vector the kernels read (layout: the ``P_*`` indices)."""
+        """The parameter vector the kernels read: each slot of :data:`PACKED_LAYOUT`
+        at its offset, then the LQR's gains (:data:`P_GAIN`)."""
         packed = np.zeros(N_P + self.feedback_gain.size)
-        motor = [float(self.layout.motor_coordinate(i)) for i in range(4)]
-        for start, values in ((P_X, self.corner_x), (P_Y, self.corner_y),
-                              (P_FT0, self.static_tire_load), (P_KT, self.tire_stiffness),
-                              (P_CT, self.tire_damping), (P_FS0, self.static_spring_force),
-                              (P_K, self.spring_rate), (P_C, self.damping),
-                              (P_KM, self.mount_stiffness), (P_CM, self.mount_damping),
-                              (P_FM0, self.motor_body_mass * GRAVITY), (P_MOTOR, motor),
-                              (P_CMIN, self.damping_min), (P_CMAX, self.damping_max),
-                              (P_J, self.wheel_inertia), (P_DX, self.carcass_damping),
-                              (P_SHARE, self.drive_share)):
-            packed[start:start + 4] = values
-        packed[P_MU] = self.friction
-        packed[P_C1] = self.cornering_c1
-        packed[P_C2] = self.cornering_c2
-        packed[P_SHAPE] = self.shape_factor
-        packed[P_RW] = self.wheel_radius
-        packed[P_HCG] = self.cg_height
-        packed[P_MASS] = self.total_mass
-        packed[P_IZ] = self.inertia_yaw
-        packed[P_LAW] = self.control_law
-        packed[P_SKY] = self.skyhook_gain
-        packed[P_GND] = self.groundhook_gain
-        packed[P_FMAX] = self.force_limit
-        packed[P_TAU] = self.time_constant
-        packed[P_SIGMA] = self.relaxation_length
-        packed[P_KX] = self.slip_stiffness
-        packed[P_SHAPE_X] = self.shape_factor_long
-        packed[P_ROLL] = self.rolling_resistance
-        packed[P_DRAG] = self.drag_factor
-        packed[P_DRAG_H] = self.drag_height
-        packed[P_VHOLD] = self.speed_hold
-        packed[P_MROLL] = self.rolling_mass
-        packed[P_PREVIEW] = self.preview_time
-        packed[P_LANE:P_RADIUS] = self.lane_centre_line
-        packed[P_RADIUS] = self.circle_radius
-        packed[P_VRAMP] = self.speed_ramp
-        packed[P_TMAX:P_TMAX + 4] = self.motor_torque_limit
-        packed[P_TV:P_TV + 4] = self.vectoring_share
-        packed[P_PMAX] = self.motor_power_limit
-        packed[P_TLAW] = self.torque_law
-        packed[P_UTARGET] = self.target_understeer_ratio * self.understeer_gradient
-        packed[P_KAPPA] = self.slip_ratio_limit
-        packed[P_MMAX] = self.vectoring_moment_max
+        for slot in PACKED_LAYOUT:
+            packed[slot.offset:slot.stop] = slot.value(self)
         packed[P_GAIN:] = self.feedback_gain.T.ravel()
         return packed
 
