@@ -127,7 +127,8 @@ def circles(graph):
 
 
 def test_the_import_graph_has_no_circle():
-    modules = [p for p in SOURCES if p.name != '__init__.py'] + sorted((ROOT / 'bench').glob('*.py'))
+    modules = ([p for p in SOURCES if p.name != '__init__.py']
+               + sorted((ROOT / 'bench').glob('*.py')))
     assert circles(import_graph(modules)) == []
 
 
