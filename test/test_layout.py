@@ -1,14 +1,21 @@
 """The packed parameters' and the explicit state's layout: generated from one
-table each, and every slot read by the kernel."""
+table each, every slot read by the kernel, and the kernels' disk cache keyed on it."""
 
 import ast
+import hashlib
 import itertools
+import json
+import os
+import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from fullcar_sim.core.config.schema import GRAVITY, defaults, validate
+from fullcar_sim.core.sim import _jit, kernel
 from fullcar_sim.core.vehicle import model
 from fullcar_sim.core.vehicle.model import (
     N_BASE_Q,
@@ -125,3 +132,83 @@ def test_every_slot_is_read_by_the_kernel():
               if slot.name not in read and slot.name not in READ_ELSEWHERE]
     assert unread == [], f'slots that sim/kernel.py never reads: {unread}'
     assert 'P_GAIN' in read
+
+
+@pytest.mark.skipif(not _jit.COMPILED, reason='numba is not installed')
+def test_every_kernel_is_cached_under_its_modules_constants():
+    from numba.core.dispatcher import Dispatcher
+    kernels = [value for value in vars(kernel).values() if isinstance(value, Dispatcher)]
+    assert len(kernels) > 10
+    assert all(type(k._cache).__name__ == '_ConstantsKeyedCache' for k in kernels), [
+        k.__name__ for k in kernels if type(k._cache).__name__ != '_ConstantsKeyedCache']
+    constants = vars(kernel)
+    moved = {**constants, 'P_TMAX': constants['P_TMAX'] + 4}
+    assert _jit.constants_digest(moved) != _jit.constants_digest(constants)
+    assert _jit.constants_digest(dict(constants)) == _jit.constants_digest(constants)
+
+
+#: Run in a fresh interpreter from a copy of the package (argv[1]): one
+#: kernel's result on packed parameters laid out by the copy's model.py, and
+#: whether it was loaded from the disk cache, by the package's cache and, as
+#: the control, by numba's own (the same function, the same cache files).
+CACHE_PROBE = '''
+import json, sys
+import numba
+import numpy as np
+import fullcar_sim
+from fullcar_sim.core.sim import kernel
+from fullcar_sim.core.vehicle import model
+
+assert fullcar_sim.__file__.startswith(sys.argv[1]), fullcar_sim.__file__
+p = np.zeros(model.N_P)
+p[model.P_TMAX:model.P_TMAX + 4] = 300.0
+p[model.P_TV:model.P_TV + 4] = 0.5
+p[model.P_PMAX] = 1e9
+result = {'offset': model.P_TMAX}
+for name, compiled in (('keyed', kernel._split_torque),
+                       ('plain', numba.njit(cache=True)(kernel._split_torque.py_func))):
+    motor, _ = compiled(1000.0, 10.0, p, 0)
+    result[name] = {'motor': motor, 'loaded': sum(compiled.stats.cache_hits.values())}
+print(json.dumps(result))
+'''
+
+
+@pytest.mark.skipif(not _jit.COMPILED, reason='numba is not installed')
+def test_a_layout_changed_outside_the_kernel_never_loads_a_stale_kernel(tmp_path):
+    root = tmp_path / 'copy'
+    shutil.copytree(PACKAGE, root / 'fullcar_sim',
+                    ignore=shutil.ignore_patterns('__pycache__'))
+    env = {**os.environ, 'PYTHONPATH': str(root), 'NUMBA_CACHE_DIR': str(tmp_path / 'numba')}
+    env.pop('NUMBA_DISABLE_JIT', None)
+
+    def probe():
+        done = subprocess.run([sys.executable, '-c', CACHE_PROBE, str(root)], cwd=root,
+                              env=env, capture_output=True, text=True, timeout=120)
+        assert done.returncode == 0, done.stderr
+        return json.loads(done.stdout.splitlines()[-1])
+
+    first = probe()
+    assert first['keyed'] == first['plain'] == {'motor': 300.0, 'loaded': 0}
+
+    # Swap two rows of the table (the torque limit and the vectoring share),
+    # leaving kernel.py, the file numba's cache checks, as it was.
+    kernel_py = root / 'fullcar_sim' / 'core' / 'sim' / 'kernel.py'
+    before = hashlib.sha256(kernel_py.read_bytes()).digest()
+    model_py = root / 'fullcar_sim' / 'core' / 'vehicle' / 'model.py'
+    lines = model_py.read_text().split('\n')
+    rows = [next(i for i, line in enumerate(lines) if line.startswith(f'{name} = '))
+            for name in ('P_TMAX', 'P_TV')]
+    lines[rows[0]], lines[rows[1]] = lines[rows[1]], lines[rows[0]]
+    model_py.write_text('\n'.join(lines))
+    assert hashlib.sha256(kernel_py.read_bytes()).digest() == before
+
+    second = probe()
+    assert second['offset'] != first['offset']
+    # numba's own key loads the kernel compiled for the old layout: it reads
+    # the torque limit where the vectoring share now is.
+    assert second['plain'] == {'motor': 0.5, 'loaded': 1}
+    # The package's compiles anew and follows the new layout ...
+    assert second['keyed'] == {'motor': 300.0, 'loaded': 0}
+    # ... and its kernel is cached in turn.
+    third = probe()
+    assert third['keyed'] == {'motor': 300.0, 'loaded': 1}
