@@ -34,6 +34,7 @@ from ..sim.integrator import (
     interpolate_road,
     road_length,
     road_samples,
+    stacked,
     stamp_ns,
     with_reference_angle,
 )
@@ -160,23 +161,15 @@ def _kernel_rows(batch: Batch, which: np.ndarray) -> tuple[np.ndarray, np.ndarra
     ratio = first.road_ratio
     roads = np.stack([interpolate_road(batch.roads[batch.road_of[i]], ratio) for i in which])
     steer, torque = first.inputs(roads.shape[1] - 1)
-    chosen = [batch.discretizations[batch.vehicle_of[i]] for i in which]
-
-    def stack(name: str) -> np.ndarray:
-        return np.ascontiguousarray(np.stack([getattr(d, name) for d in chosen]))
-
     count = len(which)
-    xv = np.zeros((count, first.xv.size))
-    xh = np.tile(first.xh, (count, 1))
-    xh[:, XH_ACT:] = [batch.vehicles[batch.vehicle_of[i]].initial_lag for i in which]
-    off = np.zeros((count, 4))
+    state = kernel.State(np.zeros((count, first.xv.size)), np.tile(first.xh, (count, 1)),
+                         np.zeros((count, 4)))
+    state.xh[:, XH_ACT:] = [batch.vehicles[batch.vehicle_of[i]].initial_lag for i in which]
     out = np.empty((count, batch.instants.size, N_OUT))
-    kernel.integrate_batch(xv, xh, off, roads, steer, torque, kernel_commands(len(torque)),
-                           stack('phi'), stack('g_road0'),
-                           stack('g_road1'), stack('g_force0'), stack('g_force1'),
-                           stack('a_body'), stack('b_body'), stack('packed'),
-                           first.discretization.step, first.out_every, out)
-    return out, off
+    kernel.integrate_batch(state, kernel.Inputs(roads, steer, torque, kernel_commands(len(torque))),
+                           stacked([batch.discretizations[batch.vehicle_of[i]] for i in which]),
+                           first.out_every, out)
+    return out, state.off_time
 
 
 def _linear_rows(batch: Batch, which: np.ndarray, columns: np.ndarray,

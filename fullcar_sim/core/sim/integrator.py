@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from typing import Callable, Mapping, Optional
+from typing import Callable, Mapping, Optional, Sequence
 
 import numpy as np
 from scipy.linalg import expm
@@ -36,30 +36,10 @@ from ..vehicle.statespace import vehicle_state_space
 from . import kernel
 from .commands import COMMAND_KINDS, CommandInput, kernel_commands
 from .controllers import Controller, observation_from_row
+from .kernel import Discretization
 
 #: Called with the fraction done (0..1) during long runs.
 Progress = Callable[[float], None]
-
-
-@dataclass(frozen=True)
-class Discretization:
-    """Exact zero-/first-order-hold matrices of the vertical model for one step.
-
-    ``xv(t+h) = phi xv + g_road0 r0 + g_road1 (r1 - r0) + g_force0 f0
-    + g_force1 (f1 - f0)`` for road heights ``r`` and nonlinear forces ``f``
-    varying linearly over the step.  ``a_body``/``b_body`` give the body's
-    heave, roll and pitch accelerations.
-    """
-
-    phi: np.ndarray
-    g_road0: np.ndarray
-    g_road1: np.ndarray
-    g_force0: np.ndarray
-    g_force1: np.ndarray
-    a_body: np.ndarray
-    b_body: np.ndarray
-    packed: np.ndarray
-    step: float
 
 
 def hold_matrices(a: np.ndarray, b: np.ndarray, step: float
@@ -91,6 +71,14 @@ def discretize(vehicle: Vehicle, physics_rate: float) -> Discretization:
                 'g_force1': g1[:, 8:], 'a_body': a[n_q:n_q + 3], 'b_body': b_force[n_q:n_q + 3]}
     return Discretization(**{name: np.ascontiguousarray(m) for name, m in matrices.items()},
                           packed=vehicle.packed(), step=step)
+
+
+def stacked(discretizations: Sequence[Discretization]) -> Discretization:
+    """The discretisations of a batch's variants as one, for the batch kernels:
+    each array stacked over the variants (first axis), which share the step."""
+    arrays = {name: np.ascontiguousarray(np.stack([getattr(d, name) for d in discretizations]))
+              for name in Discretization._fields if name != 'step'}
+    return Discretization(**arrays, step=discretizations[0].step)
 
 
 def interpolate_road(samples: np.ndarray, ratio: int) -> np.ndarray:
@@ -233,24 +221,21 @@ class Simulation:
         command = kernel_commands(steps, command, wheel_torque)
         first = self.step_index == 0
         out = np.empty((steps // self.out_every + 2, N_OUT))
-        xv, xh, off = self.xv.copy(), self.xh.copy(), self.off_time.copy()
-        d = self.discretization
-        rows = kernel.integrate(xv, xh, off, self.step_index, road, steer, torque, command,
-                                d.phi,
-                                d.g_road0, d.g_road1, d.g_force0, d.g_force1, d.a_body,
-                                d.b_body, d.packed, d.step, self.out_every, first, out,
-                                kernel.workspace(xv.size))
+        state = kernel.State(self.xv.copy(), self.xh.copy(), self.off_time.copy())
+        rows = kernel.integrate(state, kernel.Inputs(road, steer, torque, command),
+                                self.discretization, self.step_index, self.out_every, first,
+                                out, kernel.workspace(state.xv.size))
         out = out[:rows]
-        if not (np.all(np.isfinite(out)) and np.all(np.isfinite(xv))):
+        if not (np.all(np.isfinite(out)) and np.all(np.isfinite(state.xv))):
             raise DivergenceError(self.step_index, stable_rate(self.params))
         indices = np.arange(self.step_index + 1, self.step_index + steps + 1)
         due = indices[indices % self.out_every == 0]
         if first:
             due = np.concatenate(([0], due))
-        self.xv, self.xh, self.off_time = xv, xh, off
+        self.xv, self.xh, self.off_time = state.xv, state.xh, state.off_time
         self.step_index += steps
         stamps = np.array([stamp_ns(int(i), self.physics_rate) for i in due], dtype=np.int64)
-        return Record(stamps, out, off.copy())
+        return Record(stamps, out, state.off_time.copy())
 
 
 class DivergenceError(RuntimeError):

@@ -17,6 +17,7 @@ off the arrays, never assumed.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -147,6 +148,91 @@ TV_GAIN_I = 10.0
 #: resistance are regularised, so that a car at rest has no slip singularity and
 #: a brake never turns its wheel back.
 SLOW_SPEED = 1.0
+
+
+class State(NamedTuple):
+    """What :func:`integrate` advances in place: the vertical state ``xv``, the
+    explicit state ``xh`` (:data:`fullcar_sim.core.vehicle.model.XH_LAYOUT`) and
+    each wheel's time off the road ``off_time`` (s), which it adds to.  For
+    :func:`integrate_batch`, each stacked over the variants (first axis)."""
+
+    xv: np.ndarray
+    xh: np.ndarray
+    off_time: np.ndarray
+
+
+class Inputs(NamedTuple):
+    """What :func:`integrate` is given over its steps: ``road``, the road heights
+    (m) at the physics grid points from the current instant on (steps + 1, 4);
+    held over each step, ``steer`` (rad; NaN: the driver's path follower
+    steers), ``torque`` (steps, 4; N m on each wheel) and an external
+    controller's ``command`` (steps, N_COMMAND).  For :func:`integrate_batch`,
+    ``road`` is stacked over the variants (first axis), the others shared."""
+
+    road: np.ndarray
+    steer: np.ndarray
+    torque: np.ndarray
+    command: np.ndarray
+
+
+class Discretization(NamedTuple):
+    """Exact zero-/first-order-hold matrices of the vertical model for one step.
+
+    ``xv(t+h) = phi xv + g_road0 r0 + g_road1 (r1 - r0) + g_force0 f0
+    + g_force1 (f1 - f0)`` for road heights ``r`` and nonlinear forces ``f``
+    varying linearly over the step.  ``a_body``/``b_body`` give the body's
+    heave, roll and pitch accelerations; ``packed`` is the vehicle's
+    parameter vector (:meth:`fullcar_sim.core.vehicle.model.Vehicle.packed`) and
+    ``step`` (s) the step.  For a batch, each array is stacked over the
+    variants (first axis), which share the step.
+    """
+
+    phi: np.ndarray
+    g_road0: np.ndarray
+    g_road1: np.ndarray
+    g_force0: np.ndarray
+    g_force1: np.ndarray
+    a_body: np.ndarray
+    b_body: np.ndarray
+    packed: np.ndarray
+    step: float
+
+
+class RecursionMaps(NamedTuple):
+    """Each car's maps of a road interval for :func:`linear_batch` (first axis:
+    the cars), of ``z = [x_m, road_m, road_m+1]``: ``end`` (n_xv, n_arg) gives
+    ``x_m+1``, ``states`` (ratio + 1, n_xv, n_arg) the state ``j`` physics steps
+    in and ``loads`` (ratio + 1, 4, n_arg) the change of the tire loads from
+    static there; ``slack`` (4, n_arg) bounds how far inside the interval the
+    loads fall below the chord between its ends, per unit of ``|z|``."""
+
+    end: np.ndarray
+    states: np.ndarray
+    loads: np.ndarray
+    slack: np.ndarray
+
+
+class SparseRows(NamedTuple):
+    """Several cars' affine maps ``constant + M @ args`` of one sparsity pattern,
+    ``M`` stored by rows (CSR): ``values`` (cars, nonzeros), ``indptr`` and
+    ``indices`` shared, and ``constant`` (cars, rows)."""
+
+    values: np.ndarray
+    indptr: np.ndarray
+    indices: np.ndarray
+    constant: np.ndarray
+
+
+class Due(NamedTuple):
+    """The output rows :func:`linear_batch` writes: the kernel's ``columns`` they
+    keep, and for each row the road ``interval`` and the physics step into it
+    (``substep``) at which it falls due; ``rows`` (cars, rows, columns)
+    receives them."""
+
+    columns: np.ndarray
+    interval: np.ndarray
+    substep: np.ndarray
+    rows: np.ndarray
 
 
 @inline_njit
@@ -584,20 +670,22 @@ def _affine(phi, x, g0, u0, g1, du, out):
 
 
 @njit
-def integrate(xv, xh, off_time, first_step, road, steer, torque, command, phi, g_road0,
-              g_road1, g_force0, g_force1, a_body, b_body, p, step, out_every, emit_first, out,
-              work):
-    """Advance ``len(steer)`` physics steps in place; return the rows written.
+def integrate(state, inputs, discretization, first_step, out_every, emit_first, out, work):
+    """Advance ``state`` (a :class:`State`) in place over the physics steps of
+    ``inputs`` (:class:`Inputs`) with the vehicle's ``discretization``
+    (:class:`Discretization`); return the rows written.
 
-    ``road`` holds the road heights at the physics grid points from the
-    current instant on (one more row than steps).  ``steer``, ``torque`` and
-    an external controller's ``command`` (steps, N_COMMAND) are held over each step.  A row
-    is written into ``out`` after every step
-    whose global index ``first_step + k + 1`` is a multiple of ``out_every``,
-    and first of all for the current instant when ``emit_first``.
-    ``off_time`` accumulates the time (s) each wheel spends off the road;
-    ``work`` is a :func:`workspace`.
+    A row is written into ``out`` after every step whose global index
+    ``first_step + k + 1`` is a multiple of ``out_every``, and first of all
+    for the current instant when ``emit_first``.  ``work`` is a
+    :func:`workspace`.
     """
+    xv, xh, off_time = state.xv, state.xh, state.off_time
+    road, steer, torque, command = inputs.road, inputs.steer, inputs.torque, inputs.command
+    d = discretization
+    phi, g_road0, g_road1 = d.phi, d.g_road0, d.g_road1
+    g_force0, g_force1, a_body, b_body = d.g_force0, d.g_force1, d.a_body, d.b_body
+    p, step = d.packed, d.step
     n_steps = steer.shape[0]
     n_xv = xv.shape[0]
     forces0 = work[_W_FORCES0, :N_NL]
@@ -665,14 +753,23 @@ def integrate(xv, xh, off_time, first_step, road, steer, torque, command, phi, g
     return rows
 
 
+@inline_njit
+def _variant(discretization, j):
+    """Variant ``j``'s :class:`Discretization` of a batch's (stacked) one."""
+    d = discretization
+    return Discretization(d.phi[j], d.g_road0[j], d.g_road1[j], d.g_force0[j], d.g_force1[j],
+                          d.a_body[j], d.b_body[j], d.packed[j], d.step)
+
+
 @parallel_njit
-def integrate_batch(xv, xh, off_time, road, steer, torque, command, phi, g_road0, g_road1,
-                    g_force0, g_force1, a_body, b_body, p, step, out_every, out):
+def integrate_batch(state, inputs, discretization, out_every, out):
     """Run :func:`integrate` for each variant (first axis), spread over the cores."""
+    xv, xh, off_time = state.xv, state.xh, state.off_time
+    road, steer, torque, command = inputs.road, inputs.steer, inputs.torque, inputs.command
     for j in prange(xv.shape[0]):
-        integrate(xv[j], xh[j], off_time[j], 0, road[j], steer, torque, command, phi[j],
-                  g_road0[j], g_road1[j], g_force0[j], g_force1[j], a_body[j], b_body[j], p[j],
-                  step, out_every, True, out[j], workspace(xv.shape[1]))
+        integrate(State(xv[j], xh[j], off_time[j]), Inputs(road[j], steer, torque, command),
+                  _variant(discretization, j), 0, out_every, True, out[j],
+                  workspace(xv.shape[1]))
 
 
 @dot_njit
@@ -739,29 +836,33 @@ def _certified(z, args, new, low, loads, size, slack, inside, step_map, load_map
 
 
 @parallel_njit
-def linear_batch(step_map, state_maps, load_maps, load_slack, load_values, load_indptr,
-                 load_indices, static_load, out_values, out_indptr, out_indices,
-                 out_constant, columns, phi, g_road0, g_road1, g_force0, g_force1, a_body,
-                 b_body, p, speed, step, out_every, road_of, roads, out_interval,
-                 out_substep, rows, off_time):
+def linear_batch(maps, loads, outputs, due, discretization, roads, road_of, speed, out_every,
+                 off_time):
     """Run :mod:`fullcar_sim.core.sim.linear`'s recursion for each car (first axis).
 
     Per road interval ``m`` the argument is ``z = [x_m, road_m, road_m+1]``
-    with car ``c``'s road ``roads[road_of[c]]``: ``step_map[c]`` (n_xv, n_arg)
-    gives ``x_m+1``, ``state_maps[c, j]`` the state ``j`` physics steps in and
-    ``load_maps[c, j]`` (4, n_arg) the change of the tire loads from static
-    there.  The tire loads (``load_*``, ``static_load``) and the output rows
-    (``out_*``, the kernel's ``columns``) due at ``(out_interval,
-    out_substep)`` come from sparse maps of ``[x, road, road rate]``.
+    with car ``c``'s road ``roads[road_of[c]]``, which ``maps``
+    (:class:`RecursionMaps`) carry over the interval.  The tire loads
+    (``loads``, their constant the static loads) and the output rows
+    (``outputs``, of the kernel's ``due.columns``) due at ``(due.interval,
+    due.substep)`` come from sparse maps (:class:`SparseRows`) of ``[x, road,
+    road rate]``; the rows go to ``due.rows``.
 
     An interval is certified when every tire stays loaded at every physics
     step: both ends are checked exactly, and inside, the loads cannot fall
-    more than ``load_slack[c] @ |z|`` below the chord between the ends (only
+    more than ``maps.slack[c] @ |z|`` below the chord between the ends (only
     where that bound is not enough are they computed).  An interval that is
     not certified is run by :func:`integrate` with the car's discretisation
-    (``phi`` ... ``p``), which also counts ``off_time``; so is the one after
-    an interval in which a wheel left the road, without the check.
+    (``discretization``, stacked over the cars), which also counts
+    ``off_time``; so is the one after an interval in which a wheel left the
+    road, without the check.
     """
+    step_map, state_maps, load_maps, load_slack = maps.end, maps.states, maps.loads, maps.slack
+    load_values, load_indptr, load_indices = loads.values, loads.indptr, loads.indices
+    out_values, out_indptr, out_indices = outputs.values, outputs.indptr, outputs.indices
+    static_load, out_constant = loads.constant, outputs.constant
+    columns, out_interval, out_substep, rows = due.columns, due.interval, due.substep, due.rows
+    step = discretization.step
     n_x = step_map.shape[1]
     n_arg = step_map.shape[2]
     ratio = load_maps.shape[1] - 1
@@ -823,11 +924,9 @@ def linear_batch(step_map, state_maps, load_maps, load_slack, load_values, load_
                 free_rolling(xh, speed)
                 xh[XH_X] = speed * step * (m * ratio)
                 xh[XH_DISTANCE] = xh[XH_X]
-                written = integrate(xv, xh, off_c, m * ratio, road_block, no_steer, no_torque,
-                                    no_command, phi[c], g_road0[c], g_road1[c], g_force0[c],
-                                    g_force1[c],
-                                    a_body[c], b_body[c], p[c], step, out_every, m == 0,
-                                    full_rows, work)
+                written = integrate(
+                    State(xv, xh, off_c), Inputs(road_block, no_steer, no_torque, no_command),
+                    _variant(discretization, c), m * ratio, out_every, m == 0, full_rows, work)
                 for q in range(written):
                     for k in range(columns.shape[0]):
                         rows_c[due + q, k] = full_rows[q, columns[k]]

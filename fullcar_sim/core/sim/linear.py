@@ -28,7 +28,7 @@ from ..driver.manoeuvre import wheel_torques
 from ..vehicle.model import COL, N_OUT, O_LOAD
 from . import kernel
 from .commands import kernel_commands
-from .integrator import Discretization
+from .integrator import Discretization, stacked
 
 #: Step of the probes that read the output row's coefficients (m, m/s, rad).
 #: Small enough that no tire unloads, large enough for rounding not to matter.
@@ -164,22 +164,16 @@ def run_linear(maps: Sequence[IntervalMaps], discretizations: Sequence[Discretiz
     shape = (len(maps), instants.size, columns.size)
     rows = np.empty(shape) if out is None or out.shape != shape else out
     off_time = np.zeros((len(maps), 4))
-    load_values, load_indptr, load_indices = _by_rows(
-        [m.coefficients[O_LOAD:O_LOAD + 4] for m in maps])
-    out_values, out_indptr, out_indices = _by_rows([m.coefficients[columns] for m in maps])
-
-    def stack(name: str) -> np.ndarray:
-        return np.ascontiguousarray(np.stack([getattr(d, name) for d in discretizations]))
-
     kernel.linear_batch(
-        np.stack([m.state[ratio] for m in maps]), np.stack([m.state for m in maps]),
-        np.stack([m.loads for m in maps]), np.stack([m.slack for m in maps]),
-        load_values, load_indptr, load_indices, np.stack([m.static_load for m in maps]),
-        out_values, out_indptr, out_indices, np.stack([m.constant[columns] for m in maps]),
-        columns.astype(np.int64), stack('phi'), stack('g_road0'), stack('g_road1'),
-        stack('g_force0'), stack('g_force1'), stack('a_body'), stack('b_body'),
-        stack('packed'), speed, step, out_every, np.asarray(road_of, dtype=np.int64),
-        np.ascontiguousarray(roads, dtype=float), interval, substep, rows, off_time)
+        kernel.RecursionMaps(np.stack([m.state[ratio] for m in maps]),
+                             np.stack([m.state for m in maps]), np.stack([m.loads for m in maps]),
+                             np.stack([m.slack for m in maps])),
+        _by_rows([m.coefficients[O_LOAD:O_LOAD + 4] for m in maps],
+                 [m.static_load for m in maps]),
+        _by_rows([m.coefficients[columns] for m in maps], [m.constant[columns] for m in maps]),
+        kernel.Due(columns.astype(np.int64), interval, substep, rows), stacked(discretizations),
+        np.ascontiguousarray(roads, dtype=float), np.asarray(road_of, dtype=np.int64), speed,
+        out_every, off_time)
     # The kernel integrates the straight-line travel step by step.
     travelled = speed * step * instants
     for name in ('x', 'distance'):
@@ -187,10 +181,11 @@ def run_linear(maps: Sequence[IntervalMaps], discretizations: Sequence[Discretiz
     return rows, off_time
 
 
-def _by_rows(matrices: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Several cars' maps with one sparsity pattern, stored by rows (CSR):
-    ``values`` (cars, nonzeros), ``indptr`` and ``indices``."""
-    stacked = np.stack(matrices)
-    pattern = np.any(stacked != 0.0, axis=0)
+def _by_rows(matrices: list[np.ndarray], constants: list[np.ndarray]) -> kernel.SparseRows:
+    """Several cars' affine maps ``constants[c] + matrices[c] @ args`` with one
+    sparsity pattern, the matrices stored by rows (CSR)."""
+    matrix = np.stack(matrices)
+    pattern = np.any(matrix != 0.0, axis=0)
     indptr = np.concatenate(([0], np.cumsum(pattern.sum(axis=1))))
-    return np.ascontiguousarray(stacked[:, pattern]), indptr, np.nonzero(pattern)[1]
+    return kernel.SparseRows(np.ascontiguousarray(matrix[:, pattern]), indptr,
+                             np.nonzero(pattern)[1], np.stack(constants))
