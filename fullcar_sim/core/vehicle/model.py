@@ -162,8 +162,9 @@ N_COMMAND = 8
 N_NL = 7
 
 # The packed parameter vector the kernels read (p[P_MU] ...): one row per
-# slot, in vector order, with where its value comes from on the Vehicle.
-# numba compiles these offsets into the kernels as constants; the kernels'
+# slot, in vector order, with where its value comes from on the Vehicle; each
+# constant is named as its row (test/test_layout.py holds them to it). numba
+# compiles these offsets into the kernels as constants, so the kernels' disk
 # cache is keyed on them (fullcar_sim.core.sim._jit).
 _packed = SlotTable()
 # Per corner: its position from the CG (m), the tire's static load (N),
