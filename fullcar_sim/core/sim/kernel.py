@@ -17,6 +17,7 @@ off the arrays, never assumed.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -119,10 +120,17 @@ from ..vehicle.model import (
     TRACTION_CONTROL,
     WHEEL_Q,
     XH_ACT,
+    XH_DISTANCE,
     XH_DRIVE,
     XH_SLIP,
     XH_SPIN,
+    XH_VX,
+    XH_VY,
+    XH_X,
+    XH_Y,
     XH_YAW,
+    XH_YAW_INTEGRAL,
+    XH_YAW_RATE,
 )
 from ._jit import dot_njit, inline_njit, njit, parallel_njit, prange
 
@@ -140,6 +148,91 @@ TV_GAIN_I = 10.0
 #: resistance are regularised, so that a car at rest has no slip singularity and
 #: a brake never turns its wheel back.
 SLOW_SPEED = 1.0
+
+
+class State(NamedTuple):
+    """What :func:`integrate` advances in place: the vertical state ``xv``, the
+    explicit state ``xh`` (:data:`fullcar_sim.core.vehicle.model.XH_LAYOUT`) and
+    each wheel's time off the road ``off_time`` (s), which it adds to.  For
+    :func:`integrate_batch`, each stacked over the variants (first axis)."""
+
+    xv: np.ndarray
+    xh: np.ndarray
+    off_time: np.ndarray
+
+
+class Inputs(NamedTuple):
+    """What :func:`integrate` is given over its steps: ``road``, the road heights
+    (m) at the physics grid points from the current instant on (steps + 1, 4);
+    held over each step, ``steer`` (rad; NaN: the driver's path follower
+    steers), ``torque`` (steps, 4; N m on each wheel) and an external
+    controller's ``command`` (steps, N_COMMAND).  For :func:`integrate_batch`,
+    ``road`` is stacked over the variants (first axis), the others shared."""
+
+    road: np.ndarray
+    steer: np.ndarray
+    torque: np.ndarray
+    command: np.ndarray
+
+
+class Discretization(NamedTuple):
+    """Exact zero-/first-order-hold matrices of the vertical model for one step.
+
+    ``xv(t+h) = phi xv + g_road0 r0 + g_road1 (r1 - r0) + g_force0 f0
+    + g_force1 (f1 - f0)`` for road heights ``r`` and nonlinear forces ``f``
+    varying linearly over the step.  ``a_body``/``b_body`` give the body's
+    heave, roll and pitch accelerations; ``packed`` is the vehicle's
+    parameter vector (:meth:`fullcar_sim.core.vehicle.model.Vehicle.packed`) and
+    ``step`` (s) the step.  For a batch, each array is stacked over the
+    variants (first axis), which share the step.
+    """
+
+    phi: np.ndarray
+    g_road0: np.ndarray
+    g_road1: np.ndarray
+    g_force0: np.ndarray
+    g_force1: np.ndarray
+    a_body: np.ndarray
+    b_body: np.ndarray
+    packed: np.ndarray
+    step: float
+
+
+class RecursionMaps(NamedTuple):
+    """Each car's maps of a road interval for :func:`linear_batch` (first axis:
+    the cars), of ``z = [x_m, road_m, road_m+1]``: ``end`` (n_xv, n_arg) gives
+    ``x_m+1``, ``states`` (ratio + 1, n_xv, n_arg) the state ``j`` physics steps
+    in and ``loads`` (ratio + 1, 4, n_arg) the change of the tire loads from
+    static there; ``slack`` (4, n_arg) bounds how far inside the interval the
+    loads fall below the chord between its ends, per unit of ``|z|``."""
+
+    end: np.ndarray
+    states: np.ndarray
+    loads: np.ndarray
+    slack: np.ndarray
+
+
+class SparseRows(NamedTuple):
+    """Several cars' affine maps ``constant + M @ args`` of one sparsity pattern,
+    ``M`` stored by rows (CSR): ``values`` (cars, nonzeros), ``indptr`` and
+    ``indices`` shared, and ``constant`` (cars, rows)."""
+
+    values: np.ndarray
+    indptr: np.ndarray
+    indices: np.ndarray
+    constant: np.ndarray
+
+
+class Due(NamedTuple):
+    """The output rows :func:`linear_batch` writes: the kernel's ``columns`` they
+    keep, and for each row the road ``interval`` and the physics step into it
+    (``substep``) at which it falls due; ``rows`` (cars, rows, columns)
+    receives them."""
+
+    columns: np.ndarray
+    interval: np.ndarray
+    substep: np.ndarray
+    rows: np.ndarray
 
 
 @inline_njit
@@ -188,17 +281,17 @@ def _path_steer(xh, p):
     The path is the circle of radius ``p[P_RADIUS]`` about (0, radius), on which
     the car starts, or else the lane change's centre line."""
     wheelbase = p[P_X] - p[P_X + 2]
-    ahead = max(p[P_PREVIEW] * abs(xh[3]), 2.0)
+    ahead = max(p[P_PREVIEW] * abs(xh[XH_VX]), 2.0)
     radius = p[P_RADIUS]
     if radius > 0.0:
-        around = math.atan2(xh[1] - radius, xh[0]) + ahead / radius
-        dx = radius * math.cos(around) - xh[0]
-        dy = radius + radius * math.sin(around) - xh[1]
+        around = math.atan2(xh[XH_Y] - radius, xh[XH_X]) + ahead / radius
+        dx = radius * math.cos(around) - xh[XH_X]
+        dy = radius + radius * math.sin(around) - xh[XH_Y]
     else:
         dx = ahead
-        dy = lane_centre(xh[0] + ahead, p[P_LANE], p[P_LANE + 1], p[P_LANE + 2],
-                         p[P_LANE + 3], p[P_LANE + 4], p[P_LANE + 5]) - xh[1]
-    angle = math.atan2(dy, dx) - xh[2]
+        dy = lane_centre(xh[XH_X] + ahead, p[P_LANE], p[P_LANE + 1], p[P_LANE + 2],
+                         p[P_LANE + 3], p[P_LANE + 4], p[P_LANE + 5]) - xh[XH_Y]
+    angle = math.atan2(dy, dx) - xh[XH_YAW]
     return math.atan(2.0 * wheelbase * math.sin(angle) / math.sqrt(dx * dx + dy * dy))
 
 
@@ -208,14 +301,14 @@ def free_rolling(xh, speed):
     each wheel's circumferential speed is the car's, its carcass undeflected,
     the speed hold without error.  Position, heading and the actuator lags are
     left as they are."""
-    xh[3] = speed
-    xh[4] = 0.0
-    xh[5] = 0.0
+    xh[XH_VX] = speed
+    xh[XH_VY] = 0.0
+    xh[XH_YAW_RATE] = 0.0
     for i in range(4):
         xh[XH_SPIN + i] = speed
         xh[XH_SLIP + i] = 0.0
     xh[XH_DRIVE] = 0.0
-    xh[XH_YAW] = 0.0
+    xh[XH_YAW_INTEGRAL] = 0.0
 
 
 def initial_horizontal(speed: float, lag: np.ndarray) -> np.ndarray:
@@ -301,18 +394,19 @@ def _actuators(xv, xh, road, command, p, law, forces, rates, act, coef):
 @inline_njit
 def _yaw_moment(xh, steer, p, rates):
     """Torque vectoring's yaw moment (N m, + turns left): a PI on the error from
-    :func:`yaw_rate_reference`, whose integral (``rates[XH_YAW]``) stops while the
-    moment is at what the motors can give (doc/model.md, "Per-wheel torque")."""
-    vx = xh[3]
+    :func:`yaw_rate_reference`, whose integral (``rates[XH_YAW_INTEGRAL]``) stops
+    while the moment is at what the motors can give (doc/model.md, "Per-wheel torque")."""
+    vx = xh[XH_VX]
     if vx < SLOW_SPEED:
         return 0.0
     wheelbase = p[P_X] - p[P_X + 2]
-    error = yaw_rate_reference(steer, vx, wheelbase, p[P_UTARGET], p[P_MU] * GRAVITY) - xh[5]
-    moment = p[P_IZ] * (TV_GAIN_P * error + TV_GAIN_I * xh[XH_YAW])
+    reference = yaw_rate_reference(steer, vx, wheelbase, p[P_UTARGET], p[P_MU] * GRAVITY)
+    error = reference - xh[XH_YAW_RATE]
+    moment = p[P_IZ] * (TV_GAIN_P * error + TV_GAIN_I * xh[XH_YAW_INTEGRAL])
     most = p[P_MMAX]
     if abs(moment) >= most and moment * error > 0.0:
         return math.copysign(most, moment)
-    rates[XH_YAW] = error
+    rates[XH_YAW_INTEGRAL] = error
     return min(max(moment, -most), most)
 
 
@@ -360,9 +454,9 @@ def nonlinear_forces(xv, xh, road, road_rate, steer, torque, command, p, forces,
     yaw_moment = 0.0
     cos_steer = math.cos(steer)
     sin_steer = math.sin(steer)
-    vx = xh[3]
-    vy = xh[4]
-    yaw_rate = xh[5]
+    vx = xh[XH_VX]
+    vy = xh[XH_VY]
+    yaw_rate = xh[XH_YAW_RATE]
     mu = p[P_MU]
     shape = p[P_SHAPE]
     radius = p[P_RW]
@@ -371,13 +465,13 @@ def nonlinear_forces(xv, xh, road, road_rate, steer, torque, command, p, forces,
     drive = 0.0
     rates[XH_DRIVE] = 0.0
     torque_law = int(p[P_TLAW])
-    rates[XH_YAW] = 0.0
+    rates[XH_YAW_INTEGRAL] = 0.0
     moment = _yaw_moment(xh, steer, p, rates) if torque_law & TORQUE_VECTORING else 0.0
     if hold > 0.0:
         # The driver's speed hold: the resistance it expects, the ramp's
         # acceleration, and a PI on the error.  The target's square rises with
         # the distance travelled, which makes a constant acceleration in time.
-        error = math.sqrt(hold * hold + p[P_VRAMP] * xh[6]) - vx
+        error = math.sqrt(hold * hold + p[P_VRAMP] * xh[XH_DISTANCE]) - vx
         rates[XH_DRIVE] = error
         drive = radius * (p[P_DRAG] * vx * abs(vx) + p[P_ROLL] * p[P_MASS] * GRAVITY
                           + p[P_MROLL] * (0.5 * p[P_VRAMP] + SPEED_GAIN_P * error
@@ -462,14 +556,14 @@ def nonlinear_forces(xv, xh, road, road_rate, steer, torque, command, p, forces,
     ay = sum_fy / p[P_MASS]
     accel[0] = ax
     accel[1] = ay
-    yaw = xh[2]
-    rates[0] = vx * math.cos(yaw) - vy * math.sin(yaw)
-    rates[1] = vx * math.sin(yaw) + vy * math.cos(yaw)
-    rates[2] = yaw_rate
-    rates[3] = ax + vy * yaw_rate
-    rates[4] = ay - vx * yaw_rate
-    rates[5] = yaw_moment / p[P_IZ]
-    rates[6] = math.sqrt(vx * vx + vy * vy)
+    yaw = xh[XH_YAW]
+    rates[XH_X] = vx * math.cos(yaw) - vy * math.sin(yaw)
+    rates[XH_Y] = vx * math.sin(yaw) + vy * math.cos(yaw)
+    rates[XH_YAW] = yaw_rate
+    rates[XH_VX] = ax + vy * yaw_rate
+    rates[XH_VY] = ay - vx * yaw_rate
+    rates[XH_YAW_RATE] = yaw_moment / p[P_IZ]
+    rates[XH_DISTANCE] = math.sqrt(vx * vx + vy * vy)
     law = int(p[P_LAW])
     if law == LAW_PASSIVE:
         for i in range(4):
@@ -576,20 +670,22 @@ def _affine(phi, x, g0, u0, g1, du, out):
 
 
 @njit
-def integrate(xv, xh, off_time, first_step, road, steer, torque, command, phi, g_road0,
-              g_road1, g_force0, g_force1, a_body, b_body, p, step, out_every, emit_first, out,
-              work):
-    """Advance ``len(steer)`` physics steps in place; return the rows written.
+def integrate(state, inputs, discretization, first_step, out_every, emit_first, out, work):
+    """Advance ``state`` (a :class:`State`) in place over the physics steps of
+    ``inputs`` (:class:`Inputs`) with the vehicle's ``discretization``
+    (:class:`Discretization`); return the rows written.
 
-    ``road`` holds the road heights at the physics grid points from the
-    current instant on (one more row than steps).  ``steer``, ``torque`` and
-    an external controller's ``command`` (steps, N_COMMAND) are held over each step.  A row
-    is written into ``out`` after every step
-    whose global index ``first_step + k + 1`` is a multiple of ``out_every``,
-    and first of all for the current instant when ``emit_first``.
-    ``off_time`` accumulates the time (s) each wheel spends off the road;
-    ``work`` is a :func:`workspace`.
+    A row is written into ``out`` after every step whose global index
+    ``first_step + k + 1`` is a multiple of ``out_every``, and first of all
+    for the current instant when ``emit_first``.  ``work`` is a
+    :func:`workspace`.
     """
+    xv, xh, off_time = state.xv, state.xh, state.off_time
+    road, steer, torque, command = inputs.road, inputs.steer, inputs.torque, inputs.command
+    d = discretization
+    phi, g_road0, g_road1 = d.phi, d.g_road0, d.g_road1
+    g_force0, g_force1, a_body, b_body = d.g_force0, d.g_force1, d.a_body, d.b_body
+    p, step = d.packed, d.step
     n_steps = steer.shape[0]
     n_xv = xv.shape[0]
     forces0 = work[_W_FORCES0, :N_NL]
@@ -657,14 +753,23 @@ def integrate(xv, xh, off_time, first_step, road, steer, torque, command, phi, g
     return rows
 
 
+@inline_njit
+def _variant(discretization, j):
+    """Variant ``j``'s :class:`Discretization` of a batch's (stacked) one."""
+    d = discretization
+    return Discretization(d.phi[j], d.g_road0[j], d.g_road1[j], d.g_force0[j], d.g_force1[j],
+                          d.a_body[j], d.b_body[j], d.packed[j], d.step)
+
+
 @parallel_njit
-def integrate_batch(xv, xh, off_time, road, steer, torque, command, phi, g_road0, g_road1,
-                    g_force0, g_force1, a_body, b_body, p, step, out_every, out):
+def integrate_batch(state, inputs, discretization, out_every, out):
     """Run :func:`integrate` for each variant (first axis), spread over the cores."""
+    xv, xh, off_time = state.xv, state.xh, state.off_time
+    road, steer, torque, command = inputs.road, inputs.steer, inputs.torque, inputs.command
     for j in prange(xv.shape[0]):
-        integrate(xv[j], xh[j], off_time[j], 0, road[j], steer, torque, command, phi[j],
-                  g_road0[j], g_road1[j], g_force0[j], g_force1[j], a_body[j], b_body[j], p[j],
-                  step, out_every, True, out[j], workspace(xv.shape[1]))
+        integrate(State(xv[j], xh[j], off_time[j]), Inputs(road[j], steer, torque, command),
+                  _variant(discretization, j), 0, out_every, True, out[j],
+                  workspace(xv.shape[1]))
 
 
 @dot_njit
@@ -731,29 +836,33 @@ def _certified(z, args, new, low, loads, size, slack, inside, step_map, load_map
 
 
 @parallel_njit
-def linear_batch(step_map, state_maps, load_maps, load_slack, load_values, load_indptr,
-                 load_indices, static_load, out_values, out_indptr, out_indices,
-                 out_constant, columns, phi, g_road0, g_road1, g_force0, g_force1, a_body,
-                 b_body, p, speed, step, out_every, road_of, roads, out_interval,
-                 out_substep, rows, off_time):
+def linear_batch(maps, loads, outputs, due, discretization, roads, road_of, speed, out_every,
+                 off_time):
     """Run :mod:`fullcar_sim.core.sim.linear`'s recursion for each car (first axis).
 
     Per road interval ``m`` the argument is ``z = [x_m, road_m, road_m+1]``
-    with car ``c``'s road ``roads[road_of[c]]``: ``step_map[c]`` (n_xv, n_arg)
-    gives ``x_m+1``, ``state_maps[c, j]`` the state ``j`` physics steps in and
-    ``load_maps[c, j]`` (4, n_arg) the change of the tire loads from static
-    there.  The tire loads (``load_*``, ``static_load``) and the output rows
-    (``out_*``, the kernel's ``columns``) due at ``(out_interval,
-    out_substep)`` come from sparse maps of ``[x, road, road rate]``.
+    with car ``c``'s road ``roads[road_of[c]]``, which ``maps``
+    (:class:`RecursionMaps`) carry over the interval.  The tire loads
+    (``loads``, their constant the static loads) and the output rows
+    (``outputs``, of the kernel's ``due.columns``) due at ``(due.interval,
+    due.substep)`` come from sparse maps (:class:`SparseRows`) of ``[x, road,
+    road rate]``; the rows go to ``due.rows``.
 
     An interval is certified when every tire stays loaded at every physics
     step: both ends are checked exactly, and inside, the loads cannot fall
-    more than ``load_slack[c] @ |z|`` below the chord between the ends (only
+    more than ``maps.slack[c] @ |z|`` below the chord between the ends (only
     where that bound is not enough are they computed).  An interval that is
     not certified is run by :func:`integrate` with the car's discretisation
-    (``phi`` ... ``p``), which also counts ``off_time``; so is the one after
-    an interval in which a wheel left the road, without the check.
+    (``discretization``, stacked over the cars), which also counts
+    ``off_time``; so is the one after an interval in which a wheel left the
+    road, without the check.
     """
+    step_map, state_maps, load_maps, load_slack = maps.end, maps.states, maps.loads, maps.slack
+    load_values, load_indptr, load_indices = loads.values, loads.indptr, loads.indices
+    out_values, out_indptr, out_indices = outputs.values, outputs.indptr, outputs.indices
+    static_load, out_constant = loads.constant, outputs.constant
+    columns, out_interval, out_substep, rows = due.columns, due.interval, due.substep, due.rows
+    step = discretization.step
     n_x = step_map.shape[1]
     n_arg = step_map.shape[2]
     ratio = load_maps.shape[1] - 1
@@ -813,13 +922,11 @@ def linear_batch(step_map, state_maps, load_maps, load_slack, load_values, load_
                 for r in range(n_x):
                     xv[r] = z[r]
                 free_rolling(xh, speed)
-                xh[0] = speed * step * (m * ratio)
-                xh[6] = xh[0]
-                written = integrate(xv, xh, off_c, m * ratio, road_block, no_steer, no_torque,
-                                    no_command, phi[c], g_road0[c], g_road1[c], g_force0[c],
-                                    g_force1[c],
-                                    a_body[c], b_body[c], p[c], step, out_every, m == 0,
-                                    full_rows, work)
+                xh[XH_X] = speed * step * (m * ratio)
+                xh[XH_DISTANCE] = xh[XH_X]
+                written = integrate(
+                    State(xv, xh, off_c), Inputs(road_block, no_steer, no_torque, no_command),
+                    _variant(discretization, c), m * ratio, out_every, m == 0, full_rows, work)
                 for q in range(written):
                     for k in range(columns.shape[0]):
                         rows_c[due + q, k] = full_rows[q, columns[k]]
