@@ -8,7 +8,7 @@ STAMP := $(VENV)/.fullcar_sim-installed
 SOURCES := $(shell find fullcar_sim config launch resource -type f -not -name '*.pyc') setup.py setup.cfg package.xml
 PIP := $(BIN)/pip --disable-pip-version-check --quiet
 
-.PHONY: run test soak bench clean
+.PHONY: run test lint soak bench clean
 
 $(REQS): requirements.txt
 	$(PYTHON) -m venv $(VENV)
@@ -27,6 +27,12 @@ run: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest $(ARGS)
+
+# The gate CI runs before the tests: ruff (ruff.toml) over the package, bench/
+# and test/, and mypy ([mypy] in setup.cfg) over the pure core.
+lint: $(REQS)
+	$(BIN)/ruff check fullcar_sim bench test launch examples setup.py
+	$(BIN)/mypy
 
 soak: $(STAMP)
 	$(BIN)/python -m pytest -m slow $(ARGS)
