@@ -15,11 +15,13 @@ column's largest magnitude (at least 1) or to the metric's own value.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import pickle
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
+from typing import Iterator
 
 import numpy as np
 
@@ -61,24 +63,26 @@ SPECIAL: dict[str, tuple[str, dict[str, object], str]] = {
     'cosim_iso8608': ('in_wheel_motor.yaml', _RIDE, 'cosim'),
 }
 
-# Run inside the tree under test.  It speaks both layouts of the core: the flat
-# modules with the parameter dict (before issue 33), and the subpackages with
-# the typed RunConfig, so that this tree can be compared with commits of either.
-_WORKER = '''
-import os, pickle, sys, tempfile
+# Imports for a worker run inside a tree under test.  They speak both layouts of
+# the core: the flat modules with the parameter dict (before issue 33), and the
+# subpackages with the typed RunConfig, so that this tree can be compared with
+# commits of either.  ``typed`` turns validated flat values into what that
+# tree's core takes, ``road_of`` its road section.
+PRELUDE = '''
+import os, pickle, sys, tempfile, time
 import numpy as np
 try:
     from fullcar_sim.core.analysis.contract import samples_from_record
     from fullcar_sim.core.analysis.handling import handling_info
     from fullcar_sim.core.analysis.metrics import compute_metrics, handling_limit, step_info
     from fullcar_sim.core.config import schema
-    from fullcar_sim.core.explore.batch import simulate_batch
+    from fullcar_sim.core.explore.batch import simulate_batch, sweep_metrics
     from fullcar_sim.core.sim import integrator
     from fullcar_sim.core.sim.cosim import INPUT_PORTS, OUTPUT_PORTS, CoSimulation
     from fullcar_sim.core.vehicle import model
 except ImportError:
     from fullcar_sim.core import integrator, model, schema
-    from fullcar_sim.core.batch import simulate_batch
+    from fullcar_sim.core.batch import simulate_batch, sweep_metrics
     from fullcar_sim.core.contract import samples_from_record
     from fullcar_sim.core.cosim import INPUT_PORTS, OUTPUT_PORTS, CoSimulation
     from fullcar_sim.core.handling import handling_info
@@ -88,7 +92,9 @@ try:
     typed, road_of = RunConfig.from_values, lambda config: config.road
 except ImportError:
     typed = road_of = lambda params: params
+'''
 
+_WORKER = PRELUDE + '''
 def result(record, config):
     samples = samples_from_record(record, config)
     info = handling_info(config)
@@ -143,19 +149,39 @@ with open(out, 'wb') as stream:
 '''
 
 
-def run_tree(root: Path, out: Path, extra: dict[str, object]) -> dict:
-    """The results of :data:`RUNS` on :data:`CARS` with the package in ``root``."""
-    job = pickle.dumps((str(root), str(out), RUNS, CARS, SPECIAL, extra))
+def run_worker(root: Path, code: str, job: object, out: Path) -> object:
+    """Run ``code`` in a process that imports the package in ``root``, with ``job``
+    (pickled) on its standard input; it writes its answer, pickled, to ``out``."""
     from fullcar_sim.app.runner import claim_domain
-    # The pipeline run's DDS traffic stays on this machine, in a domain of its own.
+    # A pipeline run's DDS traffic stays on this machine, in a domain of its own.
     domain, lock = claim_domain()
     env = {'PYTHONPATH': str(root), 'PATH': '/usr/bin:/bin', 'HOME': str(out.parent),
            'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST', 'ROS_DOMAIN_ID': str(domain)}
     with lock:
-        subprocess.run([sys.executable, '-c', _WORKER], input=job, cwd=root, check=True,
-                       env=env)
+        subprocess.run([sys.executable, '-c', code], input=pickle.dumps(job), cwd=root,
+                       check=True, env=env)
     with open(out, 'rb') as stream:
         return pickle.load(stream)
+
+
+@contextlib.contextmanager
+def worktree(rev: str) -> Iterator[Path]:
+    """A temporary git worktree of ``rev``, removed on leaving."""
+    with tempfile.TemporaryDirectory() as scratch:
+        tree = Path(scratch) / 'tree'
+        subprocess.run(['git', '-C', str(ROOT), 'worktree', 'add', '--detach', '-q',
+                        str(tree), rev], check=True)
+        try:
+            yield tree
+        finally:
+            subprocess.run(['git', '-C', str(ROOT), 'worktree', 'remove', '--force',
+                            str(tree)], check=True)
+
+
+def run_tree(root: Path, out: Path, extra: dict[str, object]) -> dict:
+    """The results of :data:`RUNS` on :data:`CARS` with the package in ``root``."""
+    job = (str(root), str(out), RUNS, CARS, SPECIAL, extra)
+    return run_worker(root, _WORKER, job, out)
 
 
 def differences(before: dict, after: dict) -> list[tuple[float, str]]:
@@ -196,16 +222,9 @@ def main() -> int:
     sys.path.insert(0, str(ROOT))
     from fullcar_sim.core.config.schema import parse_override
     extra = dict(parse_override(text) for text in args.overrides)
-    with tempfile.TemporaryDirectory() as scratch:
-        tree = Path(scratch) / 'tree'
-        subprocess.run(['git', '-C', str(ROOT), 'worktree', 'add', '--detach', '-q',
-                        str(tree), args.rev], check=True)
-        try:
-            before = run_tree(tree, Path(scratch) / 'before.pkl', {})
-            after = run_tree(ROOT, Path(scratch) / 'after.pkl', extra)
-        finally:
-            subprocess.run(['git', '-C', str(ROOT), 'worktree', 'remove', '--force',
-                            str(tree)], check=True)
+    with worktree(args.rev) as tree:
+        before = run_tree(tree, tree.parent / 'before.pkl', {})
+        after = run_tree(ROOT, tree.parent / 'after.pkl', extra)
     rows = differences(before, after)
     for _, line in rows:
         print(line)

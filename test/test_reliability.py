@@ -19,7 +19,6 @@ from fullcar_sim.core.config.schema import (
     SCHEMA,
     SPECS,
     ParameterError,
-    defaults,
     resolve,
     validate,
 )
@@ -76,8 +75,8 @@ def test_unknown_names_are_refused(name):
         validate({name: 1.0})
 
 
-def test_a_non_finite_step_raises_and_keeps_the_last_good_state():
-    sim = Simulation(defaults())
+def test_a_non_finite_step_raises_and_keeps_the_last_good_state(config):
+    sim = Simulation(config())
     good = sim.advance(np.zeros((2, 4)))
     state = sim.xv.copy()
     with pytest.raises(DivergenceError, match=r'physics_rate of at least \d+ Hz'):

@@ -50,7 +50,7 @@ def test_the_answer_table_gives_the_penalty_each_remedy_wins_back(study):
     iso = {case: runs['iso8608'] for case, runs in summary.items()}
     for case, line in rows.items():
         cells = [c.strip() for c in line.strip('|').split('|')][1:]
-        for cell, name in zip(cells, ANSWER_METRICS, strict=True):
+        for cell, name in zip(cells[:len(ANSWER_METRICS)], ANSWER_METRICS, strict=True):
             won = 100.0 * (iso['in_wheel'][name] - iso[case][name]) / (
                 iso['in_wheel'][name] - iso['standard'][name])
             assert cell == f'{won:.0f} %'
@@ -138,7 +138,7 @@ def test_the_handling_penalty_won_back_is_read_off_the_handling_runs(study):
     section = text[text.index('### What each remedy wins back of the handling penalty'):]
     row = next(line for line in section.splitlines() if line.startswith('| in_wheel_tv |'))
     cells = [c.strip() for c in row.strip('|').split('|')][1:]
-    for cell, (test, name) in zip(cells, PENALTY_METRICS, strict=True):
+    for cell, (test, name) in zip(cells[:len(PENALTY_METRICS)], PENALTY_METRICS, strict=True):
         value = {case: handling[case]['iso8608_C'][test]['metrics'][name]
                  for case in ('standard', 'in_wheel', 'in_wheel_tv')}
         penalty = value['in_wheel'] - value['standard']

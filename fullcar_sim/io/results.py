@@ -16,7 +16,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from ..core.analysis.contract import lateral_accel, vertical_accel, yaw_of
-from ..core.analysis.handling import handling_info, yaw_rate_response
+from ..core.analysis.handling import HandlingInfo, handling_info, yaw_rate_response
 from ..core.analysis.metrics import METRIC_UNITS, Samples, handling_limit
 from ..core.config.corners import CORNERS
 from ..core.config.run_config import RunConfig
@@ -151,7 +151,7 @@ def write_results(directory: Path, metrics: Mapping[str, float], stamps_ns: np.n
     samples = samples_from_table(stamps_ns, values, config) if len(stamps_ns) > 1 else None
     info = handling_info(config)
     limit = handling_limit(samples, info) if samples is not None else None
-    if samples is not None and info is not None and info['manoeuvre'] == 'steer_sweep':
+    if samples is not None and info is not None and info.manoeuvre == 'steer_sweep':
         write_yaw_rate_response(directory / 'yaw_rate_response.csv', samples, info)
     atomic_write_csv(directory / 'metrics.csv', ('metric', 'value', 'unit'),
                      [(k, repr(v), METRIC_UNITS.get(k, '')) for k, v in metrics.items()])
@@ -162,11 +162,11 @@ def write_results(directory: Path, metrics: Mapping[str, float], stamps_ns: np.n
 
 
 def write_yaw_rate_response(path: PathLike, samples: Samples,
-                            info: Mapping[str, object]) -> None:
+                            info: HandlingInfo) -> None:
     """Write a steer sweep's yaw-rate frequency response (its gain, 1/s, and
     phase, deg, at each frequency, Hz, of the sweep band) as a CSV, atomically."""
     frequency, gain = yaw_rate_response(samples.time, samples.steer, samples.yaw_rate,
-                                        float(info['start']))
+                                        info.start)
     phase = np.degrees(np.unwrap(np.angle(gain)))
     atomic_write_csv(path, ('frequency_hz', 'yaw_rate_gain_per_s', 'yaw_rate_phase_deg'),
                      [(repr(float(f)), repr(float(abs(g))), repr(float(p)))

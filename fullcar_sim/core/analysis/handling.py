@@ -103,13 +103,14 @@ and more where a rate is concerned.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Mapping, Optional
 
 import numpy as np
 
 from ..config.run_config import RunConfig
 from ..config.schema import GRAVITY, SWEEP_BAND
-from ..driver.course import body_outline, cones_hit, course_of
+from ..driver.course import Course, body_outline, cones_hit, course_of
 from ..driver.manoeuvre import SWD_DURATION, SWD_FREQUENCY
 from ..sim.kernel import SLOW_SPEED, lane_centre, lateral_force, yaw_rate_reference
 from ..vehicle.model import vehicle_from_config
@@ -171,22 +172,45 @@ STEADY_SHARE = 0.25
 STEADY_SECONDS = 0.5
 
 
-def handling_info(config: RunConfig) -> Optional[dict[str, object]]:
+@dataclass(frozen=True)
+class HandlingInfo:
+    """What the handling metrics need to know of a run (:func:`handling_info`).
+
+    ``start`` is the beginning of steer (s); ``tire`` the lateral tire law's
+    friction, peak cornering stiffness (N/rad), its load (N) and shape factor;
+    ``radius`` the circle's (m); ``outline`` the body's reach from the CG (m,
+    :func:`~fullcar_sim.core.driver.course.body_outline`); ``reference`` the
+    yaw-rate reference's understeer gradient (rad per m/s^2) and lateral
+    acceleration limit (m/s^2); ``motored`` which wheels have a motor.
+    """
+
+    manoeuvre: str
+    start: float
+    tire: tuple[float, float, float, float]
+    wheelbase: float
+    radius: float
+    course: Course
+    outline: tuple[float, float, float]
+    reference: tuple[float, float]
+    motored: np.ndarray
+
+
+def handling_info(config: RunConfig) -> Optional[HandlingInfo]:
     """What the handling metrics need to know of a run: its manoeuvre, or None
     where the speed is imposed (``straight``: no handling metric applies)."""
     if not config.speed_is_free:
         return None
     vehicle = vehicle_from_config(config)
     tire = config.tire
-    return {'manoeuvre': config.manoeuvre.manoeuvre, 'start': config.manoeuvre.steer_start,
-            'tire': (tire.friction_coefficient, tire.cornering_stiffness_max,
-                     tire.cornering_stiffness_peak_load, tire.tire_shape_factor),
-            'wheelbase': vehicle.wheelbase,
-            'radius': config.manoeuvre.circle_radius, 'course': course_of(config),
-            'outline': body_outline(config.vehicle),
-            'reference': (config.control.tv_understeer_ratio * vehicle.understeer_gradient,
-                          tire.friction_coefficient * GRAVITY),
-            'motored': vehicle.motor_torque_limit >= 0.0}
+    return HandlingInfo(
+        manoeuvre=config.manoeuvre.manoeuvre, start=config.manoeuvre.steer_start,
+        tire=(tire.friction_coefficient, tire.cornering_stiffness_max,
+              tire.cornering_stiffness_peak_load, tire.tire_shape_factor),
+        wheelbase=vehicle.wheelbase, radius=config.manoeuvre.circle_radius,
+        course=course_of(config), outline=body_outline(config.vehicle),
+        reference=(config.control.tv_understeer_ratio * vehicle.understeer_gradient,
+                   tire.friction_coefficient * GRAVITY),
+        motored=vehicle.motor_torque_limit >= 0.0)
 
 
 #: The kernel's tire law as plain numpy, so that it takes whole runs at once.
@@ -311,22 +335,22 @@ def steer_sweep_metrics(time: np.ndarray, steer: np.ndarray, yaw_rate: np.ndarra
 _LANE_CENTRE = getattr(lane_centre, 'py_func', lane_centre)
 
 
-def path_deviation(run: Mapping[str, np.ndarray], info: Mapping[str, object]) -> np.ndarray:
+def path_deviation(run: Mapping[str, np.ndarray], info: HandlingInfo) -> np.ndarray:
     """The CG's distance (m) from the driver's path at each sample: outward of
     the circle, or left of the lane change's centre line."""
     x, y = run['position_x'], run['lateral_position']
-    if info['manoeuvre'] == 'steady_state_circle':
-        radius = float(info['radius'])
+    if info.manoeuvre == 'steady_state_circle':
+        radius = info.radius
         return np.hypot(x, y - radius) - radius
-    return y - _LANE_CENTRE(x, *info['course'].packed())
+    return y - _LANE_CENTRE(x, *info.course.packed())
 
 
-def path_held(time: np.ndarray, run: Mapping[str, np.ndarray], info: Mapping[str, object]
+def path_held(time: np.ndarray, run: Mapping[str, np.ndarray], info: HandlingInfo
           ) -> tuple[int, float]:
     """How many samples the path of a run on one (a manoeuvre of
     :data:`PATH_LOST`) was held for, and the lateral acceleration (m/s^2,
     averaged over :data:`STEADY_WINDOW`) where it was lost (NaN: held)."""
-    lost = np.nonzero(np.abs(path_deviation(run, info)) > PATH_LOST[str(info['manoeuvre'])])[0]
+    lost = np.nonzero(np.abs(path_deviation(run, info)) > PATH_LOST[info.manoeuvre])[0]
     if not lost.size:
         return time.size, math.nan
     k = int(lost[0])
@@ -343,10 +367,10 @@ def steady_mean(time: np.ndarray, values: np.ndarray) -> np.ndarray:
 
 
 def path_limit(time: np.ndarray, run: Mapping[str, np.ndarray],
-               info: Optional[Mapping[str, object]]) -> Optional[str]:
+               info: Optional[HandlingInfo]) -> Optional[str]:
     """Where a run on a path reached its limit: ``"path lost at ay = 7.9 m/s^2 (t =
     41.20 s)"``; None where the path was held or the run follows none."""
-    if info is None or info['manoeuvre'] not in PATH_LOST:
+    if info is None or info.manoeuvre not in PATH_LOST:
         return None
     held, accel = path_held(time, run, info)
     if held == time.size:
@@ -367,7 +391,7 @@ def _slope(x: np.ndarray, y: np.ndarray) -> float:
 
 
 def steady_state_circle_metrics(time: np.ndarray, run: Mapping[str, np.ndarray],
-                                info: Mapping[str, object]) -> dict[str, float]:
+                                info: HandlingInfo) -> dict[str, float]:
     """The ISO 4138 constant-radius metrics (see the module) of one run, up to
     where its path was lost (:func:`handling_metrics` cuts it there)."""
     inside = slice(int(np.searchsorted(time, time[0] + SETTLE_TIME)), None)
@@ -375,7 +399,7 @@ def steady_state_circle_metrics(time: np.ndarray, run: Mapping[str, np.ndarray],
     linear = np.abs(accel) <= LINEAR_RANGE
     in_g = accel[linear] / GRAVITY
     speed = np.hypot(run['forward_speed'], run['lateral_speed'])[inside][linear]
-    kinematic = float(info['wheelbase']) * run['yaw_rate'][inside][linear] / speed
+    kinematic = info.wheelbase * run['yaw_rate'][inside][linear] / speed
     sideslip = np.arctan2(run['lateral_speed'], run['forward_speed'])[inside][linear]
     steady = steady_mean(time, run['lateral_accel'])[inside]
     return {
@@ -388,10 +412,10 @@ def steady_state_circle_metrics(time: np.ndarray, run: Mapping[str, np.ndarray],
 
 
 def lane_change_metrics(time: np.ndarray, run: Mapping[str, np.ndarray],
-                        info: Mapping[str, object]) -> dict[str, float]:
+                        info: HandlingInfo) -> dict[str, float]:
     """The ISO 3888 lane-change metrics (see the module) of one run, up to where
     its path was lost (:func:`handling_metrics` cuts it there)."""
-    course = info['course']
+    course = info.course
     x = run['position_x']
     on = (x >= course.lanes[0].start) & (x <= course.end)
     if not np.any(on):
@@ -401,7 +425,7 @@ def lane_change_metrics(time: np.ndarray, run: Mapping[str, np.ndarray],
     sideslip = np.arctan2(pick['lateral_speed'], pick['forward_speed'])
     return {
         'max_path_deviation': float(np.max(np.abs(path_deviation(run, info)[on]))),
-        'cones_hit': float(cones_hit(course, info['outline'], pick['position_x'],
+        'cones_hit': float(cones_hit(course, info.outline, pick['position_x'],
                                      pick['lateral_position'], pick['heading'])),
         'peak_sideslip': float(np.degrees(np.max(np.abs(sideslip)))),
         'peak_yaw_rate': float(np.degrees(np.max(np.abs(pick['yaw_rate'])))),
@@ -413,16 +437,16 @@ _YAW_RATE_REFERENCE = getattr(yaw_rate_reference, 'py_func', yaw_rate_reference)
 
 
 def torque_metrics(time: np.ndarray, run: Mapping[str, np.ndarray],
-                   info: Mapping[str, object]) -> dict[str, float]:
+                   info: HandlingInfo) -> dict[str, float]:
     """The per-wheel torque metrics (see the module) of one run."""
     moving = run['forward_speed'] >= SLOW_SPEED
-    understeer, accel_limit = info['reference']
-    reference = _YAW_RATE_REFERENCE(run['steer'], run['forward_speed'], info['wheelbase'],
+    understeer, accel_limit = info.reference
+    reference = _YAW_RATE_REFERENCE(run['steer'], run['forward_speed'], info.wheelbase,
                                     understeer, accel_limit)
     error = np.degrees(run['yaw_rate'] - reference)[moving]
     power = np.sum(run['motor_torque'] * run['wheel_speed'], axis=-1)
     braking = -np.sum(run['brake_torque'] * run['wheel_speed'], axis=-1)
-    motored = np.asarray(info['motored'])
+    motored = np.asarray(info.motored)
     request, motor = run['torque_request'][:, motored], run['motor_torque'][:, motored]
     clipped = np.abs(request - motor) > 1e-6 * np.maximum(np.abs(request), 1.0)
     return {
@@ -436,31 +460,32 @@ def torque_metrics(time: np.ndarray, run: Mapping[str, np.ndarray],
 
 
 def handling_metrics(time: np.ndarray, run: Mapping[str, Optional[np.ndarray]],
-                     info: Optional[Mapping[str, object]]) -> dict[str, float]:
+                     info: Optional[HandlingInfo]) -> dict[str, float]:
     """Every metric of :data:`HANDLING_UNITS` of one run, whose arrays ``run``
     holds by their names in :data:`HANDLING_INPUTS`; NaN where a metric does
     not apply (another manoeuvre, or an input not known)."""
     values = {name: math.nan for name in HANDLING_UNITS}
-    if info is None or any(run[name] is None for name in HANDLING_INPUTS):
+    known = {name: array for name in HANDLING_INPUTS if (array := run[name]) is not None}
+    if info is None or len(known) < len(HANDLING_INPUTS):
         return values
-    if info['manoeuvre'] in PATH_LOST:
+    if info.manoeuvre in PATH_LOST:
         # A run on a path counts up to where the path was lost, if it was.
-        held, _ = path_held(time, run, info)
-        time, run = time[:held], {name: run[name][:held] for name in HANDLING_INPUTS}
-    values['lateral_force_loss'] = lateral_force_loss(run['tire_load'], run['slip_angle'],
-                                                      info['tire'])
-    values.update(torque_metrics(time, run, info))
-    kind, start = info['manoeuvre'], float(info['start'])
+        held, _ = path_held(time, known, info)
+        time, known = time[:held], {name: known[name][:held] for name in HANDLING_INPUTS}
+    values['lateral_force_loss'] = lateral_force_loss(known['tire_load'], known['slip_angle'],
+                                                      info.tire)
+    values.update(torque_metrics(time, known, info))
+    kind, start = info.manoeuvre, info.start
     if kind == 'step_steer':
-        values.update(step_steer_metrics(time, run['steer'], run['yaw_rate'],
-                                         run['lateral_accel']))
+        values.update(step_steer_metrics(time, known['steer'], known['yaw_rate'],
+                                         known['lateral_accel']))
     elif kind == 'steer_sweep':
-        values.update(steer_sweep_metrics(time, run['steer'], run['yaw_rate'], start))
+        values.update(steer_sweep_metrics(time, known['steer'], known['yaw_rate'], start))
     elif kind == 'sine_with_dwell':
-        values.update(sine_with_dwell_metrics(time, run['steer'], run['yaw_rate'],
-                                              run['lateral_position'], start))
+        values.update(sine_with_dwell_metrics(time, known['steer'], known['yaw_rate'],
+                                              known['lateral_position'], start))
     elif kind == 'steady_state_circle':
-        values.update(steady_state_circle_metrics(time, run, info))
+        values.update(steady_state_circle_metrics(time, known, info))
     elif kind == 'double_lane_change':
-        values.update(lane_change_metrics(time, run, info))
+        values.update(lane_change_metrics(time, known, info))
     return values

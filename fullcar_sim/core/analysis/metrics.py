@@ -17,7 +17,14 @@ import numpy as np
 from scipy import signal
 
 from ..config.run_config import RoadSection
-from .handling import HANDLING_INPUTS, HANDLING_UNITS, handling_metrics, path_limit, sample_rate
+from .handling import (
+    HANDLING_INPUTS,
+    HANDLING_UNITS,
+    HandlingInfo,
+    handling_metrics,
+    path_limit,
+    sample_rate,
+)
 
 #: Metric names, in report order, with units.
 METRIC_UNITS: dict[str, str] = {
@@ -278,8 +285,7 @@ def step_response(time: np.ndarray, heave: np.ndarray, step_height: float,
 
 def compute_metrics(samples: Samples,
                     step: Union[None, Mapping[str, float], Sequence[Mapping[str, float]]] = None,
-                    handling: Union[None, Mapping[str, object],
-                                    Sequence[Optional[Mapping[str, object]]]] = None
+                    handling: Union[None, HandlingInfo, Sequence[Optional[HandlingInfo]]] = None
                     ) -> dict[str, Any]:
     """Every metric of :data:`METRIC_UNITS` for ``samples``.
 
@@ -366,12 +372,12 @@ def _handling_run(samples: Samples, k: Optional[int]) -> dict[str, Optional[np.n
     return {name: None if a is None else a[k] for name, a in arrays.items()}
 
 
-def handling_limit(samples: Samples, handling: Optional[Mapping[str, object]]
-                   ) -> Optional[str]:
+def handling_limit(samples: Samples, handling: Optional[HandlingInfo]) -> Optional[str]:
     """The limit one run on a path reached (``"path lost at ay = ..."``), or None
     (:func:`~fullcar_sim.core.analysis.handling.path_limit`)."""
-    run = _handling_run(samples, None)
-    if any(a is None for a in run.values()):
+    run = {name: array for name, array in _handling_run(samples, None).items()
+           if array is not None}
+    if len(run) < len(HANDLING_INPUTS):
         return None
     return path_limit(samples.time, run, handling)
 

@@ -646,7 +646,7 @@ def cross_check(values: Mapping[str, Value]) -> list[str]:
             problems.append(f'{name}={rate} must divide physics_rate={physics} '
                             f'(allowed: a divisor of {physics} Hz)')
     for axle in ('front', 'rear'):
-        low, high = values[f'damping_min_{axle}'], values[f'damping_max_{axle}']
+        low, high = float(values[f'damping_min_{axle}']), float(values[f'damping_max_{axle}'])
         if low > high:
             problems.append(f'damping_min_{axle}={low!r} is above damping_max_{axle}={high!r} '
                             f'(allowed: damping_min_{axle} <= damping_max_{axle})')

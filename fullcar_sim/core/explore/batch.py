@@ -140,7 +140,9 @@ def prepare(variants: Sequence[RunConfig],
     if first.road.road_speed_source != 'constant':
         raise ParameterError(["a batch needs road_speed_source='constant'"])
     vehicle_index: dict[tuple, int] = {}
-    vehicles, discretizations, vehicle_of = [], [], []
+    vehicles: list[Vehicle] = []
+    discretizations: list[Discretization] = []
+    vehicle_of: list[int] = []
     for config in configs:
         key = _vehicle_key(config)
         if key not in vehicle_index:
@@ -152,7 +154,8 @@ def prepare(variants: Sequence[RunConfig],
         vehicle_of.append(vehicle_index[key])
     intervals = int(round(first.simulator.duration * first.road.road_rate))
     road_index: dict[tuple, int] = {}
-    roads, road_of = [], []
+    roads: list[np.ndarray] = []
+    road_of: list[int] = []
     for i, config in enumerate(configs):
         key = (i,) if profiles is not None else _road_key(config)
         if key not in road_index:
@@ -216,7 +219,7 @@ def simulate_batch(variants: Sequence[RunConfig],
             rows, off = _kernel_rows(batch, which)
         for k, i in enumerate(which):
             records[i] = Record(batch.stamps_ns, rows[k], off[k])
-    return records
+    return [record for record in records if record is not None]
 
 
 def sweep_metrics(variants: Sequence[RunConfig],
@@ -250,7 +253,7 @@ def sweep_metrics(variants: Sequence[RunConfig],
             metrics = compute_metrics(
                 samples_from_rows(batch.time, rows, METRIC_COLUMNS,
                                   static[batch.vehicle_of[which]], mounted),
-                None if steps[0] is None else [steps[i] for i in which],
+                None if steps[0] is None else [s for i in which if (s := steps[i]) is not None],
                 [handling_info(batch.configs[i]) for i in which])
             for k, i in enumerate(which):
                 results[i] = {name: float(value[k]) for name, value in metrics.items()}

@@ -96,7 +96,7 @@ def check_grid(grid: Grid, base: Mapping[str, Value]) -> None:
                              for value in others]
         reasons = [irrelevant(name, setting) for setting in settings]
         if all(reasons):
-            problems.append(reasons[0])
+            problems.append(str(reasons[0]))
             continue
         if not values:
             problems.append(f'{name} has no values to sweep')

@@ -132,7 +132,7 @@ def read_profile_csv(path: str | Path) -> TabulatedRoad:
     A header line and lines starting with ``#`` are skipped.  Distances must
     increase strictly and every value must be finite.
     """
-    rows = []
+    rows: list[list[float]] = []
     try:
         with open(path, newline='') as handle:
             for number, fields in enumerate(csv.reader(handle), start=1):

@@ -47,6 +47,8 @@ class RoadInput:
         order = [list(names).index(c) for c in CORNERS]
         values = np.asarray(heights, dtype=float)[order]
         index = self.index_of(stamp_ns)
+        # _check refused a stamp off the grid.
+        assert index is not None
         self.samples[index] = values
         self.last_index = index
         self._last_heights = values

@@ -17,10 +17,11 @@ import threading
 import time
 import traceback
 from collections import Counter
+from types import FrameType
 from typing import Optional
 
 
-def stack_text(frame: object, depth: int) -> str:
+def stack_text(frame: Optional[FrameType], depth: int) -> str:
     """The innermost ``depth`` frames of ``frame``, innermost first:
     ``function (file:line) < caller (file:line) < ...``."""
     frames = traceback.extract_stack(frame)[-depth:]
@@ -82,7 +83,7 @@ class StallSampler:
                 self._moved.wait(min(wait, 3600.0))
                 self._moved.clear()
                 continue
-            frame: Optional[object] = sys._current_frames().get(self.thread_id)
+            frame = sys._current_frames().get(self.thread_id)
             if frame is not None:
                 text = stack_text(frame, self.depth)
                 with self._lock:

@@ -25,10 +25,12 @@ from __future__ import annotations
 
 import enum
 import hashlib
+from types import ModuleType
 from typing import Any, Callable, Mapping, Optional
 
 import numpy as np
 
+_numba: Optional[ModuleType]
 try:
     import numba as _numba
     from numba.core.caching import FunctionCache as _FunctionCache
@@ -53,7 +55,8 @@ def _constant_text(value: Any) -> Optional[str]:
         return f'array({value.dtype.str}, {value.shape}, {data})'
     if isinstance(value, tuple):
         items = [_constant_text(item) for item in value]
-        return None if None in items else f'({", ".join(items)})'
+        known = [item for item in items if item is not None]
+        return f'({", ".join(known)})' if len(known) == len(items) else None
     return None
 
 
@@ -132,4 +135,6 @@ prange = range if _numba is None else _numba.prange
 def set_threads(count: int) -> None:
     """Run the ``prange`` loops on at most ``count`` threads (no-op uncompiled)."""
     if _numba is not None:
-        _numba.set_num_threads(max(1, min(int(count), _numba.config.NUMBA_NUM_THREADS)))
+        # numba sets its config from the environment at import, out of a checker's sight.
+        most = _numba.config.NUMBA_NUM_THREADS
+        _numba.set_num_threads(max(1, min(int(count), most)))

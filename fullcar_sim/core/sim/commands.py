@@ -16,7 +16,7 @@ import itertools
 import math
 from collections import Counter
 from dataclasses import dataclass
-from typing import Optional, Sequence
+from typing import Iterable, Optional, Sequence
 
 import numpy as np
 
@@ -74,7 +74,7 @@ class CommandInput:
         """How many commands were refused."""
         return sum(self.rejections.values())
 
-    def offer(self, stamp_ns: int, names: Sequence[str], efforts: Sequence[float],
+    def offer(self, stamp_ns: int, names: Sequence[str], efforts: Iterable[float],
               published_ns: int) -> Optional[str]:
         """Take a command answering the sample stamped ``stamp_ns``; return why it is
         refused, or None.  ``published_ns`` is the stamp of the newest sample out."""
@@ -94,8 +94,8 @@ class CommandInput:
             reason = 'stamp not of a published sample'
             detail = (f'stamp {stamp_ns} ns answers no published output sample (the newest '
                       f'is {published_ns} ns)')
-        if reason is not None:
-            self.rejections[reason] += 1
+        if reason is not None or index is None:
+            self.rejections[reason or 'stamp not of a published sample'] += 1
             return detail
         wanted = np.array([float(forces[c]) for c in CORNERS])
         command = np.clip(wanted, -self.limit, self.limit)

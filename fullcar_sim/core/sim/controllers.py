@@ -22,7 +22,7 @@ from ..vehicle.model import COL, Vehicle, vehicle_from_config
 from .kernel import SLOW_SPEED, TV_GAIN_I, TV_GAIN_P, yaw_rate_reference
 
 #: The example controller's laws (parameter ``controller_law``).
-EXAMPLE_LAWS: tuple[str, ...] = tuple(SPECS['controller_law'].choices)
+EXAMPLE_LAWS: tuple[str, ...] = SPECS['controller_law'].choices or ()
 
 
 @dataclass(frozen=True)

@@ -188,6 +188,7 @@ class CoSimulation:
         if self.road_input:
             road = np.tile(inputs[_ROAD], (intervals + 1, 1))
         else:
+            assert self._profile is not None  # built where the road is not an input
             ahead = road_samples(self._profile, self.config.road, first + 1, intervals,
                                  self.sim.vehicle.wheelbase)
             road = np.vstack((self._road_now, ahead))

@@ -80,6 +80,8 @@ class Slot:
 
     def value(self, vehicle: Vehicle) -> np.ndarray:
         """The slot's ``width`` values on ``vehicle``."""
+        if self.source is None:
+            raise ValueError(f'slot {self.name} has no source on a Vehicle')
         value = (getattr(vehicle, self.source) if isinstance(self.source, str)
                  else self.source(vehicle))
         # A value of another size is an error in the table, not a broadcast.
@@ -541,7 +543,8 @@ class Vehicle:
     def stiffness_and_damping(self) -> tuple[np.ndarray, np.ndarray]:
         """Stiffness and damping matrices of ``q`` with every tire on the road."""
         motors = list(self.layout.motors)
-        stiffness = damping = 0.0
+        n_q = self.layout.n_q
+        stiffness, damping = np.zeros((n_q, n_q)), np.zeros((n_q, n_q))
         for shape, spring, damper in (
                 (self.deflection_map(), self.spring_rate, self.damping),
                 (self.wheel_map(), self.tire_stiffness, self.tire_damping),

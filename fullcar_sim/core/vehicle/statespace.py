@@ -152,10 +152,10 @@ def vehicle_state_space(vehicle: Vehicle) -> StateSpace:
         d_row[i], d_row[4 + i] = vehicle.tire_stiffness[i], vehicle.tire_damping[i]
         add(f'dyn_tire_load_{corner}', c_row, d_row, 'N')
     mount = vehicle.mount_map()
-    for row, corner in enumerate(layout.motors):
+    for row, motor in enumerate(layout.motors):
         c_row = np.zeros(n_x)
         c_row[:n_q] = mount[row]
-        add(f'motor_travel_{CORNERS[corner]}', c_row, zeros_u, 'm')
+        add(f'motor_travel_{CORNERS[motor]}', c_row, zeros_u, 'm')
     if vehicle.control_law != LAW_PASSIVE:
         for i, corner in enumerate(CORNERS):
             d_row = zeros_u.copy()
