@@ -34,5 +34,7 @@ soak: $(STAMP)
 clean:
 	rm -rf $(VENV) build install log results
 
+# bench/ is a package run from here, so it (and the nodes it starts) import
+# this tree's fullcar_sim, the one just installed.
 bench: $(STAMP)
-	$(BIN)/python bench/run.py $(if $(QUICK),--quick) $(ARGS)
+	$(BIN)/python -m bench.run $(if $(QUICK),--quick) $(ARGS)

@@ -2,7 +2,7 @@
 ``body/odom`` in a process of its own.
 
 It does not pace the simulator (no acknowledgements): it sees what a user's
-controller or logger would.  ``python bench/arrivals.py OUT.npz SECONDS
+controller or logger would.  ``python -m bench.arrivals OUT.npz SECONDS
 --until-ns STAMP`` listens until the sample stamped STAMP (ns) arrives, or
 for SECONDS at most, and writes each sample's sim stamp (ns) and monotonic
 arrival time (s), how long (s) its executor thread had waited for a core up to

@@ -1,9 +1,9 @@
 """Real-time stalls as an outside subscriber sees them, run after run (issue 26).
 
-``python bench/outside.py [RUNS] [--duration S] [--cpu-latency-limit US] [--keep DIR]``:
+``python -m bench.outside [RUNS] [--duration S] [--cpu-latency-limit US] [--keep DIR]``:
 each run is a fresh real-time pipeline on ISO 8608 class C, an independent
-subscriber of ``body/odom`` under ``SCHED_FIFO`` 10 (``bench/arrivals.py``) and
-a bare 10 ms sleeping loop over the whole run (``bench/floor.py``), the
+subscriber of ``body/odom`` under ``SCHED_FIFO`` 10 (:mod:`bench.arrivals`) and
+a bare 10 ms sleeping loop over the whole run (:mod:`bench.floor`), the
 machine's floor in the same minute.  It prints one line per run, judged as the issue judges it:
 
 - the longest interval at the subscriber, when over 2 publish periods, is no
@@ -23,7 +23,7 @@ import sys
 from pathlib import Path
 from typing import Callable, Optional
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench.pipeline import pipeline_run
 
 PERIOD_MS = 10.0
 MARGIN_MS = 5.0
@@ -44,15 +44,14 @@ def judge(row: dict, period_ms: float) -> dict:
                     'stall': stall <= floor_max, 'p99': gap <= P99_GAP_MS}}
 
 
-def outside_runs(count: int, duration: float, pipeline_run: Callable[..., dict],
-                 cpu_latency_limit: int = -1, keep: Optional[Path] = None,
+def outside_runs(count: int, duration: float, cpu_latency_limit: int = -1,
+                 keep: Optional[Path] = None,
                  report: Callable[[str], None] = lambda line: None) -> list[dict]:
     """``count`` fresh real-time runs judged from outside, each with its table line,
     which ``report`` gets as soon as its run is over.
 
-    ``pipeline_run`` is bench/run.py's (passed in: that script imports this
-    one).  ``cpu_latency_limit`` is the simulator's parameter: -1 leaves the
-    machine as it is, as issue 26 measured; 0 keeps idle cores polling.
+    ``cpu_latency_limit`` is the simulator's parameter: -1 leaves the machine
+    as it is, as issue 26 measured; 0 keeps idle cores polling.
     """
     rows = []
     for number in range(1, count + 1):
@@ -94,10 +93,9 @@ def main() -> int:
                              "it is; 0: idle cores poll)")
     parser.add_argument('--keep', type=Path, help='keep each run\'s files in DIR/run_N')
     args = parser.parse_args()
-    from run import pipeline_run
     print(TABLE_HEAD)
-    rows = outside_runs(args.runs, args.duration, pipeline_run, args.cpu_latency_limit,
-                        args.keep, lambda line: print(line, flush=True))
+    rows = outside_runs(args.runs, args.duration, args.cpu_latency_limit, args.keep,
+                        lambda line: print(line, flush=True))
     passed = sum(row['all_met'] for row in rows)
     print(f'\n{passed} of {args.runs} runs met all three', file=sys.stderr)
     return 0 if passed == args.runs else 1

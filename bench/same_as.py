@@ -1,6 +1,6 @@
 """Does this tree give the results of an earlier commit?  (issue 23, part 5)
 
-``python bench/same_as.py REV [--tolerance 1e-12] [-p name:=value ...]``
+``python -m bench.same_as REV [--tolerance 1e-12] [-p name:=value ...]``
 checks REV out into a temporary git worktree, runs the same set of cars and
 manoeuvres there and here, each in its own process (each tree imports its
 own package), and compares every output column and every scalar metric the
@@ -22,6 +22,8 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
+
+from fullcar_sim.core.config.schema import parse_override
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -115,8 +117,6 @@ def main() -> int:
     parser.add_argument('-p', dest='overrides', action='append', default=[],
                         metavar='NAME:=VALUE')
     args = parser.parse_args()
-    sys.path.insert(0, str(ROOT))
-    from fullcar_sim.core.config.schema import parse_override
     extra = dict(parse_override(text) for text in args.overrides)
     with tempfile.TemporaryDirectory() as scratch:
         tree = Path(scratch) / 'tree'

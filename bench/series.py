@@ -5,7 +5,7 @@ independent subscriber, or for doc/benchmarks.md to show, run by run, which stag
 still misses and why. This prints that table from the runs' results files::
 
     make bench ARGS='--output run1.json'   # and run2, run3
-    .venv/bin/python bench/series.py run1.json run2.json run3.json
+    .venv/bin/python -m bench.series run1.json run2.json run3.json
 
 Each goal is judged within its own run, against the floor of the same minute.
 """
@@ -15,9 +15,8 @@ import json
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from run import CORE_ROW, REALTIME_ROWS, _ms  # noqa: E402  (bench/ is a directory of scripts)
+from bench.measure import CORE_ROW
+from bench.report import REALTIME_ROWS, ms_text
 
 #: The goals of issue 16, with the units of the results files.
 GAP_TO_FLOOR_MS = 1.0
@@ -65,9 +64,9 @@ def where(row: dict, figures: dict) -> str:
         longest = independent['longest_interval']
         notes.append(
             f"longest at {longest['sim_time_s']:.2f} s: "
-            f"{_ms(longest['due to publish start ms'])} before the publish start, "
-            f"{_ms(longest['publish start to arrival ms'])} after; the floor's interval "
-            f"over it {_ms(longest['floor interval overlapping ms'])}")
+            f"{ms_text(longest['due to publish start ms'])} before the publish start, "
+            f"{ms_text(longest['publish start to arrival ms'])} after; the floor's interval "
+            f"over it {ms_text(longest['floor interval overlapping ms'])}")
     if not figures['met']['cpu_share']:
         shares = row['cpu_share_of_one_core']
         busiest = max(shares, key=shares.get)

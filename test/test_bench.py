@@ -4,7 +4,8 @@ The smoke test checks that the benchmark works, not how fast anything is: speed 
 live in bench/, as ratios measured in one run.  It takes two minutes (real-time
 pipelines, a Dask cluster, the optimizer), so it belongs to `make soak`: run
 that after changing bench/.  bench/same_as.py's comparison is tested on
-arrays made here, in no time.
+arrays made here, in no time.  bench/ is a package, run from the repository's
+root as ``python -m bench.<module>``.
 """
 
 import json
@@ -16,6 +17,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
+from bench import same_as
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -67,8 +70,8 @@ def test_quick_bench_writes_valid_json(tmp_path):
 
 def _check_series(output: Path, results: dict) -> None:
     """bench/series.py judges each run's goals against that run's own floor."""
-    completed = subprocess.run([sys.executable, str(REPO / 'bench' / 'series.py'), str(output),
-                                str(output)], capture_output=True, text=True, timeout=120)
+    completed = subprocess.run([sys.executable, '-m', 'bench.series', str(output), str(output)],
+                               cwd=REPO, capture_output=True, text=True, timeout=120)
     assert completed.returncode == 0, completed.stderr[-2000:]
     rows = [line for line in completed.stdout.splitlines() if line.startswith(('| 1 (', '| 2 ('))]
     with_subscriber = [key for key in ('pipeline_realtime_events',
@@ -90,17 +93,7 @@ def _check_series(output: Path, results: dict) -> None:
         assert ('CPU:' in line.split('|')[7]) == (busiest >= 0.25)
 
 
-def _same_as():
-    sys.path.insert(0, str(REPO / 'bench'))
-    try:
-        import same_as
-    finally:
-        sys.path.remove(str(REPO / 'bench'))
-    return same_as
-
-
 def test_same_as_finds_each_kind_of_difference():
-    same_as = _same_as()
     column = np.linspace(-3.0, 2.0, 50)
     before = {('car', 'run'): ({'x': column, 'y': np.full(50, np.nan)},
                                {'rms': 0.5, 'gain': np.nan}, None)}

@@ -58,6 +58,8 @@ def layer_of(module):
 
 
 SOURCES = sorted(PACKAGE.rglob('*.py'))
+#: The benchmarks' package.
+BENCH = sorted((ROOT / 'bench').glob('*.py'))
 
 
 @pytest.mark.parametrize('path', SOURCES, ids=lambda p: str(p.relative_to(PACKAGE)))
@@ -127,8 +129,26 @@ def circles(graph):
 
 
 def test_the_import_graph_has_no_circle():
-    modules = [p for p in SOURCES if p.name != '__init__.py'] + sorted((ROOT / 'bench').glob('*.py'))
+    modules = [p for p in SOURCES if p.name != '__init__.py'] + BENCH
     assert circles(import_graph(modules)) == []
+
+
+def test_the_graph_has_benchs_own_imports():
+    # bench/ imports itself as the package ``bench``, which the graph names its
+    # modules by: a script-style ``from run import ...`` would be no arrow at all.
+    graph = import_graph(BENCH)
+    assert {'bench.measure', 'bench.outside', 'bench.pipeline'} <= graph['bench.run']
+    assert 'bench.pipeline' in graph['bench.outside']
+
+
+def test_the_circle_check_sees_a_circle_in_bench(tmp_path, monkeypatch):
+    bench = tmp_path / 'bench'
+    bench.mkdir()
+    (bench / '__init__.py').write_text('')
+    (bench / 'outside.py').write_text('def main():\n    from bench.run import pipeline_run\n')
+    (bench / 'run.py').write_text('from .outside import outside_runs\n')
+    monkeypatch.setattr(__import__(__name__), 'ROOT', tmp_path)
+    assert circles(import_graph(sorted(bench.glob('*.py')))) == [['bench.outside', 'bench.run']]
 
 
 def test_the_circle_check_finds_a_circle():
