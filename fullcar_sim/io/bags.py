@@ -13,12 +13,11 @@ from __future__ import annotations
 from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterable, Optional, Sequence
+from typing import TYPE_CHECKING, Any, Iterable, Optional, Sequence
 
 import numpy as np
 import yaml
 
-from ..core.analysis.metrics import Samples
 from ..core.config.schema import Value, load_yaml, parse_override, validate
 from .results import (
     OUTPUT_TOPIC_NAMES,
@@ -28,6 +27,9 @@ from .results import (
     samples_from_table,
     stamp_of,
 )
+
+if TYPE_CHECKING:
+    from ..core.analysis.metrics import Samples
 
 #: rosbag2 metadata version written (Jazzy's).
 BAG_VERSION = 9

@@ -11,17 +11,18 @@ from __future__ import annotations
 import io
 import json
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
 import numpy as np
 
 from ..core.analysis.contract import lateral_accel, vertical_accel, yaw_of
-from ..core.analysis.handling import handling_info, yaw_rate_response
-from ..core.analysis.metrics import METRIC_UNITS, Samples, handling_limit
 from ..core.config.corners import CORNERS
 from ..core.config.schema import Value, speed_is_free
 from ..core.vehicle.model import vehicle_from_params
 from .files import PathLike, atomic_write_bytes, atomic_write_csv, atomic_write_json
+
+if TYPE_CHECKING:
+    from ..core.analysis.metrics import Samples
 
 #: The simulator's output topics (relative names), in the order of their types in
 #: :data:`fullcar_sim.nodes.messages.OUTPUT_TOPICS`.
@@ -109,6 +110,7 @@ def sample_values(messages: Mapping[str, Any]) -> list[float]:
 def samples_from_table(stamps_ns: np.ndarray, values: np.ndarray,
                        params: Mapping[str, Value]) -> Samples:
     """The metric inputs of a table of samples (columns: :data:`SAMPLE_FIELDS`)."""
+    from ..core.analysis.metrics import Samples  # here: metrics brings numba (handling, kernel)
     def column(name: str) -> np.ndarray:
         return values[:, _COLUMN[name]]
 
@@ -143,6 +145,8 @@ def write_results(directory: Path, metrics: Mapping[str, float], stamps_ns: np.n
     run follows none; :func:`~fullcar_sim.core.analysis.handling.path_limit`).  A steer
     sweep's yaw-rate gain and phase curves go to ``yaw_rate_response.csv``.
     """
+    from ..core.analysis.handling import handling_info  # here: handling brings numba (kernel)
+    from ..core.analysis.metrics import METRIC_UNITS, handling_limit
     directory = Path(directory)
     buffer = io.BytesIO()
     np.savez(buffer, stamps_ns=stamps_ns, values=values, fields=np.array(SAMPLE_FIELDS))
@@ -164,6 +168,7 @@ def write_yaw_rate_response(path: PathLike, samples: Samples,
                             info: Mapping[str, object]) -> None:
     """Write a steer sweep's yaw-rate frequency response (its gain, 1/s, and
     phase, deg, at each frequency, Hz, of the sweep band) as a CSV, atomically."""
+    from ..core.analysis.handling import yaw_rate_response  # here: handling brings numba
     frequency, gain = yaw_rate_response(samples.time, samples.steer, samples.yaw_rate,
                                         float(info['start']))
     phase = np.degrees(np.unwrap(np.angle(gain)))

@@ -15,6 +15,10 @@ import time
 from pathlib import Path
 from typing import Any, Optional
 
+# compute_metrics filters with scipy.signal (1.2 s to import), which its module
+# leaves to the first call: imported with the node, so that the running metrics
+# of the 100th sample do not stall the run while it loads.
+import scipy.signal  # noqa: F401
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
 

@@ -8,14 +8,16 @@ roll-pitch-yaw (ZYX) convention of ``tf2``.
 
 from __future__ import annotations
 
-from typing import Mapping, Sequence
+from typing import TYPE_CHECKING, Mapping, Sequence
 
 import numpy as np
 
 from ..config.corners import CORNERS
 from ..sim.integrator import Record
 from ..vehicle.model import GRAVITY, OUTPUT_FIELDS, vehicle_from_params
-from .metrics import Samples
+
+if TYPE_CHECKING:
+    from .metrics import Samples
 
 
 def _roll_pitch(roll: np.ndarray, pitch: np.ndarray) -> np.ndarray:
@@ -84,6 +86,7 @@ def samples_from_rows(time: np.ndarray, rows: np.ndarray, columns: Sequence[str]
 
     A leading axis of runs is kept: the metrics are then computed for all of them at once.
     """
+    from .metrics import Samples  # here: metrics brings numba; the conversions above need none
     index = {name: k for k, name in enumerate(columns)}
 
     def column(name: str) -> np.ndarray:

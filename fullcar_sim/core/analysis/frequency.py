@@ -41,7 +41,6 @@ from ..config.schema import Value
 from ..road.profiles import ISO8608_BAND, iso8608_psd
 from ..vehicle.model import vehicle_from_params
 from ..vehicle.statespace import StateSpace, state_space
-from .metrics import wk_response
 
 #: The road inputs, by what they excite.
 INPUTS = ('heave', 'pitch', 'roll', 'corner')
@@ -82,6 +81,7 @@ def frequency_response(params: Mapping[str, Value], kind: str,
     """Each output's complex response to the road input ``kind`` per metre of road
     height, at ``frequency`` (Hz), for the car of validated ``params``; with
     ``body_accel_wk``, the body acceleration weighted by ISO 2631-1 Wk."""
+    from .metrics import wk_response  # here: metrics brings numba (handling, kernel)
     model = state_space(params)
     frequency = np.asarray(frequency, float)
     delay = vehicle_from_params(params).wheelbase / float(params['speed'])
@@ -112,6 +112,7 @@ def iso8608_rms(params: Mapping[str, Value], images: int = ROAD_IMAGES,
     """The RMS metrics of the car of validated ``params`` on its ISO 8608 road at
     ``speed`` (see the module for what is counted); None where a metric does not
     apply (the motor travel of an axle without damper-mounted motors)."""
+    from .metrics import wk_response  # here: metrics brings numba (handling, kernel)
     model = state_space(params)
     speed, rate = float(params['speed']), float(params['road_rate'])
     delay = vehicle_from_params(params).wheelbase / speed

@@ -14,7 +14,6 @@ from functools import lru_cache
 from typing import Any, Mapping, Optional, Sequence, Union
 
 import numpy as np
-from scipy import signal
 
 from .handling import HANDLING_INPUTS, HANDLING_UNITS, handling_metrics, path_limit, sample_rate
 
@@ -138,6 +137,7 @@ def _wk_sections() -> dict[str, tuple[list[float], list[float]]]:
 def wk_response(frequency: np.ndarray) -> np.ndarray:
     """The analog Wk weighting's complex response at ``frequency`` (Hz), band
     limitation included."""
+    from scipy import signal  # here: 1.2 s to import, which the nodes' start need not pay
     omega = 2.0 * np.pi * np.asarray(frequency, float)
     response = np.ones_like(omega, dtype=complex)
     for b, a in _wk_sections().values():
@@ -188,6 +188,7 @@ def wk_filter(acceleration: np.ndarray, sample_rate: float) -> np.ndarray:
     within 0.5 % in magnitude from 0.5 Hz to 0.4 x the sample rate, at any
     rate (``test_metrics.py``).
     """
+    from scipy import signal  # here: 1.2 s to import, which the nodes' start need not pay
     sos, equaliser = _wk_digital(float(sample_rate))
     weighted = signal.sosfilt(sos, acceleration, axis=-1)
     count = acceleration.shape[-1]
@@ -213,6 +214,7 @@ def _wk_digital(sample_rate: float) -> tuple[np.ndarray, np.ndarray]:
     response, truncated.  Minimum phase keeps it causal and short, and adds
     the least delay.
     """
+    from scipy import signal  # here: 1.2 s to import, which the nodes' start need not pay
     sections = []
     for name, (b, a) in _wk_sections().items():
         if name == 'low_pass' and _WK['f2'] >= 0.5 * sample_rate:

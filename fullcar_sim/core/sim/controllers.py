@@ -18,7 +18,6 @@ from ..config.corners import CORNERS
 from ..config.schema import GRAVITY, SPECS, Value
 from ..vehicle.lqr import delayed_lqr_gain
 from ..vehicle.model import COL, Vehicle, vehicle_from_params
-from .kernel import SLOW_SPEED, TV_GAIN_I, TV_GAIN_P, yaw_rate_reference
 
 #: The example controller's laws (parameter ``controller_law``).
 EXAMPLE_LAWS: tuple[str, ...] = tuple(SPECS['controller_law'].choices)
@@ -168,6 +167,7 @@ def torque_vectoring_controller(params: Mapping[str, Value]) -> Controller:
     PI gains, its integral summed once per sample, the moment distributed left and
     right on the axles with motors and added to the driver's split.  It keeps its
     integral: call it once per sample, in order."""
+    from .kernel import SLOW_SPEED, TV_GAIN_I, TV_GAIN_P, yaw_rate_reference  # here: numba
     vehicle = vehicle_from_params({**params, 'torque_control': 'torque_vectoring'})
     period = 1.0 / int(params['publish_rate'])
     understeer = float(params['tv_understeer_ratio']) * vehicle.understeer_gradient

@@ -14,7 +14,6 @@ from dataclasses import dataclass
 from typing import Callable, Mapping, Optional
 
 import numpy as np
-from scipy.linalg import expm
 
 from ..config.corners import CORNERS
 from ..config.schema import ParameterError, Value, check_run_time_change, distance_covered, validate
@@ -23,7 +22,6 @@ from ..road.build import build_profile
 from ..road.profiles import RoadProfile, corner_heights
 from ..vehicle.model import COL, LAW_LQR, LAW_PASSIVE, N_OUT, Vehicle, vehicle_from_params
 from ..vehicle.statespace import vehicle_state_space
-from . import kernel
 from .commands import COMMAND_KINDS, CommandInput, kernel_commands
 from .controllers import Controller, observation_from_row
 
@@ -59,6 +57,7 @@ def hold_matrices(a: np.ndarray, b: np.ndarray, step: float
     ``x(h) = phi x0 + g0 u0 + g1 (u1 - u0)``: one matrix exponential of the
     system augmented by the input and its slope (Van Loan's method).
     """
+    from scipy.linalg import expm  # here: the nodes that only read Record need no scipy.linalg
     n, m = b.shape
     augmented = np.zeros((n + 2 * m, n + 2 * m))
     augmented[:n, :n] = a * step
@@ -139,6 +138,7 @@ class Simulation:
     """
 
     def __init__(self, params: Mapping[str, Value]) -> None:
+        from . import kernel  # here: numba, which the road node's use of this module needs not
         self.params = with_reference_angle(validate(params))
         self.physics_rate = int(self.params['physics_rate'])
         self.road_ratio = self.physics_rate // int(self.params['road_rate'])
@@ -208,6 +208,7 @@ class Simulation:
         controller's, which replaces the driver's split where it is not NaN.  Returns the
         outputs that fall due, including the initial sample on the first call.
         """
+        from . import kernel  # here: numba, which the road node's use of this module needs not
         if len(road_samples) < 2:
             # The kernel reads the first interval's road rate even for the first sample.
             raise ValueError(f'advance needs the road samples of at least one interval '

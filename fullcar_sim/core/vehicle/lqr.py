@@ -43,7 +43,6 @@ from collections import OrderedDict
 from typing import Any
 
 import numpy as np
-from scipy.linalg import expm, solve_continuous_are, solve_discrete_are
 
 
 def design_matrices(vehicle: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -125,6 +124,7 @@ def lqr_gain(vehicle: Any) -> np.ndarray:
     if key in _DESIGNED:
         _DESIGNED.move_to_end(key)
         return _DESIGNED[key].copy()
+    from scipy.linalg import solve_continuous_are  # here: only the LQR laws need them
     a, b, q, r, cross = cost_matrices(vehicle)
     riccati = solve_continuous_are(a, b, q, r, s=cross)
     gain = _padded(vehicle, np.linalg.solve(r, b.T @ riccati + cross.T))
@@ -145,6 +145,7 @@ def delayed_lqr_gain(vehicle: Any, sample_time: float) -> np.ndarray:
     integrals involving the matrix exponential", IEEE TAC 23, 1978), with the
     delay as four more states; the discrete Riccati equation is scipy's.
     """
+    from scipy.linalg import expm, solve_discrete_are  # here: only the LQR laws need them
     a, b, q, r, cross = cost_matrices(vehicle)
     n, m = b.shape
     plant = np.zeros((n + m, n + m))
