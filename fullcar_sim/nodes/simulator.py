@@ -70,7 +70,20 @@ class SimulatorNode(Node):
     def __init__(self, **node_options: Any) -> None:
         super().__init__('simulator', **node_options)
         self.done = Future()
-        self.sim = Simulation(declare_schema(self))
+        params = declare_schema(self)
+        # The endpoints before the model: the other nodes discover and match them
+        # while the kernels load (a second or more), so that the road samples and
+        # the consumers' first acknowledgement are there when this node spins.
+        # No callback runs before then.
+        self.outputs = {topic: self.create_publisher(OUTPUT_TOPICS[topic], topic, DATA_QOS)
+                        for topic in output_topic_names(params)}
+        self.clock = self.create_publisher(Clock, '/clock', LATEST_QOS)
+        self.credit = self.create_publisher(Clock, CREDIT_TOPIC, LATEST_QOS)
+        self.diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.create_subscription(JointState, ROAD_TOPIC, self._on_road, DATA_QOS)
+        self.create_subscription(TimeReference, ACK_TOPIC, self._on_ack, ACK_QOS)
+        self.create_subscription(JointState, COMMAND_TOPIC, self._on_command, 10)
+        self.sim = Simulation(params)
         self.sim.warm_up()
         params = self.sim.params
         self.cpu_latency: Optional[CpuLatencyHold] = None
@@ -110,19 +123,11 @@ class SimulatorNode(Node):
         #: For timing_file: each sample's stamp, and when its publishing began.
         self.publish_stamps: deque[int] = deque(maxlen=PERIOD_WINDOW)
         self.publish_starts: deque[float] = deque(maxlen=PERIOD_WINDOW)
-        self.outputs = {topic: self.create_publisher(OUTPUT_TOPICS[topic], topic, DATA_QOS)
-                        for topic in output_topic_names(params)}
         self.motors = self.sim.vehicle.layout.motors
         self.controlled = params['suspension_control'] != 'passive'
         # Fixed with the publishers: a manoeuvre changed during the run keeps them.
         self.handling = HANDLING_TOPICS[0] in self.outputs
         self.demand = DEMAND_TOPIC in self.outputs
-        self.clock = self.create_publisher(Clock, '/clock', LATEST_QOS)
-        self.credit = self.create_publisher(Clock, CREDIT_TOPIC, LATEST_QOS)
-        self.diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self.create_subscription(JointState, ROAD_TOPIC, self._on_road, DATA_QOS)
-        self.create_subscription(TimeReference, ACK_TOPIC, self._on_ack, ACK_QOS)
-        self.create_subscription(JointState, COMMAND_TOPIC, self._on_command, 10)
         # The external controllers, by what they command: each a link with its
         # own commands, lockstep and fallback.
         self.links: dict[str, ControllerLink] = {}
