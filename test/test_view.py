@@ -93,6 +93,36 @@ async def watch_attitude(port, running, topic='/body/attitude'):
     return received
 
 
+def test_the_foxglove_server_takes_connections_once_started():
+    pytest.importorskip('foxglove')
+    from fullcar_sim.io.foxglove_view import FoxgloveView
+    port = free_port()
+    view = FoxgloveView('127.0.0.1', port, ['/body/odom'])
+    try:
+        assert view.port == port
+        with socket.create_connection(('127.0.0.1', port), timeout=5):
+            pass
+    finally:
+        view.stop()
+
+
+def test_the_cli_names_the_foxglove_address_once_the_server_listens(tmp_path, monkeypatch,
+                                                                    capsys):
+    from fullcar_sim.app import cli, runner
+    printed_before = []
+
+    def run_pipeline(params, output, on_view=None, **options):
+        printed_before.append(capsys.readouterr().out)
+        on_view('ws://127.0.0.1:9876')
+        return {'samples': 101, 'complete': True, 'metrics': {}, 'units': {}}
+
+    monkeypatch.setattr(runner, 'run_pipeline', run_pipeline)
+    assert cli.main(['run', '--foxglove', '9876', '--duration', '1',
+                     '--output', str(tmp_path)]) == 0
+    assert 'Foxglove' not in printed_before[0]
+    assert 'Foxglove: open ws://127.0.0.1:9876 in the Foxglove app' in capsys.readouterr().out
+
+
 @pytest.mark.ros
 def test_foxglove_serves_the_runs_pitch_live(tmp_path):
     pytest.importorskip('rclpy')
@@ -106,9 +136,15 @@ def test_foxglove_serves_the_runs_pitch_live(tmp_path):
     running.set()
     outcome = {}
 
+    def opened(address):
+        # Told where the server is only once its port takes a connection.
+        with socket.create_connection(('127.0.0.1', port), timeout=5):
+            outcome['address'] = address
+
     def run():
         try:
-            outcome['result'] = run_pipeline(params, tmp_path / 'run', timeout=120)
+            outcome['result'] = run_pipeline(params, tmp_path / 'run', timeout=120,
+                                             on_view=opened)
         finally:
             running.clear()
     runner = threading.Thread(target=run)
@@ -116,6 +152,7 @@ def test_foxglove_serves_the_runs_pitch_live(tmp_path):
     received = asyncio.run(watch_attitude(port, running))
     runner.join()
     assert outcome['result']['complete']
+    assert outcome['address'] == f'ws://127.0.0.1:{port}'
     with np.load(tmp_path / 'run' / 'samples.npz') as data:
         pitch = dict(zip(data['stamps_ns'].tolist(),
                          data['values'][:, list(data['fields']).index('pitch')], strict=True))

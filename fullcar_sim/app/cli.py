@@ -53,12 +53,11 @@ def _run(args: argparse.Namespace) -> int:
     if args.foxglove is not None:
         extra.update(foxglove_port=args.foxglove, foxglove_host=args.foxglove_host)
     params = resolve(args.params_file, args.overrides, extra)
-    if args.foxglove is not None:
-        print(f'Foxglove: open ws://{args.foxglove_host}:{args.foxglove} in the Foxglove app')
     try:
         result = run_pipeline(params, args.output, progress=ProgressBar('pipeline'),
                               record=args.record, namespace=args.namespace, view=args.view,
-                              controller=args.controller)
+                              controller=args.controller,
+                              on_view=None if args.foxglove is None else _open_view)
     except PipelineError as error:
         print(f'fullcar-sim: {error}', file=sys.stderr)
         return 1
@@ -67,6 +66,11 @@ def _run(args: argparse.Namespace) -> int:
     for name, value in result['metrics'].items():
         print(f'  {name:28s} {value!r:>24} {result["units"].get(name, "")}')
     return 0
+
+
+def _open_view(address: str) -> None:
+    """Say where the Foxglove server is, once it accepts connections."""
+    print(f'Foxglove: open {address} in the Foxglove app', flush=True)
 
 
 def _record(args: argparse.Namespace) -> int:

@@ -30,6 +30,8 @@ from .launch_plan import PACKAGE_NODES, PIPELINE, pipeline_plan
 #: How long the nodes get to stop after a request, before they are killed (s).
 STOP_TIMEOUT = 5.0
 _PROGRESS = re.compile(r'progress (\d+)%')
+#: The visualizer's log line once its Foxglove server is bound to its port.
+_FOXGLOVE = re.compile(r'Foxglove: (ws://\S+)')
 
 
 class PipelineError(RuntimeError):
@@ -117,20 +119,33 @@ def _progress(log: Path) -> Optional[float]:
     return int(found[-1]) / 100.0 if found else None
 
 
+def _view_address(log: Path) -> Optional[str]:
+    """The Foxglove server's ``ws://`` address, once the visualizer's ``log`` says it
+    is bound; None until then."""
+    try:
+        found = _FOXGLOVE.search(log.read_text(errors='replace'))
+    except FileNotFoundError:
+        return None
+    return found.group(1) if found else None
+
+
 def run_pipeline(params: Mapping[str, Value], output: Path,
                  progress: Optional[Callable[[float], None]] = None,
                  timeout: Optional[float] = None,
                  env: Optional[Mapping[str, str]] = None,
                  record: Optional[Path] = None, namespace: Optional[str] = None,
-                 view: bool = False, controller: Optional[str] = None) -> dict:
+                 view: bool = False, controller: Optional[str] = None,
+                 on_view: Optional[Callable[[str], None]] = None) -> dict:
     """Run the pipeline on ``params`` into ``output``; return its ``metrics.json``.
 
     The analysis node (and the recorder, with ``record``: the bag's path)
     pace the simulator, so no sample is lost.  ``namespace`` (``/car2``) runs
     the car beside others in one ROS graph; ``view`` starts the visualizer
     too (with a Foxglove server where ``foxglove_port`` is set), and
-    ``controller`` (an executable) a suspension controller in lockstep.  Raises
-    :class:`PipelineError` when a node fails or ``timeout`` (s) passes.
+    ``controller`` (an executable) a suspension controller in lockstep.
+    ``on_view`` gets the Foxglove server's address (``ws://host:port``) once
+    its port accepts connections.  Raises :class:`PipelineError` when a node
+    fails or ``timeout`` (s) passes.
     """
     output = Path(output)
     params, names = pipeline_plan({**params, 'output_dir': str(output.resolve())}, record,
@@ -142,6 +157,7 @@ def run_pipeline(params: Mapping[str, Value], output: Path,
     processes = start_nodes(params_file, output / 'logs', names=names, env=env,
                             namespace=namespace)
     deadline = None if timeout is None else time.monotonic() + timeout
+    view_address = None
     try:
         while True:
             codes = {name: p.poll() for name, p in processes.items()}
@@ -160,6 +176,10 @@ def run_pipeline(params: Mapping[str, Value], output: Path,
             if deadline is not None and time.monotonic() > deadline:
                 raise PipelineError(f'the pipeline did not finish within {timeout} s; logs in '
                                     f'{output / "logs"}')
+            if on_view is not None and view_address is None:
+                view_address = _view_address(log_path(output / 'logs', 'visualizer'))
+                if view_address is not None:
+                    on_view(view_address)
             if progress is not None:
                 done = _progress(output / 'logs' / 'analysis.log')
                 if done is not None:
