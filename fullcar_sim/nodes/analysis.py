@@ -13,23 +13,37 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
-from typing import Any, Optional
+from typing import TYPE_CHECKING, Any, Callable, Mapping, Optional
 
-# compute_metrics filters with scipy.signal (1.2 s to import), which its module
-# leaves to the first call: imported with the node, so that the running metrics
-# of the 100th sample do not stall the run while it loads.
-import scipy.signal  # noqa: F401
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
 
-from ..core.analysis.handling import handling_info
-from ..core.analysis.metrics import compute_metrics, step_info
+from ..core.config.schema import Value
 from ..io.results import samples_from_table, write_results
 from .consumer import ConsumerNode
 from .ros_common import flush, run_node, to_time
 
+if TYPE_CHECKING:
+    from ..core.analysis.metrics import Samples
+
 #: Running metrics are published every this many samples.
 RUNNING_EVERY = 100
+
+
+def _load_metrics() -> Callable[[Samples, Mapping[str, Value]], dict[str, float]]:
+    """The run's metrics (:func:`~fullcar_sim.core.analysis.metrics.compute_metrics`
+    with the parameters' step and handling information) of samples, with all they
+    compute with imported: numba (the handling metrics use the kernel's
+    functions) and scipy.signal, which the metrics' module imports at its
+    first call."""
+    import scipy.signal  # noqa: F401
+
+    from ..core.analysis.handling import handling_info
+    from ..core.analysis.metrics import compute_metrics, step_info
+
+    def metrics(samples: Samples, params: Mapping[str, Value]) -> dict[str, float]:
+        return compute_metrics(samples, step_info(params), handling_info(params))
+    return metrics
 
 
 class AnalysisNode(ConsumerNode):
@@ -39,6 +53,11 @@ class AnalysisNode(ConsumerNode):
         super().__init__('analysis', **node_options)
         self.output_dir = Path(str(self.params['output_dir']))
         self.diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        # The metrics load (two seconds and more) once the endpoints are up, so
+        # that discovery matches them meanwhile: loaded first, they kept the
+        # simulator waiting for this node's discovery after them; loaded at the
+        # first running metrics (the 100th sample), they would stall the run.
+        self._compute = _load_metrics()
         self.written = False
         self._reported = 0
         self._idle_timeout = float(self.params['idle_timeout'])
@@ -75,8 +94,8 @@ class AnalysisNode(ConsumerNode):
         """The metrics of the samples received so far."""
         if self.count < 2:
             return {}
-        samples = samples_from_table(self.stamps, self.values, self.params)
-        return compute_metrics(samples, step_info(self.params), handling_info(self.params))
+        return self._compute(samples_from_table(self.stamps, self.values, self.params),
+                             self.params)
 
     def _publish(self, metrics: dict[str, float], final: bool) -> None:
         status = DiagnosticStatus(
