@@ -49,6 +49,7 @@ def print_table(results: dict) -> None:
             print(f"   arrival period error ms (at the collector) "
                   f"{row['arrival_period_error_ms']}, end lag (at the simulator) "
                   f"{row['end_lag_ms']:.2f} ms")
+    print(f"3. {startup_text(results['startup'])}")
     for name, floor in results['machine_floor'].items():
         print(f"   machine floor: period error of a bare 10 ms {name} loop (ms) {floor}")
     print('4. From outside (issue 26), fresh real-time runs in a row:')
@@ -94,6 +95,19 @@ def spread_text(errors: dict) -> str:
 def ms_text(value: float | None) -> str:
     """A duration in ms, or ``n/a`` where there was none (NaN in a run, null in its JSON)."""
     return 'n/a' if value is None or not math.isfinite(value) else f'{value:.1f} ms'
+
+
+def startup_text(row: dict) -> str:
+    """The start-up row (:func:`bench.startup.startup_row`): what, then its medians."""
+    first = row['first_sample_median_s']
+    ready = ', '.join(f'{name} {seconds:.2f} s' for name, seconds in row['ready_median_s'].items())
+    return (f"start-up, median of {len(row['runs'])} in a row, from `fullcar-sim run "
+            f"--duration {row['duration_s']:g}`: to its parameter file (the command's own "
+            f"start); to each node's `ready`; to its first sample at an outside subscriber "
+            f"already up; to its end; the CPU time of its processes | "
+            f"{row['params_written_median_s']:.2f} s; {ready}; "
+            f"{'none arrived' if first is None else f'{first:.2f} s'}; "
+            f"{row['command_median_s']:.2f} s; {row['cpu_median_s']:.1f} s")
 
 
 def _independent_lines(label: str, row: dict) -> list[str]:
@@ -176,6 +190,7 @@ def markdown(results: dict) -> str:
                      f"samples lost | {row['real_time_factor']:.2f}x, "
                      f"{row['real_time_factor'] / fast['real_time_factor']:.2f}; "
                      f"{row['lost']} | {goal} |")
+    lines.append(f"| 3 | {startup_text(results['startup'])} | half of 6a8a110's or less |")
     for key, label in REALTIME_ROWS:
         row = results[key]
         period = row.get('publish_period_error_ms') or {}

@@ -31,6 +31,7 @@ from bench.measure import (
 from bench.outside import outside_runs
 from bench.pipeline import BOTH_CONTROLLERS, TORQUE_CONTROLLER, pipeline_run, scaling_cars
 from bench.report import markdown, print_table
+from bench.startup import startup_row
 from fullcar_sim.core.sim._jit import COMPILED
 from fullcar_sim.io.files import atomic_write_json
 
@@ -59,6 +60,7 @@ def main() -> int:
              ('pipeline_fast_both', lambda: pipeline_run(
                  2.0 if quick else 60.0, 0.0, 'events', controller='suspension_controller',
                  **BOTH_CONTROLLERS)),
+             ('startup', lambda: startup_row(1 if quick else 5)),
              ('machine_floor', lambda: machine_floor(4.0 if quick else 60.0)),
              ('pipeline_realtime_events', lambda: pipeline_run(2.0 if quick else 60.0, 1.0,
                                                                'events', independent=True)),

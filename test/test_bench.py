@@ -65,7 +65,19 @@ def test_quick_bench_writes_valid_json(tmp_path):
         assert independent['executor_waited_ms']['p50'] >= 0
     assert 'cpu_latency_limit_held' in results['pipeline_realtime_events_latency0']
     assert 'at an independent subscriber' in completed.stdout
+    _check_startup(results['startup'])
     _check_series(output, results)
+
+
+def _check_startup(row: dict) -> None:
+    """The start-up row saw the run from its first sample, each figure in its order."""
+    (run,) = row['runs']
+    assert run['first_stamp_ns'] == 0
+    assert set(run['ready_s']) == {'simulator', 'road_profile', 'analysis'}
+    # The parameter file comes before the nodes; every node is up before a sample.
+    assert 0 < run['params_written_s'] < min(run['ready_s'].values())
+    assert max(run['ready_s'].values()) < run['first_sample_s'] == row['first_sample_median_s']
+    assert run['cpu_s'] > 0
 
 
 def _check_series(output: Path, results: dict) -> None:
@@ -91,6 +103,17 @@ def _check_series(output: Path, results: dict) -> None:
         assert ('**missed**' in longest_cell) == (independent['longest_interval_periods'] > 2)
         busiest = max(results[key]['cpu_share_of_one_core'].values())
         assert ('CPU:' in line.split('|')[7]) == (busiest >= 0.25)
+
+
+def test_the_startup_row_reads_each_nodes_ready_from_its_log(tmp_path):
+    from bench.startup import ready_times
+    (tmp_path / 'simulator.log').write_text(
+        '[INFO] [1797716624.861083516] [simulator]: holding the CPU wake-up latency limit\n'
+        '[INFO] [1797716625.250000000] [simulator]: ready\n'
+        '[INFO] [1797716626.911819619] [simulator]: publish period error ms: p50 0.255\n')
+    (tmp_path / 'road_profile.log').write_text('[INFO] [1797716622.5] [road_profile]: ready\n')
+    (tmp_path / 'analysis.log').write_text('[INFO] [1797716622.9] [analysis]: progress 10%\n')
+    assert ready_times(tmp_path) == {'simulator': 1797716625.25, 'road_profile': 1797716622.5}
 
 
 def test_same_as_finds_each_kind_of_difference():
