@@ -4,7 +4,8 @@ The smoke test checks that the benchmark works, not how fast anything is: speed 
 live in bench/, as ratios measured in one run.  It takes two minutes (real-time
 pipelines, a Dask cluster, the optimizer), so it belongs to `make soak`: run
 that after changing bench/.  bench/same_as.py's comparison is tested on
-arrays made here, in no time.
+arrays made here, in no time.  bench/ is a package, run from the repository's
+root as ``python -m bench.<module>``.
 """
 
 import json
@@ -16,6 +17,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
+from bench import same_as
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -62,13 +65,25 @@ def test_quick_bench_writes_valid_json(tmp_path):
         assert independent['executor_waited_ms']['p50'] >= 0
     assert 'cpu_latency_limit_held' in results['pipeline_realtime_events_latency0']
     assert 'at an independent subscriber' in completed.stdout
+    _check_startup(results['startup'])
     _check_series(output, results)
+
+
+def _check_startup(row: dict) -> None:
+    """The start-up row saw the run from its first sample, each figure in its order."""
+    (run,) = row['runs']
+    assert run['first_stamp_ns'] == 0
+    assert set(run['ready_s']) == {'simulator', 'road_profile', 'analysis'}
+    # The parameter file comes before the nodes; every node is up before a sample.
+    assert 0 < run['params_written_s'] < min(run['ready_s'].values())
+    assert max(run['ready_s'].values()) < run['first_sample_s'] == row['first_sample_median_s']
+    assert run['cpu_s'] > 0
 
 
 def _check_series(output: Path, results: dict) -> None:
     """bench/series.py judges each run's goals against that run's own floor."""
-    completed = subprocess.run([sys.executable, str(REPO / 'bench' / 'series.py'), str(output),
-                                str(output)], capture_output=True, text=True, timeout=120)
+    completed = subprocess.run([sys.executable, '-m', 'bench.series', str(output), str(output)],
+                               cwd=REPO, capture_output=True, text=True, timeout=120)
     assert completed.returncode == 0, completed.stderr[-2000:]
     rows = [line for line in completed.stdout.splitlines() if line.startswith(('| 1 (', '| 2 ('))]
     with_subscriber = [key for key in ('pipeline_realtime_events',
@@ -90,17 +105,18 @@ def _check_series(output: Path, results: dict) -> None:
         assert ('CPU:' in line.split('|')[7]) == (busiest >= 0.25)
 
 
-def _same_as():
-    sys.path.insert(0, str(REPO / 'bench'))
-    try:
-        import same_as
-    finally:
-        sys.path.remove(str(REPO / 'bench'))
-    return same_as
+def test_the_startup_row_reads_each_nodes_ready_from_its_log(tmp_path):
+    from bench.startup import ready_times
+    (tmp_path / 'simulator.log').write_text(
+        '[INFO] [1797716624.861083516] [simulator]: holding the CPU wake-up latency limit\n'
+        '[INFO] [1797716625.250000000] [simulator]: ready\n'
+        '[INFO] [1797716626.911819619] [simulator]: publish period error ms: p50 0.255\n')
+    (tmp_path / 'road_profile.log').write_text('[INFO] [1797716622.5] [road_profile]: ready\n')
+    (tmp_path / 'analysis.log').write_text('[INFO] [1797716622.9] [analysis]: progress 10%\n')
+    assert ready_times(tmp_path) == {'simulator': 1797716625.25, 'road_profile': 1797716622.5}
 
 
 def test_same_as_finds_each_kind_of_difference():
-    same_as = _same_as()
     column = np.linspace(-3.0, 2.0, 50)
     before = {('car', 'run'): ({'x': column, 'y': np.full(50, np.nan)},
                                {'rms': 0.5, 'gain': np.nan}, None)}

@@ -8,7 +8,7 @@ roll-pitch-yaw (ZYX) convention of ``tf2``.
 
 from __future__ import annotations
 
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 
@@ -16,7 +16,9 @@ from ..config.corners import CORNERS
 from ..config.run_config import RunConfig
 from ..sim.integrator import Record
 from ..vehicle.model import GRAVITY, OUTPUT_FIELDS, vehicle_from_config
-from .metrics import Samples
+
+if TYPE_CHECKING:
+    from .metrics import Samples
 
 
 def _roll_pitch(roll: np.ndarray, pitch: np.ndarray) -> np.ndarray:
@@ -85,6 +87,7 @@ def samples_from_rows(time: np.ndarray, rows: np.ndarray, columns: Sequence[str]
 
     A leading axis of runs is kept: the metrics are then computed for all of them at once.
     """
+    from .metrics import Samples  # here: metrics brings numba; the conversions above need none
     index = {name: k for k, name in enumerate(columns)}
 
     def column(name: str) -> np.ndarray:
