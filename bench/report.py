@@ -99,14 +99,16 @@ def ms_text(value: float | None) -> str:
 
 def startup_text(row: dict) -> str:
     """The start-up row (:func:`bench.startup.startup_row`): what, then its medians."""
-    first = row['first_sample_median_s']
+    first, missed = row['first_sample_median_s'], row['runs_without_a_sample']
     ready = ', '.join(f'{name} {seconds:.2f} s' for name, seconds in row['ready_median_s'].items())
     return (f"start-up, median of {len(row['runs'])} in a row, from `fullcar-sim run "
             f"--duration {row['duration_s']:g}`: to its parameter file (the command's own "
-            f"start); to each node's `ready`; to its first sample at an outside subscriber "
-            f"already up; to its end; the CPU time of its processes | "
-            f"{row['params_written_median_s']:.2f} s; {ready}; "
-            f"{'none arrived' if first is None else f'{first:.2f} s'}; "
+            f"start); to each node's `ready`; to the first sample's publishing; to its "
+            f"arrival at an outside subscriber already up; to the command's end; the CPU "
+            f"time of its processes | {row['params_written_median_s']:.2f} s; {ready}; "
+            f"{row['first_published_median_s']:.2f} s; "
+            f"{'none arrived' if first is None else f'{first:.2f} s'}"
+            f"{f' (none in {missed} runs)' if missed else ''}; "
             f"{row['command_median_s']:.2f} s; {row['cpu_median_s']:.1f} s")
 
 

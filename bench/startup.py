@@ -6,7 +6,8 @@
 on this process's ``ROS_DOMAIN_ID``), and reports, in seconds from the
 command's start: when it had written the nodes' parameter file (its own
 start-up, just before it starts them), when each node logged ``ready``
-(imported and built, about to spin), when the first sample arrived at the
+(imported and built, about to spin), when the simulator began to publish the
+first sample (its ``timing_file``), when that sample arrived at the
 subscriber, and when the command ended; and the CPU time of all the
 command's processes (steadier than wall times on a busy shared machine);
 each run's, and their medians.  ``make bench`` runs it as its start-up row.
@@ -29,6 +30,7 @@ from pathlib import Path
 from types import TracebackType
 from typing import Optional
 
+import numpy as np
 import rclpy
 from nav_msgs.msg import Odometry
 
@@ -109,16 +111,18 @@ def _children_cpu() -> float:
 
 def start_up(duration: float = 1.0) -> dict:
     """One ``fullcar-sim run --duration`` ``duration``: seconds from its start to
-    its parameter file, to the first sample at the outside subscriber (None if
-    none came), to each node's ``ready``, and to its end; the CPU time (s) its
-    processes used; the first sample's stamp (ns)."""
+    its parameter file, to each node's ``ready``, to the first sample's
+    publishing, to its arrival at the outside subscriber (None if none came),
+    and to the command's end; the CPU time (s) its processes used; the first
+    sample's stamp (ns)."""
     with tempfile.TemporaryDirectory() as directory, FirstSample() as first:
         output = Path(directory) / 'run'
         used = _children_cpu()
         wall_start, start = time.time(), time.monotonic()
+        timing = Path(directory) / 'timing.npz'
         done = subprocess.run([sys.executable, '-c', CLI, 'run', '--duration', str(duration),
-                               '--output', str(output)], cwd=ROOT, capture_output=True,
-                              text=True)
+                               '--output', str(output), '-p', f'timing_file:={timing}'],
+                              cwd=ROOT, capture_output=True, text=True)
         end = time.monotonic()
         used = _children_cpu() - used
         if done.returncode != 0:
@@ -127,18 +131,25 @@ def start_up(duration: float = 1.0) -> dict:
         first.arrived.wait(LATE_ARRIVAL)
         ready = ready_times(output / 'logs')
         params_written = (output / 'params.yaml').stat().st_mtime
+        with np.load(timing) as published:
+            first_published = float(published['publish_start'][0])
     return {'params_written_s': params_written - wall_start,
+            'first_published_s': first_published - start,
             'first_sample_s': None if first.time is None else first.time - start,
             'first_stamp_ns': first.stamp_ns, 'command_s': end - start, 'cpu_s': used,
             'ready_s': {name: stamp - wall_start for name, stamp in ready.items()}}
 
 
 def startup_row(runs: int, duration: float = 1.0) -> dict:
-    """``runs`` :func:`start_up` runs in a row: each run's figures, and their medians."""
+    """``runs`` :func:`start_up` runs in a row: each run's figures, their medians, and
+    how many runs no sample reached the subscriber in (once in some fifty here:
+    it had not met the simulator's endpoints by the end of the run)."""
     each = [start_up(duration) for _ in range(runs)]
     arrived = [run['first_sample_s'] for run in each if run['first_sample_s'] is not None]
-    return {'runs': each, 'duration_s': duration,
+    return {'runs': each, 'duration_s': duration, 'runs_without_a_sample': runs - len(arrived),
             'first_sample_median_s': statistics.median(arrived) if arrived else None,
+            'first_published_median_s': statistics.median(run['first_published_s']
+                                                          for run in each),
             'params_written_median_s': statistics.median(run['params_written_s']
                                                          for run in each),
             'command_median_s': statistics.median(run['command_s'] for run in each),

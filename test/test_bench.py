@@ -72,11 +72,14 @@ def test_quick_bench_writes_valid_json(tmp_path):
 def _check_startup(row: dict) -> None:
     """The start-up row saw the run from its first sample, each figure in its order."""
     (run,) = row['runs']
-    assert run['first_stamp_ns'] == 0
     assert set(run['ready_s']) == {'simulator', 'road_profile', 'analysis'}
     # The parameter file comes before the nodes; every node is up before a sample.
     assert 0 < run['params_written_s'] < min(run['ready_s'].values())
-    assert max(run['ready_s'].values()) < run['first_sample_s'] == row['first_sample_median_s']
+    assert max(run['ready_s'].values()) < run['first_published_s']
+    assert row['runs_without_a_sample'] == (run['first_sample_s'] is None)
+    if run['first_sample_s'] is not None:   # rarely none: doc/benchmarks.md, "Start-up"
+        assert run['first_stamp_ns'] == 0
+        assert run['first_published_s'] < run['first_sample_s'] == row['first_sample_median_s']
     assert run['cpu_s'] > 0
 
 
