@@ -6,7 +6,12 @@ import pytest
 from fullcar_sim.core.config.run_config import RunConfig
 from fullcar_sim.core.config.schema import ParameterError
 from fullcar_sim.core.road.build import road_samples, run_profile
-from fullcar_sim.core.sim.integrator import Simulation, interpolate_road, simulate
+from fullcar_sim.core.sim.integrator import (
+    Simulation,
+    interpolate_road,
+    simulate,
+    with_reference_angle,
+)
 from fullcar_sim.core.sim.reference import reference_states
 from fullcar_sim.core.vehicle.model import N_BASE_Q, N_HORIZONTAL
 
@@ -107,3 +112,15 @@ def test_a_warm_up_leaves_the_simulation_as_it_was(config):
     first, second = fresh.advance(road), warmed.advance(road)
     np.testing.assert_array_equal(first.rows, second.rows)
     np.testing.assert_array_equal(first.stamps_ns, second.stamps_ns)
+
+
+def test_a_change_to_a_sine_with_dwell_finds_its_reference_angle_first(config):
+    sim = Simulation(config(manoeuvre='step_steer', speed=22.0, duration=6.0))
+    sim.advance(np.zeros((3, 4)))
+    sim.update({'manoeuvre': 'sine_with_dwell'})
+    found = sim.config.manoeuvre.swd_reference_angle
+    alone = with_reference_angle(config(manoeuvre='sine_with_dwell', speed=22.0, duration=6.0))
+    assert found > 0.0 and found == alone.manoeuvre.swd_reference_angle
+    assert np.all(np.isfinite(sim.advance(np.zeros((3, 4))).rows))
+    with pytest.raises(ParameterError, match='needs its swd_reference_angle'):
+        Simulation(config(manoeuvre='sine_with_dwell', speed=22.0))

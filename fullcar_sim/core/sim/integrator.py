@@ -162,10 +162,12 @@ class Simulation:
         """Apply parameter changes at the current instant, or refuse all of them.
 
         The rule is :func:`~fullcar_sim.core.config.schema.check_run_time_change`; a
-        refusal changes nothing.
+        refusal changes nothing.  A change to a sine with dwell without its
+        reference angle finds the angle first (:func:`with_reference_angle`, a run
+        of its own), as a run that starts with one does.
         """
         check_run_time_change(changes)
-        config = self.config.replace(**changes)
+        config = with_reference_angle(self.config.replace(**changes))
         vehicle = vehicle_from_config(config)
         discretization = discretize(vehicle, self.physics_rate)
         check_stability(vehicle, config)
